@@ -1,0 +1,36 @@
+# Two entry points on a fresh machine: `make test` and `make train`.
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+.PHONY: setup test test-slow lint train steady bench clean
+
+setup: $(STAMP)
+
+# torch==2.13.0 first: a CPU build of it lies on this machine's disk; an unpinned torch
+# (pulled by stable-baselines3) would download a multi-GB CUDA build.
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet torch==2.13.0
+	$(PY) -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+test-slow: $(STAMP)
+	$(PY) -m pytest -q -m slow
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check rover_gym tests benchmarks train.py
+	$(VENV)/bin/ruff format --check rover_gym tests benchmarks train.py
+
+train: $(STAMP)
+	$(PY) train.py
+
+bench: $(STAMP)
+	$(PY) -m benchmarks.physics
+
+clean:
+	rm -rf $(VENV) build *.egg-info

@@ -1,0 +1,126 @@
+"""Steering laws (Genta 2010, sections 2.1, 5.1.2 and 4.1).
+
+- :func:`ackermann_angles`: the steering angle of every wheel from the two control angles
+  delta_1 (front) and delta_n (rear) of the equivalent monotrack vehicle (eq. 6).
+- :func:`min_radius_angle` / :func:`min_radius_steer`: minimum-radius steering
+  delta_n = -delta_1 for a kinematic radius R (eq. 34).
+- :func:`slip_drive_forces`: the slip-steering force split F_x -/+ dF_x (eq. 44).
+
+Signs (MODEL.md): positive angles steer to the left; a positive radius is a left turn
+(counter-clockwise), a negative one a right turn, ``inf`` a straight line.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .vehicles import VehicleParams
+
+__all__ = [
+    "ackermann_angles",
+    "min_radius_angle",
+    "min_radius_steer",
+    "kinematic_radius",
+    "slip_drive_forces",
+    "linear_steer_gains",
+]
+
+
+def _finite(name: str, value) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return arr
+
+
+def ackermann_angles(vehicle: VehicleParams, delta_front, delta_rear) -> np.ndarray:
+    """Ackermann steering angle of every wheel (rad), shape (..., 2n), MODEL.md order (eq. 6).
+
+        tan(delta_ij) = ((b + x_i) tan(delta_1) + (a - x_i) tan(delta_n))
+                        / (l -/+ (t_i/2) (tan(delta_1) - tan(delta_n)))   (minus: left wheel)
+
+    With these angles the normal to every wheel's mid-plane passes through the kinematic
+    instantaneous centre, so every wheel rolls with zero sideslip in the kinematic limit.
+    Angles are returned in (-pi/2, pi/2] (the wheel may roll backwards beyond 90 degrees).
+
+    Args:
+        delta_front: delta_1, the front control angle (rad), |delta_1| < pi/2.
+        delta_rear: delta_n, the rear control angle (rad), |delta_n| < pi/2.
+    """
+    d1 = _finite("delta_front", delta_front)
+    dn = _finite("delta_rear", delta_rear)
+    if np.any(np.abs(d1) >= np.pi / 2) or np.any(np.abs(dn) >= np.pi / 2):
+        raise ValueError("control angles must lie in (-pi/2, pi/2) rad")
+    t1 = np.tan(d1)[..., None]
+    tn = np.tan(dn)[..., None]
+    x = vehicle.wheel_x
+    num = (vehicle.b + x) * t1 + (vehicle.a - x) * tn  # eq. 6
+    den = vehicle.wheelbase - vehicle.wheel_y * (t1 - tn)  # eq. 6: y_j = +t/2 left
+    angle = np.arctan2(num, den)
+    # atan of the ratio, without dividing by a vanishing denominator
+    angle = np.where(angle > np.pi / 2, angle - np.pi, angle)
+    return np.where(angle <= -np.pi / 2, angle + np.pi, angle)
+
+
+def min_radius_angle(vehicle: VehicleParams, radius) -> np.ndarray:
+    """Front control angle delta_1 (rad) of minimum-radius steering for radius R (eq. 34).
+
+        tan(delta_1) = l / sqrt(4 R^2 - (b - a)^2),   delta_n = -delta_1
+
+    ``radius`` (m) is signed (positive: left turn); ``inf`` gives 0. |R| must exceed
+    |b - a| / 2 for the centre of the turn to lie beside the vehicle.
+    """
+    radius = np.asarray(radius, dtype=float)
+    if np.any(np.isnan(radius)):
+        raise ValueError("radius must not be NaN")
+    if np.any(2.0 * np.abs(radius) <= abs(vehicle.b - vehicle.a)):
+        raise ValueError(
+            f"|radius| must exceed |b - a|/2 = {abs(vehicle.b - vehicle.a) / 2:.4g} m, got {radius}"
+        )
+    with np.errstate(invalid="ignore"):
+        root = np.sqrt(4.0 * radius**2 - (vehicle.b - vehicle.a) ** 2)
+    return np.sign(radius) * np.arctan(vehicle.wheelbase / root)  # eq. 34
+
+
+def min_radius_steer(vehicle: VehicleParams, radius) -> np.ndarray:
+    """Per-wheel Ackermann angles (rad), shape (..., 2n), of minimum-radius steering (eq. 34, 6)."""
+    delta = min_radius_angle(vehicle, radius)
+    return ackermann_angles(vehicle, delta, -delta)
+
+
+def kinematic_radius(vehicle: VehicleParams, delta_front, delta_rear) -> np.ndarray:
+    """Kinematic radius R of the path of G (m, signed) for control angles delta_1, delta_n (eq. 19).
+
+    R = sqrt(l^2 + (b tan(delta_1) + a tan(delta_n))^2) / (tan(delta_1) - tan(delta_n))
+    """
+    t1 = np.tan(_finite("delta_front", delta_front))
+    tn = np.tan(_finite("delta_rear", delta_rear))
+    lateral = vehicle.b * t1 + vehicle.a * tn
+    with np.errstate(divide="ignore"):
+        return np.sqrt(vehicle.wheelbase**2 + lateral**2) / (t1 - tn)  # eq. 19
+
+
+def slip_drive_forces(vehicle: VehicleParams, fx, dfx) -> np.ndarray:
+    """Per-wheel drive forces (N), shape (..., 2n), of slip steering (eq. 44).
+
+    Left wheels get ``F_x - dF_x`` and right wheels ``F_x + dF_x``, so the control yaw
+    moment is ``dF_x * sum(t_i)`` and a positive dF_x turns left.
+
+    Args:
+        fx: mean drive force F_x per wheel (N).
+        dfx: differential force dF_x per wheel (N).
+    """
+    fx = _finite("fx", fx)[..., None]
+    dfx = _finite("dfx", dfx)[..., None]
+    side = np.tile([-1.0, 1.0], vehicle.n_axles)  # eq. 44: upper sign (minus) for j = 1
+    return fx + side * dfx
+
+
+def linear_steer_gains(vehicle: VehicleParams) -> np.ndarray:
+    """Coefficients K_i linking each axle's steering angle to delta_1 under the linearized
+    minimum-radius law (eq. 23 with delta_n = -delta_1): K_i = (b - a + 2 x_i) / l.
+
+    K_1 = 1 at the front axle, K_n = -1 at the rear; an axle at x = (a - b)/2 does not steer.
+    """
+    x = np.asarray(vehicle.axle_x)
+    return (vehicle.b - vehicle.a + 2.0 * x) / vehicle.wheelbase
