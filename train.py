@@ -15,14 +15,16 @@ from rover_gym import steady_state
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv:
-        print("train.py takes no arguments yet (training arrives with the SB3 issue)",
-              file=sys.stderr)
+        print(
+            "train.py takes no arguments yet (training arrives with the SB3 issue)", file=sys.stderr
+        )
         return 2
     for vehicle in ("mer", "lrv"):
         for mode in ("dynamic", "slip"):
             print(f"\n== {vehicle}, {mode} steering, radius 5 m ==", flush=True)
-            steady_state.main(["--vehicle", vehicle, "--mode", mode, "--radius", "5",
-                               "--sweep-speed", "0.1:2:8"])
+            steady_state.main(
+                ["--vehicle", vehicle, "--mode", mode, "--radius", "5", "--sweep-speed", "0.1:2:8"]
+            )
     return 0
 
 

@@ -11,7 +11,11 @@ Physics of G. Genta, "Conventional and slip steering for multi-wheel planetary r
 - :mod:`rover_gym.linear`: linearized model and gains (eqs. 31, 32, 39, 40, 49)
 - :mod:`rover_gym.steady_state`: Newton steady-state solvers (sections 3.3, 3.4, 4.2)
 
-Importing the package is cheap: submodules load on first use.
+Importing the package registers the Gymnasium ids (idempotently) and loads nothing else:
+submodules load on first use.
+
+- ``SlipSteerRover-v0``, ``SlipSteerRoverSlope-v0``: slip steering (actions drive, dF_x)
+- ``ConventionalSteerRover-v0``, ``ConventionalSteerRoverSlope-v0``: Ackermann steering
 """
 
 from __future__ import annotations
@@ -22,6 +26,9 @@ __version__ = "0.1.0"
 
 _SUBMODULES = (
     "vehicles",
+    "tasks",
+    "integrators",
+    "envs",
     "tires",
     "steering",
     "dynamics",
@@ -30,7 +37,44 @@ _SUBMODULES = (
     "steady_state",
 )
 
-__all__ = list(_SUBMODULES) + ["__version__"]
+__all__ = list(_SUBMODULES) + ["__version__", "ENV_IDS"]
+
+
+ENV_IDS = (
+    "SlipSteerRover-v0",
+    "SlipSteerRoverSlope-v0",
+    "ConventionalSteerRover-v0",
+    "ConventionalSteerRoverSlope-v0",
+)
+MAX_EPISODE_STEPS = 1000
+
+
+def _register() -> None:
+    from gymnasium.envs.registration import register, registry
+
+    entries = {
+        "SlipSteerRover-v0": ("SlipSteerRoverEnv", "make_slip_vector", {}),
+        "SlipSteerRoverSlope-v0": ("SlipSteerRoverEnv", "make_slip_vector", {"slope_deg": 10.0}),
+        "ConventionalSteerRover-v0": ("ConventionalSteerRoverEnv", "make_conventional_vector", {}),
+        "ConventionalSteerRoverSlope-v0": (
+            "ConventionalSteerRoverEnv",
+            "make_conventional_vector",
+            {"slope_deg": 10.0},
+        ),
+    }
+    for env_id, (cls, vec, kwargs) in entries.items():
+        if env_id in registry:
+            continue
+        register(
+            id=env_id,
+            entry_point=f"rover_gym.envs.rover_env:{cls}",
+            vector_entry_point=f"rover_gym.envs.vector:{vec}",
+            max_episode_steps=MAX_EPISODE_STEPS,
+            kwargs=kwargs,
+        )
+
+
+_register()
 
 
 def __getattr__(name: str):

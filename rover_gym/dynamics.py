@@ -31,6 +31,8 @@ __all__ = [
     "wheel_slip_angles",
     "wheel_forces",
     "kinetic_energy",
+    "relaxed_derivatives",
+    "critical_lag_damping",
 ]
 
 STATE_FIELDS = ("X", "Y", "psi", "u", "v", "r")
@@ -101,18 +103,47 @@ def _velocities(vehicle: VehicleParams, u, v, r, steer):
     return vx * c + vy * s, vy * c - vx * s, c, s  # eq. 2
 
 
-def _lateral(vehicle: VehicleParams, alpha, fz, drive, interaction: bool):
-    """Lateral force and aligning moment of every wheel (section 5.1.1, 5.1.4)."""
+def _lateral(vehicle: VehicleParams, alpha, fz, drive, interaction: bool, extra_fy=None):
+    """Lateral force and aligning moment of every wheel (section 5.1.1, 5.1.4).
+
+    ``extra_fy`` (the tire lag's damping force) is added to the lateral force before the
+    friction ellipse scales it.
+    """
     abs_alpha = np.abs(alpha)
     mu_fz = vehicle.mu_y_max * fz
     # sign(alpha) * (exp(-C|alpha|/(mu F_z)) - 1), written to keep the ufunc count low
     neg_signed_sat = np.sign(alpha) * np.expm1(abs_alpha * (-vehicle.cornering_stiffness / mu_fz))
     fy = mu_fz * neg_signed_sat  # F_y0 = -s mu F_z (1 - exp(...))
+    if extra_fy is not None:
+        fy = fy + extra_fy
     if interaction and not (drive.ndim == 0 and drive == 0.0):
         ratio = drive / (vehicle.mu_x_max * fz)
         fy = fy * np.sqrt(np.maximum(1.0 - ratio * ratio, 0.0))  # elliptical interaction
     mz = (-vehicle.aligning_m0 * neg_signed_sat) * np.exp(-vehicle.aligning_c1 * abs_alpha)
     return fy, mz
+
+
+def _body_rates(vehicle, state, drive, fy, mz, c, s, weight_down) -> np.ndarray:
+    """d[X, Y, psi, u, v, r]/dt from the wheel-frame forces of every wheel (eqs. 16, 27)."""
+    psi, u, v, r = state[..., 2], state[..., 3], state[..., 4], state[..., 5]
+    f_body_x = drive * c - fy * s
+    f_body_y = drive * s + fy * c
+    if f_body_x.shape[-1:] != (vehicle.n_wheels,):
+        f_body_x = np.broadcast_to(f_body_x, f_body_y.shape)
+    sum_x = np.add.reduce(f_body_x, axis=-1)
+    sum_y = np.add.reduce(f_body_y, axis=-1)
+    yaw_moment = np.add.reduce(
+        f_body_y * vehicle.wheel_x - f_body_x * vehicle.wheel_y + mz, axis=-1
+    )
+    cos_psi, sin_psi = np.cos(psi), np.sin(psi)
+    out = np.empty(np.broadcast_shapes(state.shape[:-1], sum_x.shape) + (6,))
+    out[..., 0] = u * cos_psi - v * sin_psi  # eq. 16
+    out[..., 1] = u * sin_psi + v * cos_psi  # eq. 16
+    out[..., 2] = r
+    out[..., 3] = (sum_x - weight_down * sin_psi) / vehicle.mass + v * r  # eq. 27
+    out[..., 4] = (sum_y - weight_down * cos_psi) / vehicle.mass - u * r  # eq. 27
+    out[..., 5] = yaw_moment / vehicle.yaw_inertia  # eq. 27
+    return out
 
 
 def _per_wheel_list(arr: np.ndarray, n_wheels: int) -> list[float]:
@@ -223,32 +254,106 @@ def derivatives(
         if not np.isfinite(out).all():
             _nonfinite_input(state, steer, drive)
         return out
-    psi, u, v, r = state[..., 2], state[..., 3], state[..., 4], state[..., 5]
-    vl, vt, c, s = _velocities(vehicle, u, v, r, steer)
+    vl, vt, c, s = _velocities(vehicle, state[..., 3], state[..., 4], state[..., 5], steer)
     alpha = np.arctan2(vt, np.abs(vl))  # eq. 26
     fy, mz = _lateral(vehicle, alpha, fz, drive, interaction)
-    f_body_x = drive * c - fy * s
-    f_body_y = drive * s + fy * c
-    if f_body_x.shape[-1:] != (vehicle.n_wheels,):
-        f_body_x = np.broadcast_to(f_body_x, f_body_y.shape)
-    sum_x = np.add.reduce(f_body_x, axis=-1)
-    sum_y = np.add.reduce(f_body_y, axis=-1)
-    yaw_moment = np.add.reduce(
-        f_body_y * vehicle.wheel_x - f_body_x * vehicle.wheel_y + mz, axis=-1
-    )
-    cos_psi, sin_psi = np.cos(psi), np.sin(psi)
-    out = np.empty(
-        np.broadcast_shapes(state.shape[:-1], sum_x.shape) + (6,)
-    )  # filled column by column: cheaper than np.stack
-    out[..., 0] = u * cos_psi - v * sin_psi  # eq. 16
-    out[..., 1] = u * sin_psi + v * cos_psi  # eq. 16
-    out[..., 2] = r
-    out[..., 3] = (sum_x - weight_down * sin_psi) / vehicle.mass + v * r  # eq. 27
-    out[..., 4] = (sum_y - weight_down * cos_psi) / vehicle.mass - u * r  # eq. 27
-    out[..., 5] = yaw_moment / vehicle.yaw_inertia  # eq. 27
+    out = _body_rates(vehicle, state, drive, fy, mz, c, s, weight_down)
     if not np.isfinite(out).all():
         _nonfinite_input(state, steer, drive)
     return out
+
+
+def critical_lag_damping(vehicle, relaxation_length: float, ratio: float = 1.0):
+    """Damping coefficient k_d (N s/m) of the tire lag, ``ratio`` times critical damping of
+    one wheel's share of the mass m/2n on the lateral stiffness C/sigma (MODEL.md)."""
+    return (
+        ratio
+        * 2.0
+        * np.sqrt(vehicle.cornering_stiffness / relaxation_length * vehicle.mass / vehicle.n_wheels)
+    )
+
+
+def _relaxed_rates(
+    vehicle,
+    state,
+    slip,
+    vl,
+    vt,
+    c,
+    s,
+    drive,
+    fz,
+    weight_down,
+    interaction,
+    relaxation_length,
+    damping,
+):
+    """Body rates and slip rates of the lagged tire model, from precomputed wheel velocities."""
+    slip_rate = (vt - np.abs(vl) * slip) / relaxation_length  # sigma ds/dt = v_t - |v_l| s
+    damping_force = -damping * relaxation_length * slip_rate  # vanishes in steady state
+    fy, mz = _lateral(vehicle, np.arctan(slip), fz, drive, interaction, damping_force)
+    return _body_rates(vehicle, state, drive, fy, mz, c, s, weight_down), slip_rate, fy, mz
+
+
+def relaxed_derivatives(
+    vehicle: VehicleParams,
+    state,
+    slip,
+    steer,
+    drive,
+    slope=0.0,
+    interaction: bool = True,
+    relaxation_length: float = 0.1,
+    damping=None,
+):
+    """Equations of motion (eq. 27) with a first-order tire lag (MODEL.md, integration notes).
+
+    Each wheel carries a transient slip ``s = tan(alpha')`` obeying
+    ``sigma ds/dt = v_t - |v_l| s``; its lateral force is ``F_y(atan s) - k_d sigma ds/dt``
+    (then scaled by the friction ellipse) and its aligning moment ``M_z(atan s)``. In
+    steady state ``s = v_t / |v_l|``, so ``atan s`` is the sideslip angle of eq. 26 and the
+    damping vanishes: every steady state of :func:`derivatives` is one of this model. At
+    standstill ``s`` integrates the lateral deflection, so the tire acts as a stiff spring
+    rather than a singular slip angle, which keeps the low-speed equations well posed.
+
+    Args:
+        state: ``[X, Y, psi, u, v, r]``, shape (..., 6).
+        slip: transient slips s, shape (..., 2n).
+        steer, drive, slope, interaction: as in :func:`derivatives`.
+        relaxation_length: sigma (m), positive.
+        damping: k_d (N s/m); default :func:`critical_lag_damping`.
+
+    Returns:
+        ``(d_state, d_slip)`` of shapes (..., 6) and (..., 2n).
+    """
+    state = _check_state(state)
+    slip = _check_wheels("slip", slip, vehicle.n_wheels)
+    steer = _check_wheels("steer", steer, vehicle.n_wheels)
+    drive = _check_wheels("drive", drive, vehicle.n_wheels)
+    if not (relaxation_length > 0.0 and math.isfinite(relaxation_length)):
+        raise ValueError(f"relaxation_length must be positive, got {relaxation_length}")
+    if damping is None:
+        damping = critical_lag_damping(vehicle, relaxation_length)
+    fz, weight_down = _slope_terms(vehicle, slope)
+    vl, vt, c, s = _velocities(vehicle, state[..., 3], state[..., 4], state[..., 5], steer)
+    rates, slip_rate, _, _ = _relaxed_rates(
+        vehicle,
+        state,
+        slip,
+        vl,
+        vt,
+        c,
+        s,
+        drive,
+        fz,
+        weight_down,
+        interaction,
+        relaxation_length,
+        damping,
+    )
+    if not (np.isfinite(rates).all() and np.isfinite(slip_rate).all()):
+        _nonfinite_input(state, steer, drive)
+    return rates, np.broadcast_to(slip_rate, np.broadcast_shapes(slip_rate.shape, vl.shape))
 
 
 def wheel_velocities(vehicle: VehicleParams, state, steer=0.0) -> tuple[np.ndarray, np.ndarray]:

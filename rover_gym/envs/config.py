@@ -1,0 +1,203 @@
+"""Validated configuration of the rover environments (every ``gym.make`` keyword argument)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .. import tasks
+from ..vehicles import VehicleParams
+from ..vehicles import get as get_vehicle
+
+__all__ = ["EnvConfig", "DEFAULT_REWARD_WEIGHTS", "DEFAULT_RANDOMIZE", "STEER_MODES"]
+
+DEFAULT_REWARD_WEIGHTS = {
+    "progress": 1.0,
+    "cross_track": 1.0,
+    "heading": 0.5,
+    "speed": 0.5,
+    "control_effort": 0.01,
+    "control_rate": 0.1,
+}
+# relative half-ranges used by randomize=True
+DEFAULT_RANDOMIZE = {
+    "mass": 0.2,
+    "yaw_inertia": 0.2,
+    "mu": 0.2,
+    "cornering_stiffness": 0.2,
+    "slope": 0.3,
+}
+STEER_MODES = ("ackermann", "two_angle", "front")
+
+
+def _positive(name: str, value, allow_none: bool = False):
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    value = float(value)
+    if not (math.isfinite(value) and value > 0.0):
+        raise ValueError(f"{name} must be positive and finite, got {value}")
+    return value
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """All tunables of a rover environment; see the env docstring for their meaning."""
+
+    steering: str
+    vehicle: VehicleParams
+    task: str = "random"
+    target_speed: float = 1.0
+    control_dt: float = 0.1
+    substeps: int = 10
+    interaction: bool = True
+    rolling_resistance: float = 0.02
+    max_episode_steps: int | None = None
+    randomize: dict = field(default_factory=dict)
+    render_mode: str | None = None
+    steer_mode: str = "ackermann"
+    max_steer_angle: float = math.radians(30.0)
+    max_steer_rate: float | None = None
+    slope_deg: float = 0.0
+    slope_deg_range: tuple[float, float] | None = None
+    radius: float | None = None
+    path_length: float | None = None
+    min_path_radius: float = 5.0
+    max_cross_track: float = 2.0
+    max_wheel_speed: float = 3.0
+    max_drive_power: float | None = None
+    relaxation_length: float = 0.1
+    lag_damping_ratio: float = 1.0
+    lookahead: tuple[float, ...] = (0.0, 1.0, 2.0, 4.0, 8.0)
+    reward_weights: dict = field(default_factory=lambda: dict(DEFAULT_REWARD_WEIGHTS))
+    initial_offset: tuple[float, float, float] = (0.25, 0.1, 1.0)
+
+    @classmethod
+    def build(cls, steering: str, **kwargs) -> EnvConfig:
+        """Validate the keyword arguments of an env; bad values raise ValueError."""
+        kwargs["vehicle"] = get_vehicle(kwargs.get("vehicle", "mer"))
+        if kwargs.get("randomize") in (None, False):
+            kwargs["randomize"] = {}
+        elif kwargs["randomize"] is True:
+            kwargs["randomize"] = dict(DEFAULT_RANDOMIZE)
+        elif isinstance(kwargs["randomize"], dict):
+            unknown = set(kwargs["randomize"]) - set(DEFAULT_RANDOMIZE)
+            if unknown:
+                raise ValueError(
+                    f"randomize keys must be among {sorted(DEFAULT_RANDOMIZE)}, "
+                    f"got {sorted(unknown)}"
+                )
+            for key, value in kwargs["randomize"].items():
+                if not (isinstance(value, (int, float)) and 0.0 <= value < 1.0):
+                    raise ValueError(f"randomize[{key!r}] must be a relative range in [0, 1)")
+            kwargs["randomize"] = {k: float(v) for k, v in kwargs["randomize"].items()}
+        else:
+            raise ValueError("randomize must be a bool or a dict of relative ranges")
+        weights = dict(DEFAULT_REWARD_WEIGHTS)
+        user_weights = kwargs.get("reward_weights") or {}
+        unknown = set(user_weights) - set(weights)
+        if unknown:
+            raise ValueError(
+                f"reward_weights keys must be among {sorted(weights)}, got {sorted(unknown)}"
+            )
+        weights.update({k: float(v) for k, v in user_weights.items()})
+        if not all(math.isfinite(w) and w >= 0 for w in weights.values()):
+            raise ValueError("reward weights must be finite and non-negative")
+        kwargs["reward_weights"] = weights
+        if "lookahead" in kwargs:
+            kwargs["lookahead"] = tuple(float(d) for d in kwargs["lookahead"])
+        if "initial_offset" in kwargs:
+            kwargs["initial_offset"] = tuple(float(d) for d in kwargs["initial_offset"])
+        if kwargs.get("slope_deg_range") is not None:
+            kwargs["slope_deg_range"] = tuple(float(d) for d in kwargs["slope_deg_range"])
+        cfg = cls(steering=steering, **kwargs)
+        cfg._validate()
+        return cfg
+
+    def _validate(self) -> None:
+        if self.steering not in ("slip", "conventional"):
+            raise ValueError(f"steering must be 'slip' or 'conventional', got {self.steering!r}")
+        if self.task not in tasks.TASKS:
+            raise ValueError(f"task must be one of {tasks.TASKS}, got {self.task!r}")
+        for name in (
+            "target_speed",
+            "control_dt",
+            "max_cross_track",
+            "max_wheel_speed",
+            "relaxation_length",
+            "lag_damping_ratio",
+            "max_steer_angle",
+            "min_path_radius",
+        ):
+            _positive(name, getattr(self, name))
+        for name in ("max_steer_rate", "max_drive_power", "radius", "path_length"):
+            _positive(name, getattr(self, name), allow_none=True)
+        if not (
+            isinstance(self.substeps, int)
+            and not isinstance(self.substeps, bool)
+            and self.substeps >= 1
+        ):
+            raise ValueError(f"substeps must be a positive integer, got {self.substeps!r}")
+        if self.max_episode_steps is not None and not (
+            isinstance(self.max_episode_steps, int) and self.max_episode_steps >= 1
+        ):
+            raise ValueError("max_episode_steps must be a positive integer or None")
+        if not (
+            isinstance(self.rolling_resistance, (int, float))
+            and 0.0 <= self.rolling_resistance < self.vehicle.mu_x_max
+        ):
+            raise ValueError("rolling_resistance must lie in [0, mu_x)")
+        if self.render_mode not in (None, "human", "rgb_array"):
+            raise ValueError(
+                f"render_mode must be None, 'human' or 'rgb_array', got {self.render_mode!r}"
+            )
+        if self.steer_mode not in STEER_MODES:
+            raise ValueError(f"steer_mode must be one of {STEER_MODES}, got {self.steer_mode!r}")
+        if self.steering == "slip" and self.steer_mode != "ackermann":
+            raise ValueError("steer_mode applies to ConventionalSteerRover only")
+        if self.max_steer_angle >= math.radians(80.0):
+            raise ValueError("max_steer_angle must be below 80 degrees")
+        if not (math.isfinite(self.slope_deg) and abs(self.slope_deg) < 45.0):
+            raise ValueError(f"slope_deg must lie in (-45, 45) degrees, got {self.slope_deg}")
+        if self.slope_deg_range is not None:
+            lo, hi = self.slope_deg_range
+            if not (-45.0 < lo <= hi < 45.0):
+                raise ValueError("slope_deg_range must be (low, high) within (-45, 45) degrees")
+        if not all(math.isfinite(d) and d >= 0.0 for d in self.lookahead) or not self.lookahead:
+            raise ValueError("lookahead must be non-negative distances (m)")
+        if len(self.initial_offset) != 3 or not all(d >= 0 for d in self.initial_offset):
+            raise ValueError("initial_offset must be (lateral m, heading rad, speed fraction) >= 0")
+        # RK4 on the tire lag is stable for |v_l| dt_sub / sigma below about 2.7; wheels stay
+        # below 1.1 max_wheel_speed under power (with margin for coasting faster)
+        h = self.control_dt / self.substeps
+        if 1.5 * self.max_wheel_speed * h / self.relaxation_length > 2.5:
+            raise ValueError(
+                f"substep {h:.4g} s is too long for relaxation_length "
+                f"{self.relaxation_length} m at "
+                f"max_wheel_speed {self.max_wheel_speed} m/s: raise substeps"
+            )
+
+    @property
+    def substep(self) -> float:
+        return self.control_dt / self.substeps
+
+    @property
+    def slope(self) -> float:
+        """Nominal slope (rad)."""
+        return math.radians(self.slope_deg)
+
+    def path_kwargs(self) -> dict:
+        out = {}
+        if self.task in ("circle", "figure_eight", "traverse_turn") and self.radius is not None:
+            out["radius"] = self.radius
+        if self.task == "random":
+            out["min_radius"] = self.min_path_radius
+        if self.path_length is not None:
+            if self.task in ("straight", "slalom", "random"):
+                out["length"] = self.path_length
+            elif self.task == "traverse_turn":
+                out["leg"] = self.path_length
+            else:
+                raise ValueError(f"path_length does not apply to the {self.task} task")
+        return out

@@ -1,0 +1,460 @@
+"""The batched core shared by the single and the vector rover environments.
+
+One :class:`RoverCore` holds N rovers. The single env is a core of one; the vector env and the
+SB3 adapter are cores of N. Physics comes from :mod:`rover_gym.dynamics` (eq. 27 with the
+tire lag of :func:`rover_gym.dynamics.relaxed_derivatives`), integrated with RK4 at a fixed
+substep; no physics is written here beyond the drive limits (friction, motor power, wheel
+speed) and the rolling resistance, which are properties of the drives, not of the paper's
+model.
+
+Integrated state per rover: ``[X, Y, psi, u, v, r, s_1..s_2n, E_drive, E_roll, E_slide]``
+with s the transient slip of each wheel and three energies integrated along with the motion:
+the drive energy (motor forces times wheel speeds), the rolling-resistance loss, and the work
+of the tire forces against sliding, -sum(F_y v_t + M_z r). By the energy balance of eq. 27,
+their difference is the change of kinetic plus potential energy.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from gymnasium.utils import seeding
+
+from .. import dynamics, tasks
+from ..integrators import rk4_step
+from ..steering import ackermann_angles
+from ..vehicles import VehicleParams
+from .config import EnvConfig
+
+__all__ = ["VehicleBatch", "RoverCore", "R_REF"]
+
+R_REF = 5.0  # m: reference radius that scales yaw rate and curvature in the observation
+ROLLING_SPEED_SCALE = 0.01  # m/s: rolling resistance ramps in over this wheel speed (tanh)
+_GRAVITY_OBS_SCALE = 0.25  # the slope's gravity components are divided by g times this
+
+
+class VehicleBatch:
+    """Per-rover vehicle parameters as arrays, read by the dynamics helpers like a
+    :class:`~rover_gym.vehicles.VehicleParams` (mass and inertia (N,), tire parameters
+    (N, 1) so they broadcast against per-wheel arrays (N, 2n))."""
+
+    def __init__(
+        self, nominal: VehicleParams, n: int, relaxation_length: float, damping_ratio: float
+    ):
+        self.nominal = nominal
+        self.n_wheels = nominal.n_wheels
+        self.n_axles = nominal.n_axles
+        self.wheel_x = nominal.wheel_x
+        self.wheel_y = nominal.wheel_y
+        self.gravity = nominal.gravity
+        self.aligning_m0 = nominal.aligning_m0
+        self.aligning_c1 = nominal.aligning_c1
+        self.relaxation_length = relaxation_length
+        self.damping_ratio = damping_ratio
+        self.mass = np.empty(n)
+        self.yaw_inertia = np.empty(n)
+        self.mu_y_max = np.empty((n, 1))
+        self.mu_x_max = np.empty((n, 1))
+        self.cornering_stiffness = np.empty((n, 1))
+        self._flat_loads = np.empty((n, nominal.n_wheels))
+        self.lag_damping = np.empty((n, 1))
+        for i in range(n):
+            self.set_row(i, nominal)
+
+    @property
+    def weight(self) -> np.ndarray:
+        return self.mass * self.gravity
+
+    def set_row(self, i: int, params: VehicleParams) -> None:
+        self.mass[i] = params.mass
+        self.yaw_inertia[i] = params.yaw_inertia
+        self.mu_y_max[i] = params.mu_y_max
+        self.mu_x_max[i] = params.mu_x_max
+        self.cornering_stiffness[i] = params.cornering_stiffness
+        self._flat_loads[i] = params.wheel_loads(0.0)
+        self.lag_damping[i] = dynamics.critical_lag_damping(
+            params, self.relaxation_length, self.damping_ratio
+        )
+
+
+class RoverCore:
+    """N rovers following reference paths; all arrays have a leading dimension N."""
+
+    def __init__(self, cfg: EnvConfig, num_envs: int):
+        if not (isinstance(num_envs, int) and num_envs >= 1):
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        self.cfg = cfg
+        self.n = num_envs
+        veh = cfg.vehicle
+        self.nominal = veh
+        self.n_wheels = veh.n_wheels
+        self.params = VehicleBatch(veh, num_envs, cfg.relaxation_length, cfg.lag_damping_ratio)
+        self.state_dim = 6 + self.n_wheels + 3
+        self.y = np.zeros((num_envs, self.state_dim))
+        self.slope = np.full(num_envs, cfg.slope)
+        self.steps = np.zeros(num_envs, dtype=np.int64)
+        self.rngs = [seeding.np_random(None)[0] for _ in range(num_envs)]
+        # action layout and physical scales (per wheel, nominal flat-ground loads)
+        fz = veh.wheel_loads(0.0)
+        self.max_drive_force = float(veh.mu_x_max * fz.min())
+        self.max_differential_force = float(veh.mu_x_max * fz.min())
+        self.max_steer_angle = float(cfg.max_steer_angle)
+        self.max_drive_power = (
+            cfg.max_drive_power
+            if cfg.max_drive_power is not None
+            else float(veh.mu_x_max * fz.max() * 0.5 * cfg.max_wheel_speed)
+        )
+        if cfg.steering == "slip":
+            self.action_dim = 2
+        else:
+            self.action_dim = 3 if cfg.steer_mode == "two_angle" else 2
+        self.prev_action = np.zeros((num_envs, self.action_dim))
+        self.control_angles = np.zeros((num_envs, 2))  # delta_1, delta_n (conventional)
+        self._side = np.tile([-1.0, 1.0], veh.n_axles)
+        self._front_mask = np.zeros(self.n_wheels)
+        self._front_mask[:2] = 1.0
+        self.obs_dim = 6 + len(cfg.lookahead) + 2 + self.action_dim
+        if cfg.steering == "conventional":
+            self.obs_dim += 2
+        # task
+        self._fixed_path = None
+        if cfg.task != "random":
+            self._fixed_path = tasks.make_path(cfg.task, **cfg.path_kwargs())
+            self.paths = tasks.PathBatch.stack([self._fixed_path] * num_envs)
+        else:
+            self.paths = tasks.PathBatch.stack(
+                [tasks.straight(1.0)] * num_envs,
+                width=tasks._samples(cfg.path_length or 60.0),
+            )
+        self.path_index = np.zeros(num_envs, dtype=np.int64)
+        self.progress = np.zeros(num_envs)
+        self.last = {}
+
+    # ------------------------------------------------------------------ seeding, reset
+
+    def seed(self, i: int, seed: int | None) -> None:
+        self.rngs[i] = seeding.np_random(seed)[0]
+
+    def reset_row(self, i: int, options: dict | None = None) -> None:
+        """Draw a new episode for rover i from its own RNG (the same draws in any env)."""
+        cfg, rng = self.cfg, self.rngs[i]
+        options = dict(options or {})
+        params = self.nominal
+        rand = cfg.randomize
+        if rand:
+            changes = {}
+            for key, field_name in (
+                ("mass", "mass"),
+                ("yaw_inertia", "yaw_inertia"),
+                ("cornering_stiffness", "cornering_stiffness"),
+            ):
+                if key in rand:
+                    changes[field_name] = getattr(params, field_name) * rng.uniform(
+                        1 - rand[key], 1 + rand[key]
+                    )
+            if "mu" in rand:
+                scale = rng.uniform(1 - rand["mu"], 1 + rand["mu"])
+                changes["mu_x_max"] = params.mu_x_max * scale
+                changes["mu_y_max"] = params.mu_y_max * scale
+            params = params.replace(**changes)
+        self.params.set_row(i, params)
+        if cfg.slope_deg_range is not None:
+            slope_deg = rng.uniform(*cfg.slope_deg_range)
+        else:
+            slope_deg = cfg.slope_deg
+        if "slope" in rand:
+            slope_deg *= rng.uniform(1 - rand["slope"], 1 + rand["slope"])
+        if "slope_deg" in options:
+            slope_deg = float(options.pop("slope_deg"))
+        self.slope[i] = math.radians(slope_deg)
+        if cfg.task == "random":
+            self.paths.set(i, tasks.random_path(rng, **cfg.path_kwargs()))
+        lateral, heading, speed_frac = cfg.initial_offset
+        offset = rng.uniform(-lateral, lateral)
+        dpsi = rng.uniform(-heading, heading)
+        speed = rng.uniform(0.0, speed_frac) * cfg.target_speed
+        state = np.array([0.0, offset, dpsi, speed, 0.0, 0.0])
+        if "initial_state" in options:
+            state = np.asarray(options.pop("initial_state"), dtype=float)
+            if state.shape != (6,) or not np.all(np.isfinite(state)):
+                raise ValueError(
+                    "options['initial_state'] must be 6 finite numbers [X, Y, psi, u, v, r]"
+                )
+        if options:
+            raise ValueError(f"unknown reset options {sorted(options)}")
+        self.y[i] = 0.0
+        self.y[i, :6] = state
+        # transient slips start at their quasi-static values (zero at rest)
+        vl, vt = dynamics.wheel_velocities(self.nominal, state, 0.0)
+        self.y[i, 6 : 6 + self.n_wheels] = np.where(
+            np.abs(vl) > 1e-9, vt / np.maximum(np.abs(vl), 1e-9), 0.0
+        )
+        self.prev_action[i] = 0.0
+        self.control_angles[i] = 0.0
+        self.steps[i] = 0
+        self.path_index[i] = 0
+        err = tasks.path_errors(self._row_paths(i), self.y[i : i + 1], np.zeros(1, dtype=np.int64))
+        self.path_index[i] = err.index[0]
+        self.progress[i] = err.progress[0]
+
+    def _row_paths(self, i: int) -> tasks.PathBatch:
+        p = self.paths
+        return tasks.PathBatch(
+            p.x[i : i + 1],
+            p.y[i : i + 1],
+            p.heading[i : i + 1],
+            p.curvature[i : i + 1],
+            p.n_points[i : i + 1],
+            p.spacing,
+        )
+
+    # ------------------------------------------------------------------ actions
+
+    def check_action(self, action) -> np.ndarray:
+        """(N, A) float64 actions, clipped to [-1, 1]; wrong shape or NaN raise ValueError."""
+        action = np.asarray(action, dtype=np.float64)
+        expected = (self.n, self.action_dim)
+        if action.shape != expected:
+            if self.n == 1 and action.shape == (self.action_dim,):
+                action = action[None, :]
+            else:
+                raise ValueError(
+                    f"action must have shape {expected[1:] if self.n == 1 else expected}, "
+                    f"got {action.shape}"
+                )
+        bad = ~np.isfinite(action)
+        if bad.any():
+            index = tuple(int(k) for k in np.argwhere(bad)[0])
+            if self.n == 1:
+                index = index[1:]
+            raise ValueError(f"action is not finite at index {index}: {action.tolist()}")
+        return np.clip(action, -1.0, 1.0)
+
+    def _commands(self, action: np.ndarray):
+        """Per-wheel steering angles and drive-force commands (N, 2n) from scaled actions."""
+        cfg = self.cfg
+        drive = action[:, :1] * self.max_drive_force
+        if cfg.steering == "slip":
+            force = drive + self._side * (action[:, 1:2] * self.max_differential_force)  # eq. 44
+            return 0.0, force
+        if cfg.steer_mode == "two_angle":
+            target = action[:, 1:3] * self.max_steer_angle
+        elif cfg.steer_mode == "front":
+            target = np.stack([action[:, 1], np.zeros(self.n)], 1) * self.max_steer_angle
+        else:  # minimum-radius law, eq. 34: delta_n = -delta_1
+            target = np.stack([action[:, 1], -action[:, 1]], 1) * self.max_steer_angle
+        if cfg.max_steer_rate is not None:
+            limit = cfg.max_steer_rate * cfg.control_dt
+            target = self.control_angles + np.clip(target - self.control_angles, -limit, limit)
+        self.control_angles = target
+        steer = ackermann_angles(self.nominal, target[:, 0], target[:, 1])  # eq. 6
+        if cfg.steer_mode == "front":
+            steer = steer * self._front_mask
+        return steer, np.broadcast_to(drive, (self.n, self.n_wheels))
+
+    # ------------------------------------------------------------------ physics
+
+    def _drive_limits(self, command, vl, fz):
+        """Motor force (friction, power and wheel-speed limits) and the net longitudinal tire
+        force (motor force less rolling resistance, within friction) of each wheel."""
+        cfg = self.cfg
+        limit = self.params.mu_x_max * fz
+        force = np.clip(command, -limit, limit)
+        motoring = force * vl > 0.0
+        abs_vl = np.abs(vl)
+        power_cap = self.max_drive_power / np.maximum(abs_vl, 1e-9)
+        taper = np.clip(
+            (1.1 * cfg.max_wheel_speed - abs_vl) / (0.1 * cfg.max_wheel_speed), 0.0, 1.0
+        )
+        capped = np.sign(force) * np.minimum(np.abs(force), power_cap) * taper
+        motor = np.where(motoring, capped, force)
+        if cfg.rolling_resistance == 0.0:
+            return motor, motor
+        rolling = cfg.rolling_resistance * fz * np.tanh(vl / ROLLING_SPEED_SCALE)
+        return motor, np.clip(motor - rolling, -limit, limit)
+
+    def _forces(self, y, steer, cs, command, fz, weight_down):
+        nw = self.n_wheels
+        state, slip = y[:, :6], y[:, 6 : 6 + nw]
+        c, s = cs
+        vl, vt, _, _ = dynamics._velocities(
+            self.params, state[:, 3], state[:, 4], state[:, 5], steer
+        )
+        motor, drive = self._drive_limits(command, vl, fz)
+        rates, slip_rate, fy, mz = dynamics._relaxed_rates(
+            self.params,
+            state,
+            slip,
+            vl,
+            vt,
+            c,
+            s,
+            drive,
+            fz,
+            weight_down,
+            self.cfg.interaction,
+            self.cfg.relaxation_length,
+            self.params.lag_damping,
+        )
+        return rates, slip_rate, motor, drive, fy, mz, vl, vt
+
+    def _rhs(self, y, u):
+        rates, slip_rate, motor, drive, fy, mz, vl, vt = self._forces(y, *u)
+        out = np.empty_like(y)
+        out[:, :6] = rates
+        out[:, 6 : 6 + self.n_wheels] = slip_rate
+        out[:, -3] = np.add.reduce(motor * vl, axis=1)  # drive power
+        out[:, -2] = np.add.reduce((motor - drive) * vl, axis=1)  # rolling-resistance loss
+        # work of the tire forces against sliding (lateral force and aligning moment)
+        out[:, -1] = -np.add.reduce(fy * vt + mz * rates[:, 2:3], axis=1)
+        return out
+
+    def integrate(self, action: np.ndarray) -> dict:
+        """Advance every rover one control period under ``action`` (N, A), already checked."""
+        steer, command = self._commands(action)
+        steer = np.asarray(steer)
+        cs = (1.0, 0.0) if steer.ndim == 0 else (np.cos(steer), np.sin(steer))
+        fz = self.params._flat_loads * np.cos(self.slope)[:, None]
+        weight_down = self.params.weight * np.sin(self.slope)
+        u = (steer, cs, command, fz, weight_down)
+        y0 = self.y.copy()
+        y = y0
+        h = self.cfg.substep
+        with np.errstate(all="ignore"):
+            for _ in range(self.cfg.substeps):
+                y = rk4_step(self._rhs, y, u, h)
+            state = y[:, :6]
+            speed_bound = 10.0 * self.cfg.max_wheel_speed
+            unstable = (
+                ~np.isfinite(y).all(axis=1)
+                | (np.abs(state[:, 3:5]) > speed_bound).any(1)
+                | (np.abs(state[:, 5]) > 20.0)
+            )
+        if unstable.any():
+            y[unstable] = y0[unstable]  # keep the last finite state for the observation
+        self.y = y
+        _, _, motor, drive, fy, mz, vl, vt = self._forces(y, *u)
+        return {
+            "unstable": unstable,
+            "motor": motor,
+            "drive": drive,
+            "fy": fy,
+            "mz": mz,
+            "fz": np.broadcast_to(fz, drive.shape),
+            "steer": np.broadcast_to(steer, drive.shape),
+            "energy_step": y[:, -3:] - y0[:, -3:],
+        }
+
+    # ------------------------------------------------------------------ task signals
+
+    def step(self, action) -> tuple:
+        """Step all rovers; returns (obs, reward, terminated, truncated, info arrays)."""
+        cfg = self.cfg
+        action = self.check_action(action)
+        physics = self.integrate(action)
+        err = tasks.path_errors(self.paths, self.y, self.path_index)
+        delta_progress = err.progress - self.progress
+        self.path_index, self.progress = err.index, err.progress
+        self.steps += 1
+        state = self.y[:, :6]
+        speed = np.hypot(state[:, 3], state[:, 4])
+        terms = tasks.reward_terms(
+            cfg.reward_weights,
+            progress_rate=delta_progress / (cfg.target_speed * cfg.control_dt),
+            cross_track=err.cross_track / cfg.max_cross_track,
+            heading_error=err.heading_error,
+            speed_error=(speed - cfg.target_speed) / cfg.target_speed,
+            action=action,
+            action_change=action - self.prev_action,
+        )
+        unstable = physics["unstable"]
+        for value in terms.values():
+            value[unstable] = 0.0
+        reward = sum(terms.values())
+        success = err.progress >= self.paths.length - 0.5 * self.paths.spacing
+        off_track = np.abs(err.cross_track) > cfg.max_cross_track
+        terminated = off_track | success | unstable
+        truncated = np.zeros(self.n, dtype=bool)
+        if cfg.max_episode_steps is not None:
+            truncated = (self.steps >= cfg.max_episode_steps) & ~terminated
+        self.prev_action = action
+        info = self._info(physics, err, speed, terms, success, unstable)
+        return self.observe(err), reward, terminated, truncated, info
+
+    def _info(self, physics, err, speed, terms, success, unstable) -> dict:
+        fz = physics["fz"]
+        fx, fy = physics["drive"], physics["fy"]
+        mu_x = self.params.mu_x_max
+        mu_y = self.params.mu_y_max
+        return {
+            "state": self.y[:, :6].copy(),
+            "reward_terms": terms,
+            "wheel_slip_angle": np.arctan(self.y[:, 6 : 6 + self.n_wheels]),
+            "wheel_steer": np.array(physics["steer"], dtype=float),
+            "wheel_fx": fx.copy(),
+            "wheel_motor_force": physics["motor"].copy(),
+            "wheel_fy": fy.copy(),
+            "wheel_mz": physics["mz"].copy(),
+            "wheel_fz": np.array(fz),
+            "friction_utilisation": np.sqrt((fx / (mu_x * fz)) ** 2 + (fy / (mu_y * fz)) ** 2),
+            "drive_power": physics["energy_step"][:, 0] / self.cfg.control_dt,
+            "rolling_power": physics["energy_step"][:, 1] / self.cfg.control_dt,
+            "sliding_power": physics["energy_step"][:, 2] / self.cfg.control_dt,
+            "drive_energy": self.y[:, -3].copy(),
+            "rolling_energy": self.y[:, -2].copy(),
+            "sliding_energy": self.y[:, -1].copy(),
+            "cross_track": err.cross_track.copy(),
+            "heading_error": err.heading_error.copy(),
+            "speed": speed,
+            "progress": err.progress.copy(),
+            "path_length": self.paths.length.astype(float),
+            "slope": self.slope.copy(),
+            "success": success,
+            "sim_unstable": unstable,
+        }
+
+    def observe(self, err: tasks.PathErrors | None = None) -> np.ndarray:
+        """The documented observation (N, obs_dim), float32, clipped to [-10, 10]."""
+        cfg = self.cfg
+        if err is None:
+            err = tasks.path_errors(self.paths, self.y, self.path_index)
+        state = self.y[:, :6]
+        v_ref = cfg.target_speed
+        speed = np.hypot(state[:, 3], state[:, 4])
+        kappa = tasks.curvature_ahead(self.paths, err.progress, cfg.lookahead)
+        sin_slope = np.sin(self.slope)
+        gravity_body = (
+            np.stack([-sin_slope * np.sin(state[:, 2]), -sin_slope * np.cos(state[:, 2])], 1)
+            / _GRAVITY_OBS_SCALE
+        )
+        parts = [
+            state[:, 3:4] / v_ref,
+            state[:, 4:5] / v_ref,
+            state[:, 5:6] * R_REF / v_ref,
+            err.cross_track[:, None] / cfg.max_cross_track,
+            err.heading_error[:, None],
+            (speed[:, None] - v_ref) / v_ref,
+            kappa * R_REF,
+            gravity_body,
+            self.prev_action,
+        ]
+        if cfg.steering == "conventional":
+            parts.append(self.control_angles / self.max_steer_angle)
+        obs = np.concatenate(parts, axis=1)
+        obs = np.nan_to_num(obs, nan=0.0, posinf=10.0, neginf=-10.0)
+        return np.clip(obs, -10.0, 10.0).astype(np.float32)
+
+    def observation_names(self) -> list[str]:
+        names = ["u", "v", "r", "cross_track", "heading_error", "speed_error"]
+        names += [f"curvature_{d:g}m" for d in self.cfg.lookahead]
+        names += ["gravity_x", "gravity_y"]
+        if self.cfg.steering == "slip":
+            names += ["prev_drive", "prev_differential"]
+        elif self.cfg.steer_mode == "two_angle":
+            names += ["prev_drive", "prev_delta_front", "prev_delta_rear"]
+        else:
+            names += ["prev_drive", "prev_steer"]
+        if self.cfg.steering == "conventional":
+            names += ["delta_front", "delta_rear"]
+        return names

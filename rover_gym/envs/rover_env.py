@@ -1,0 +1,278 @@
+"""Gymnasium environments: slip-steered and conventionally steered rovers following paths."""
+
+from __future__ import annotations
+
+from dataclasses import fields
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from .config import EnvConfig
+from .core import RoverCore
+
+__all__ = ["RoverEnv", "SlipSteerRoverEnv", "ConventionalSteerRoverEnv", "ENV_KWARGS"]
+
+ENV_KWARGS = tuple(f.name for f in fields(EnvConfig) if f.name != "steering")
+
+
+def _build_config(steering: str, kwargs: dict) -> EnvConfig:
+    unknown = sorted(set(kwargs) - set(ENV_KWARGS))
+    if unknown:
+        raise TypeError(
+            f"unexpected keyword argument(s) {unknown}; "
+            f"valid keyword arguments are {list(ENV_KWARGS)}"
+        )
+    return EnvConfig.build(steering, **kwargs)
+
+
+def _row_info(info: dict, i: int) -> dict:
+    """One rover's info from the core's batched info (scalars as Python numbers)."""
+    out = {}
+    for key, value in info.items():
+        if isinstance(value, dict):
+            out[key] = {k: float(v[i]) for k, v in value.items()}
+        else:
+            item = value[i]
+            if np.ndim(item) == 0:
+                out[key] = bool(item) if isinstance(item, (bool, np.bool_)) else float(item)
+            else:
+                out[key] = np.array(item)
+    return out
+
+
+_DOC_COMMON = """
+    ## Arguments (keyword arguments of ``gym.make``; unknown ones raise ``TypeError``)
+
+    | kwarg | default | meaning |
+    |---|---|---|
+    | ``vehicle`` | ``"mer"`` | ``"mer"``, ``"lrv"`` or a ``VehicleParams`` |
+    | ``task`` | ``"random"`` | ``"circle"``, ``"straight"``, ``"figure_eight"``, ``"slalom"``, ``"traverse_turn"``, ``"random"`` |
+    | ``target_speed`` | 1.0 | reference speed (m/s) |
+    | ``control_dt`` | 0.1 | control period (s) |
+    | ``substeps`` | 10 | RK4 substeps per control period |
+    | ``interaction`` | True | elliptical Fx-Fy interaction (paper 5.1.4) |
+    | ``rolling_resistance`` | 0.02 | rolling resistance coefficient f_r (force f_r F_z per wheel) |
+    | ``max_episode_steps`` | 1000 (registered) | truncation (TimeLimit) |
+    | ``randomize`` | off | ``True`` or a dict of relative half-ranges for ``mass``, ``yaw_inertia``, ``mu``, ``cornering_stiffness``, ``slope``, drawn per episode |
+    | ``render_mode`` | None | ``"rgb_array"`` or ``"human"`` (pygame) |
+    | ``slope_deg`` | 0 (10 on the Slope ids) | lateral slope of the ground (degrees), Y up-slope |
+    | ``slope_deg_range`` | None | (low, high): a uniform random slope per episode |
+    | ``radius`` | task default | circle / figure-eight / traverse-turn radius (m) |
+    | ``path_length`` | task default | straight, slalom and random path length (m), traverse-turn leg |
+    | ``min_path_radius`` | 5.0 | tightest radius of the random paths (m) |
+    | ``max_cross_track`` | 2.0 | termination threshold (m) |
+    | ``max_wheel_speed`` | 3.0 | motors give no force above 1.1 times this wheel speed (m/s) |
+    | ``max_drive_power`` | mu_x F_z * max_wheel_speed / 2 | motor power limit per wheel (W) |
+    | ``relaxation_length`` | 0.1 | tire relaxation length sigma (m) |
+    | ``lag_damping_ratio`` | 1.0 | tire-lag damping relative to critical |
+    | ``lookahead`` | (0, 1, 2, 4, 8) | path curvature look-ahead distances (m) |
+    | ``reward_weights`` | see Rewards | dict overriding the weights |
+    | ``initial_offset`` | (0.25, 0.1, 1.0) | reset: uniform lateral offset (m), heading offset (rad), speed fraction of target |
+
+    ## Observation Space
+
+    ``Box(-10, 10, (obs_dim,), float32)``, every element O(1) (clipped to +-10):
+
+    | index | element | scaling |
+    |---|---|---|
+    | 0, 1 | body velocities u, v | / target_speed |
+    | 2 | yaw rate r | * 5 m / target_speed |
+    | 3 | cross-track error (positive: G left of the path) | / max_cross_track |
+    | 4 | heading error psi - path heading | rad |
+    | 5 | speed error V - target | / target_speed |
+    | 6 .. 6+K-1 | path curvature at each look-ahead distance | * 5 m |
+    | next 2 | the slope's gravity components in the body frame (what an IMU sees) | / (0.25 g) |
+    | next A | the previous action | as applied (clipped) |
+
+    ## Rewards
+
+    The sum of named terms, each returned in ``info["reward_terms"]``:
+    ``progress`` (+1 per step on the path at the target speed), ``cross_track``
+    (-(e / max_cross_track)^2), ``heading`` (-0.5 e_psi^2), ``speed`` (-0.5 (dV/V)^2),
+    ``control_effort`` (-0.01 mean a^2), ``control_rate`` (-0.1 mean (a - a_prev)^2).
+
+    ## Starting State
+
+    At the start of the path (heading +X, across the slope), with a uniform lateral offset,
+    heading offset and speed drawn from the env's seeded RNG (``initial_offset``); tire slips
+    at their quasi-static values. ``reset(options={"initial_state": [X, Y, psi, u, v, r]})``
+    starts from a given state, ``options={"slope_deg": s}`` on a given slope.
+
+    ## Episode End
+
+    Terminated when |cross-track| exceeds ``max_cross_track`` (``info["success"]=False``),
+    at the end of the path (``info["success"]=True``), or when the simulation diverges
+    (``info["sim_unstable"]=True``, the observation is that of the last finite state).
+    Truncated by ``max_episode_steps``.
+
+    ## Info
+
+    ``state`` ([X, Y, psi, u, v, r]), ``reward_terms``, per wheel ``wheel_slip_angle``,
+    ``wheel_steer``, ``wheel_fx``, ``wheel_fy``, ``wheel_mz``, ``wheel_fz``,
+    ``wheel_motor_force`` (before rolling resistance), ``friction_utilisation``;
+    ``drive_power`` (sum of motor force times wheel speed), ``rolling_power`` and
+    ``sliding_power`` (the work of the tire forces against sliding), all in W and averaged
+    over the step; ``drive_energy``, ``rolling_energy`` and ``sliding_energy`` (J, since
+    reset; kinetic plus potential energy changes by drive - rolling - sliding), ``cross_track``,
+    ``heading_error``, ``speed``, ``progress``, ``path_length``, ``slope``, ``success``,
+    ``sim_unstable``.
+
+    ## Integration
+
+    Eq. 27 with a first-order tire lag (relaxation length sigma, critical damping of each
+    wheel's share of the mass on the lateral stiffness C/sigma): the transient slip of every
+    wheel relaxes towards v_t/|v_l|, so every steady state equals the paper's quasi-static
+    one, and at standstill the tire is a stiff spring instead of a singular slip angle.
+    RK4 at control_dt / substeps (10 ms by default). Drive forces are saturated on every
+    wheel the same way: at mu_x F_z (friction), at max_drive_power / |v_l| when motoring
+    (power), and tapered to zero between 1.0 and 1.1 max_wheel_speed; rolling resistance
+    f_r F_z tanh(v_l / 0.01 m/s) opposes the wheel speed.
+
+    ## Version History
+
+    - v0: initial release.
+"""
+
+
+class RoverEnv(gym.Env):
+    """A rover following a reference path (base class; use the registered ids)."""
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
+
+    def __init__(self, steering: str = "slip", **kwargs):
+        self.cfg = _build_config(steering, kwargs)
+        self.core = RoverCore(self.cfg, 1)
+        self.render_mode = self.cfg.render_mode
+        self.metadata = dict(self.metadata, render_fps=int(round(1.0 / self.cfg.control_dt)))
+        self.action_space = spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)
+        self.observation_space = spaces.Box(-10.0, 10.0, (self.core.obs_dim,), np.float32)
+        self._renderer = None
+        self._last_info: dict = {}
+
+    # physical scales of the actions (documented in the Action Space section)
+    @property
+    def max_drive_force(self) -> float:
+        """Drive force per wheel (N) at action[0] = 1: mu_x F_z on flat ground."""
+        return self.core.max_drive_force
+
+    @property
+    def max_differential_force(self) -> float:
+        """Differential force dF_x per wheel (N) at action[1] = 1 (slip steering)."""
+        return self.core.max_differential_force
+
+    @property
+    def max_steer_angle(self) -> float:
+        """Control angle delta (rad) at a steering action of 1 (conventional steering)."""
+        return self.core.max_steer_angle
+
+    @property
+    def vehicle(self):
+        return self.cfg.vehicle
+
+    @property
+    def observation_names(self) -> list[str]:
+        return self.core.observation_names()
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self.core.rngs[0] = self.np_random
+        self.core.reset_row(0, options)
+        obs = self.core.observe()[0]
+        self._last_info = {
+            "state": self.core.y[0, :6].copy(),
+            "success": False,
+            "sim_unstable": False,
+            "slope": float(self.core.slope[0]),
+            "path_length": float(self.core.paths.length[0]),
+        }
+        if self.render_mode == "human":
+            self.render()
+        return obs, dict(self._last_info)
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.core.step(action)
+        self._last_info = _row_info(info, 0)
+        if self.render_mode == "human":
+            self.render()
+        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._last_info
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode to gym.make")
+            return None
+        from ..render import Renderer
+
+        if self._renderer is None:
+            self._renderer = Renderer(self.cfg, mode=self.render_mode)
+        frame = self._renderer.draw(self.core, 0, self._last_info)
+        return frame if self.render_mode == "rgb_array" else None
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state
+
+
+class SlipSteerRoverEnv(RoverEnv):
+    __doc__ = (
+        """Slip-steered rover (no steering mechanism) following a path (Genta 2010, section 4).
+
+    ## Description
+
+    The paper's rigid multi-wheel rover (6-wheel Mars rover by default) with unsteered wheels
+    turns by differential drive forces: left wheels F_x - dF_x, right wheels F_x + dF_x
+    (eq. 44), so a positive dF_x turns left. The task is to follow a reference path at a
+    target speed; ``SlipSteerRoverSlope-v0`` does it on a side slope (10 degrees by default).
+
+    ## Action Space
+
+    ``Box(-1, 1, (2,), float32)``: ``[drive, differential]``, scaled to the mean drive force
+    F_x = drive * ``max_drive_force`` and the differential force dF_x = differential *
+    ``max_differential_force`` (attributes of the unwrapped env, both mu_x F_z per wheel on
+    flat ground: 67.9 N for the Mars rover, 160.4 N for the lunar buggy). Actions beyond
+    [-1, 1] are clipped (a Box bound behaves exactly like the bound); NaN or inf raise
+    ``ValueError`` naming the index.
+"""
+        + _DOC_COMMON
+    )
+
+    def __init__(self, **kwargs):
+        super().__init__("slip", **kwargs)
+
+
+class ConventionalSteerRoverEnv(RoverEnv):
+    __doc__ = (
+        """Conventionally steered rover (independent Ackermann steering) following a path
+    (Genta 2010, sections 2-3).
+
+    ## Description
+
+    Every wheel is steered by the Ackermann law (eq. 6) from the monotrack control angles
+    delta_1 (front) and delta_n (rear). The default ``steer_mode="ackermann"`` is the
+    minimum-radius law delta_n = -delta_1 (eq. 34); ``"two_angle"`` commands both angles;
+    ``"front"`` steers the front axle only (eq. 6 with delta_n = 0, other axles straight).
+    ``ConventionalSteerRoverSlope-v0`` runs on a side slope.
+
+    ## Action Space
+
+    ``Box(-1, 1, (2,), float32)``: ``[drive, steer]`` with every wheel's drive force
+    drive * ``max_drive_force`` and delta_1 = steer * ``max_steer_angle`` (30 degrees by
+    default); with ``steer_mode="two_angle"``, ``Box(-1, 1, (3,))``:
+    ``[drive, delta_front, delta_rear]``. An optional steering rate limit
+    ``max_steer_rate`` (rad/s) moves the control angles towards the command once per
+    control period. Actions beyond [-1, 1] are clipped; NaN or inf raise ``ValueError``.
+
+    Extra kwargs: ``steer_mode``, ``max_steer_angle`` (rad), ``max_steer_rate`` (rad/s).
+    The observation ends with the current control angles delta_1, delta_n / max_steer_angle.
+"""
+        + _DOC_COMMON
+    )
+
+    def __init__(self, **kwargs):
+        super().__init__("conventional", **kwargs)

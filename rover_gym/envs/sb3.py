@@ -1,0 +1,100 @@
+"""Stable-Baselines3 ``VecEnv`` over the batched core (imports stable-baselines3).
+
+SB3 resets a finished sub-env within the same step and hands the last observation of the
+episode in ``info["terminal_observation"]`` (with ``info["TimeLimit.truncated"]``): this
+adapter does exactly that on top of :class:`~rover_gym.envs.core.RoverCore`, so SB3 trains on
+all N rovers stepped as one numpy batch instead of N Python envs.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+from .core import RoverCore
+from .rover_env import _build_config, _row_info
+
+__all__ = ["RoverSB3VecEnv", "make_sb3_vec_env"]
+
+_STEERING = {
+    "SlipSteerRover-v0": "slip",
+    "SlipSteerRoverSlope-v0": "slip",
+    "ConventionalSteerRover-v0": "conventional",
+    "ConventionalSteerRoverSlope-v0": "conventional",
+}
+
+
+class RoverSB3VecEnv(VecEnv):
+    """N rovers as an SB3 VecEnv. ``max_episode_steps`` truncates like gym's TimeLimit."""
+
+    def __init__(
+        self, num_envs: int, steering: str = "slip", max_episode_steps: int | None = 1000, **kwargs
+    ):
+        cfg = _build_config(steering, dict(kwargs, max_episode_steps=max_episode_steps))
+        self.core = RoverCore(cfg, num_envs)
+        self.cfg = cfg
+        obs_space = gym.spaces.Box(-10.0, 10.0, (self.core.obs_dim,), np.float32)
+        act_space = gym.spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)
+        super().__init__(num_envs, obs_space, act_space)
+        self._actions = None
+        self.render_mode = None
+
+    def reset(self):
+        for i in range(self.num_envs):
+            seed = self._seeds[i] if self._seeds else None
+            if seed is not None:
+                self.core.seed(i, seed)
+            self.core.reset_row(i, self._options[i] if self._options else None)
+        self._reset_seeds()
+        self._reset_options()
+        return self.core.observe()
+
+    def step_async(self, actions):
+        self._actions = np.asarray(actions)
+
+    def step_wait(self):
+        obs, reward, terminated, truncated, info = self.core.step(self._actions)
+        dones = terminated | truncated
+        infos = [_row_info(info, i) for i in range(self.num_envs)]
+        for i in np.flatnonzero(dones):
+            infos[i]["terminal_observation"] = obs[i].copy()
+            infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+            self.core.reset_row(i)
+        if dones.any():
+            obs[dones] = self.core.observe()[dones]
+        return obs, reward.astype(np.float32), dones, infos
+
+    def close(self):
+        pass
+
+    def get_attr(self, attr_name, indices=None):
+        return [
+            getattr(self.core, attr_name, getattr(self.cfg, attr_name, None))
+            for _ in self._get_indices(indices)
+        ]
+
+    def set_attr(self, attr_name, value, indices=None):
+        raise AttributeError("RoverSB3VecEnv attributes are fixed at construction")
+
+    def env_method(self, method_name, *method_args, indices=None, **method_kwargs):
+        raise AttributeError(f"RoverSB3VecEnv has no per-env method {method_name!r}")
+
+    def env_is_wrapped(self, wrapper_class, indices=None):
+        return [False for _ in self._get_indices(indices)]
+
+
+def make_sb3_vec_env(
+    env_id: str, num_envs: int, seed: int | None = None, **kwargs
+) -> RoverSB3VecEnv:
+    """The SB3 VecEnv for a registered rover id (its registered kwargs, then ``kwargs``)."""
+    if env_id not in _STEERING:
+        raise ValueError(f"unknown rover env id {env_id!r}; ids are {sorted(_STEERING)}")
+    spec = gym.spec(env_id)
+    merged = dict(spec.kwargs)
+    merged.update(kwargs)
+    merged.setdefault("max_episode_steps", spec.max_episode_steps)
+    env = RoverSB3VecEnv(num_envs, _STEERING[env_id], **merged)
+    if seed is not None:
+        env.seed(seed)
+    return env

@@ -1,0 +1,130 @@
+"""Native vector environment: N rovers stepped as one batch by the shared core.
+
+``gym.make_vec("SlipSteerRover-v0", num_envs=N, vectorization_mode="vector_entry_point")``
+returns a :class:`RoverVectorEnv` with Gymnasium 1.x next-step autoreset: the step after a
+sub-env ends resets it (its action is ignored) and returns the first observation of the new
+episode with reward 0. Sub-env i is seeded with ``seed + i`` exactly as Gymnasium's
+``SyncVectorEnv`` seeds its copies, so N single envs and one vector env of size N give the
+same trajectories.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from .core import RoverCore
+from .rover_env import _build_config
+
+__all__ = ["RoverVectorEnv", "make_slip_vector", "make_conventional_vector"]
+
+
+def _vector_info(info: dict, n: int) -> dict:
+    out = {}
+    mask = np.ones(n, dtype=bool)
+    for key, value in info.items():
+        if isinstance(value, dict):
+            out[key] = {**value, **{f"_{k}": mask for k in value}}
+        else:
+            out[key] = value
+        out[f"_{key}"] = mask
+    return out
+
+
+class RoverVectorEnv(VectorEnv):
+    """N rovers in one batch (see :class:`~rover_gym.envs.rover_env.SlipSteerRoverEnv` for
+    the task, spaces and keyword arguments)."""
+
+    metadata = {
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+        "render_modes": ["rgb_array"],
+        "render_fps": 10,
+    }
+
+    def __init__(self, num_envs: int = 1, steering: str = "slip", **kwargs):
+        self.cfg = _build_config(steering, kwargs)
+        self.core = RoverCore(self.cfg, num_envs)
+        self.num_envs = num_envs
+        self.render_mode = self.cfg.render_mode
+        self.single_action_space = spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)
+        self.single_observation_space = spaces.Box(-10.0, 10.0, (self.core.obs_dim,), np.float32)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self._autoreset = np.zeros(num_envs, dtype=bool)
+        self._renderer = None
+
+    @property
+    def max_drive_force(self) -> float:
+        return self.core.max_drive_force
+
+    @property
+    def max_differential_force(self) -> float:
+        return self.core.max_differential_force
+
+    @property
+    def max_steer_angle(self) -> float:
+        return self.core.max_steer_angle
+
+    def reset(self, *, seed=None, options=None):
+        # like Gymnasium's SyncVectorEnv: an int seeds sub-env i with seed + i; None keeps
+        # each sub-env's generator running (random at construction)
+        if seed is not None:
+            seeds = (
+                [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed)
+            )
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"need {self.num_envs} seeds, got {len(seeds)}")
+            for i, s in enumerate(seeds):
+                if s is not None:
+                    self.core.seed(i, s)
+        for i in range(self.num_envs):
+            self.core.reset_row(i, options)
+        self._autoreset[:] = False
+        obs = self.core.observe()
+        info = {"state": self.core.y[:, :6].copy(), "slope": self.core.slope.copy()}
+        return obs, _vector_info(info, self.num_envs)
+
+    def step(self, actions):
+        obs, reward, terminated, truncated, info = self.core.step(actions)
+        if self._autoreset.any():
+            for i in np.flatnonzero(self._autoreset):
+                self.core.reset_row(i)
+            rows = self._autoreset
+            obs[rows] = self.core.observe()[rows]
+            reward[rows] = 0.0
+            terminated[rows] = False
+            truncated[rows] = False
+        self._autoreset = terminated | truncated
+        return (
+            obs,
+            reward.astype(np.float64),
+            terminated,
+            truncated,
+            _vector_info(info, self.num_envs),
+        )
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        from ..render import Renderer
+
+        if self._renderer is None:
+            self._renderer = Renderer(self.cfg, mode="rgb_array")
+        return self._renderer.draw(self.core, 0, {})
+
+    def close_extras(self, **kwargs):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def make_slip_vector(num_envs: int = 1, **kwargs) -> RoverVectorEnv:
+    """Vector entry point of the SlipSteerRover ids."""
+    return RoverVectorEnv(num_envs=num_envs, steering="slip", **kwargs)
+
+
+def make_conventional_vector(num_envs: int = 1, **kwargs) -> RoverVectorEnv:
+    """Vector entry point of the ConventionalSteerRover ids."""
+    return RoverVectorEnv(num_envs=num_envs, steering="conventional", **kwargs)

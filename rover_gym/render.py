@@ -1,0 +1,134 @@
+"""Top-down drawing of a rover on its path, from state arrays only (pygame, imported lazily).
+
+Draws the reference path, the body, every wheel at its steering angle, each wheel's lateral
+force as an arrow, the down-slope direction and the speed. ``mode="rgb_array"`` returns an
+(H, W, 3) uint8 frame; ``mode="human"`` also shows it in a window.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+__all__ = ["Renderer", "FRAME_SIZE"]
+
+FRAME_SIZE = (480, 480)
+VIEW_METRES = 14.0  # width of the view, centred on the rover
+
+
+def _import_pygame():
+    try:
+        if "SDL_VIDEODRIVER" not in os.environ and not os.environ.get("DISPLAY"):
+            os.environ["SDL_VIDEODRIVER"] = "dummy"
+        os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+        import pygame
+    except ImportError as exc:  # pragma: no cover - depends on the install
+        from gymnasium.error import DependencyNotInstalled
+
+        raise DependencyNotInstalled(
+            'pygame is not installed: pip install "rover_gym[render]" (or pip install pygame)'
+        ) from exc
+    return pygame
+
+
+class Renderer:
+    """Draws one rover of a :class:`~rover_gym.envs.core.RoverCore`."""
+
+    def __init__(self, cfg, mode: str = "rgb_array", size=FRAME_SIZE):
+        self.pygame = _import_pygame()
+        self.cfg = cfg
+        self.mode = mode
+        self.size = size
+        self.scale = size[0] / VIEW_METRES
+        self.window = None
+        self.clock = None
+        self.pygame.font.init()
+        self.font = self.pygame.font.Font(None, 20)
+        self.surface = self.pygame.Surface(size)
+
+    def _to_px(self, x, y, cx, cy):
+        w, h = self.size
+        return (w / 2 + (x - cx) * self.scale, h / 2 - (y - cy) * self.scale)
+
+    def draw(self, core, i: int, info: dict):
+        pg = self.pygame
+        surf = self.surface
+        surf.fill((236, 226, 206))  # regolith
+        veh = core.nominal
+        X, Y, psi, u, v, r = core.y[i, :6]
+        cx, cy = X, Y
+        # path
+        n = int(core.paths.n_points[i])
+        px, py = core.paths.x[i, :n], core.paths.y[i, :n]
+        near = (np.abs(px - cx) < VIEW_METRES) & (np.abs(py - cy) < VIEW_METRES)
+        if near.sum() >= 2:
+            pts = [self._to_px(a, b, cx, cy) for a, b in zip(px[near], py[near], strict=True)]
+            pg.draw.lines(surf, (60, 90, 200), False, pts, 2)
+        c, s = math.cos(psi), math.sin(psi)
+
+        def body_to_px(bx, by):
+            return self._to_px(X + bx * c - by * s, Y + bx * s + by * c, cx, cy)
+
+        half_len = 0.5 * veh.wheelbase + 0.25
+        x_front, x_rear = veh.a + 0.25, -veh.b - 0.25
+        half_w = 0.5 * max(veh.track) - 0.1
+        corners = [(x_front, half_w), (x_front, -half_w), (x_rear, -half_w), (x_rear, half_w)]
+        pg.draw.polygon(surf, (150, 150, 160), [body_to_px(*p) for p in corners])
+        pg.draw.polygon(surf, (40, 40, 50), [body_to_px(*p) for p in corners], 2)
+        pg.draw.line(surf, (200, 40, 40), body_to_px(0, 0), body_to_px(half_len, 0), 2)
+        steer = info.get("wheel_steer", np.zeros(veh.n_wheels))
+        fy = info.get("wheel_fy", np.zeros(veh.n_wheels))
+        fz = info.get("wheel_fz", veh.wheel_loads())
+        wheel_r, wheel_w = 0.25, 0.12
+        for k in range(veh.n_wheels):
+            wx, wy = veh.wheel_x[k], veh.wheel_y[k]
+            d = float(np.ravel(steer)[k]) if np.size(steer) > 1 else 0.0
+            cd, sd = math.cos(d), math.sin(d)
+            quad = [
+                (wheel_r, wheel_w),
+                (wheel_r, -wheel_w),
+                (-wheel_r, -wheel_w),
+                (-wheel_r, wheel_w),
+            ]
+            pts = [body_to_px(wx + a * cd - b * sd, wy + a * sd + b * cd) for a, b in quad]
+            pg.draw.polygon(surf, (30, 30, 30), pts)
+            # lateral force arrow, 1 m for mu_y F_z
+            scale = float(np.ravel(fy)[k]) / (veh.mu_y_max * float(np.ravel(fz)[k]))
+            tip = (wx - sd * scale, wy + cd * scale)
+            pg.draw.line(surf, (220, 120, 0), body_to_px(wx, wy), body_to_px(*tip), 3)
+        slope = float(core.slope[i])
+        if slope != 0.0:
+            base = (self.size[0] - 40, 60)
+            pg.draw.line(surf, (120, 60, 20), base, (base[0], base[1] + 40), 3)
+            pg.draw.polygon(
+                surf,
+                (120, 60, 20),
+                [(base[0] - 7, base[1] + 32), (base[0] + 7, base[1] + 32), (base[0], base[1] + 45)],
+            )
+            label = self.font.render(f"down {math.degrees(slope):.0f} deg", True, (60, 30, 10))
+            surf.blit(label, (self.size[0] - 110, 30))
+        speed = math.hypot(u, v)
+        text = (
+            f"{veh.name}  {self.cfg.steering}  V {speed:.2f} m/s  r {r:+.2f} rad/s  "
+            f"e {info.get('cross_track', 0.0):+.2f} m"
+        )
+        surf.blit(self.font.render(text, True, (20, 20, 20)), (8, 8))
+        frame = np.transpose(pg.surfarray.array3d(surf), (1, 0, 2)).copy()
+        if self.mode == "human":
+            if self.window is None:
+                pg.display.init()
+                self.window = pg.display.set_mode(self.size)
+                pg.display.set_caption("rover_gym")
+                self.clock = pg.time.Clock()
+            self.window.blit(surf, (0, 0))
+            pg.event.pump()
+            pg.display.flip()
+            self.clock.tick(round(1.0 / self.cfg.control_dt))
+        return frame
+
+    def close(self):
+        if self.window is not None:
+            self.pygame.display.quit()
+            self.window = None

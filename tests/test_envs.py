@@ -1,0 +1,522 @@
+"""Gymnasium environments: conformance, determinism, vectorisation, and physics of the core."""
+
+import copy
+import math
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import rover_gym
+from rover_gym import dynamics, steady_state, steering
+from rover_gym.envs.core import RoverCore
+from rover_gym.envs.sb3 import make_sb3_vec_env
+
+IDS = rover_gym.ENV_IDS
+
+
+def _flat(eid="SlipSteerRover-v0", **kw):
+    """An unwrapped env on a long straight path that never terminates on cross-track."""
+    kw.setdefault("task", "straight")
+    kw.setdefault("path_length", 1000.0)
+    kw.setdefault("max_cross_track", 1e9)
+    return gym.make(eid, **kw).unwrapped
+
+
+# ---------------------------------------------------------------- API conformance
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_gymnasium_and_sb3_checkers_pass_without_warnings(env_id):
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    for kwargs in ({}, {"vehicle": "lrv", "task": "figure_eight"}, {"randomize": True}):
+        if "Conventional" in env_id and not kwargs:
+            kwargs = {"steer_mode": "two_angle", "max_steer_rate": 1.0}
+        env = gym.make(env_id, **kwargs)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            check_env(env.unwrapped)
+            sb3_check_env(env, warn=True)
+        assert [str(w.message) for w in caught] == []  # no allowlist needed
+        env.close()
+
+
+def test_registration_is_idempotent_and_namespaced_make_works():
+    rover_gym._register()
+    env = gym.make("rover_gym:SlipSteerRover-v0")
+    assert env.spec.max_episode_steps == 1000
+    assert gym.make("SlipSteerRoverSlope-v0").unwrapped.cfg.slope_deg == 10.0
+
+
+def test_unknown_kwargs_raise_type_error_and_bad_values_value_error():
+    with pytest.raises(TypeError, match="speed_target"):
+        gym.make("SlipSteerRover-v0", speed_target=1.0)
+    with pytest.raises(ValueError, match="task"):
+        gym.make("SlipSteerRover-v0", task="spiral")
+    with pytest.raises(ValueError, match="target_speed"):
+        gym.make("SlipSteerRover-v0", target_speed=-1.0)
+    with pytest.raises(ValueError, match="steer_mode"):
+        gym.make("SlipSteerRover-v0", steer_mode="two_angle")
+    with pytest.raises(ValueError, match="substep"):
+        gym.make("SlipSteerRover-v0", substeps=1)  # 0.1 s is too long for the tire lag
+    with pytest.raises(ValueError, match="randomize"):
+        gym.make("SlipSteerRover-v0", randomize={"gravity": 0.1})
+
+
+def test_action_scales_are_documented_attributes():
+    env = gym.make("SlipSteerRover-v0").unwrapped
+    mer = rover_gym.vehicles.MER
+    assert env.max_drive_force == pytest.approx(0.6 * mer.mass * mer.gravity / 6)  # mu_x F_z
+    assert env.max_differential_force == pytest.approx(0.6 * mer.mass * mer.gravity / 6)
+    conv = gym.make("ConventionalSteerRover-v0", max_steer_angle=0.4).unwrapped
+    assert conv.max_steer_angle == 0.4
+    assert gym.make("ConventionalSteerRover-v0", steer_mode="two_angle").action_space.shape == (3,)
+
+
+def test_observation_layout_names_and_bounds():
+    env = gym.make("ConventionalSteerRover-v0").unwrapped
+    obs, _ = env.reset(seed=0)
+    assert len(env.observation_names) == obs.shape[0] == env.observation_space.shape[0]
+    assert obs.dtype == np.float32 and env.observation_space.contains(obs)
+
+
+def test_same_seed_same_rollout_and_different_seed_differs():
+    def rollout(seed):
+        env = gym.make("SlipSteerRover-v0", vehicle="lrv")
+        obs, _ = env.reset(seed=seed)
+        env.action_space.seed(seed)
+        out = [obs]
+        for _ in range(1000):
+            obs, reward, term, trunc, _ = env.step(env.action_space.sample())
+            out.append(np.append(obs, reward))
+            if term or trunc:
+                obs, _ = env.reset()
+                out.append(obs)
+        return out
+
+    a, b, c = rollout(5), rollout(5), rollout(6)
+    assert len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+    assert not np.array_equal(a[0], c[0])
+
+
+def test_pickle_and_deepcopy_continue_exactly():
+    env = gym.make("ConventionalSteerRover-v0", task="slalom")
+    env.reset(seed=3)
+    for _ in range(5):
+        env.step(np.array([0.3, 0.1], np.float32))
+    clone = pickle.loads(pickle.dumps(env))
+    twin = copy.deepcopy(env)
+    for _ in range(50):
+        action = np.array([0.2, -0.2], np.float32)
+        o1, r1, *_ = env.step(action)
+        o2, r2, *_ = clone.step(action)
+        o3, r3, *_ = twin.step(action)
+        assert np.array_equal(o1, o2) and np.array_equal(o1, o3) and r1 == r2 == r3
+
+
+def test_actions_clipped_and_bad_actions_raise():
+    env = gym.make("SlipSteerRover-v0").unwrapped
+    env.reset(seed=0)
+    state = copy.deepcopy(env.core.__dict__)
+    o1, r1, *_ = env.step(np.array([5.0, -3.0], np.float32))
+    env.core.__dict__.update(copy.deepcopy(state))
+    o2, r2, *_ = env.step(np.array([1.0, -1.0], np.float32))
+    assert np.array_equal(o1, o2) and r1 == r2  # beyond a bound behaves exactly like the bound
+    with pytest.raises(ValueError, match=r"not finite at index \(1,\)"):
+        env.step(np.array([0.0, np.nan], np.float32))
+    with pytest.raises(ValueError, match="inf|not finite"):
+        env.step(np.array([np.inf, 0.0], np.float32))
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(3, np.float32))
+
+
+def test_observations_do_not_share_memory_with_the_state():
+    env = gym.make("SlipSteerRover-v0").unwrapped
+    obs, info = env.reset(seed=0)
+    obs2, *_, info2 = env.step(np.zeros(2, np.float32))
+    assert not np.shares_memory(obs2, env.core.y) and not np.shares_memory(
+        info2["state"], env.core.y
+    )
+    obs2[:] = 99
+    assert np.all(env.core.observe()[0] != 99)
+
+
+def test_reward_terms_add_up():
+    env = gym.make("ConventionalSteerRover-v0", task="figure_eight").unwrapped
+    env.reset(seed=1)
+    rng = np.random.default_rng(0)
+    for _ in range(100):
+        _, reward, term, trunc, info = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
+        assert reward == pytest.approx(sum(info["reward_terms"].values()), abs=1e-12)
+        assert set(info["reward_terms"]) == set(rover_gym.tasks.REWARD_TERMS)
+        if term:
+            break
+
+
+def test_info_contents():
+    env = gym.make("SlipSteerRover-v0").unwrapped
+    env.reset(seed=0)
+    *_, info = env.step(np.array([0.5, 0.1], np.float32))
+    for key in ("wheel_slip_angle", "wheel_fx", "wheel_fy", "wheel_mz", "friction_utilisation"):
+        assert info[key].shape == (6,)
+    assert info["state"].shape == (6,)
+    assert info["drive_energy"] == pytest.approx(info["drive_power"] * 0.1)
+
+
+@pytest.mark.parametrize("env_id", ["SlipSteerRoverSlope-v0", "ConventionalSteerRoverSlope-v0"])
+def test_energy_accounts_balance(env_id):
+    # work-energy theorem (independent of the force laws): the change of kinetic plus
+    # potential energy equals drive energy - rolling loss - sliding work, up to the RK4
+    # error, which falls about 16-fold per halving of the substep
+    mismatch = []
+    for substeps in (20, 40):
+        env = gym.make(env_id, vehicle="lrv", task="slalom", substeps=substeps).unwrapped
+        env.reset(seed=2)
+        veh, slope = env.vehicle, env.core.slope[0]
+
+        def mechanical(env=env, veh=veh, slope=slope):
+            st = env.core.y[0, :6]
+            return dynamics.kinetic_energy(veh, st) + veh.weight * math.sin(slope) * st[1]
+
+        start = mechanical()
+        rng = np.random.default_rng(0)
+        for _ in range(150):
+            *_, info = env.step(rng.uniform(-0.5, 0.8, 2).astype(np.float32))
+        budget = info["drive_energy"] - info["rolling_energy"] - info["sliding_energy"]
+        mismatch.append(abs(mechanical() - start - budget))
+        assert info["sliding_energy"] > 0 and info["rolling_energy"] > 0
+    assert mismatch[1] < mismatch[0] / 8
+    assert mismatch[1] < 1e-4 * info["drive_energy"]
+
+
+def test_off_track_terminates_and_path_end_succeeds():
+    env = gym.make("SlipSteerRover-v0", task="straight", path_length=3.0)
+    env.reset(seed=0, options={"initial_state": [0, 0, 0, 1.0, 0, 0]})
+    for _ in range(100):
+        *_, term, trunc, info = env.step(np.array([0.05, 0.0], np.float32))
+        if term:
+            break
+    assert term and info["success"]
+    env = gym.make("SlipSteerRover-v0", task="straight", max_cross_track=0.5)
+    env.reset(seed=0, options={"initial_state": [0, 0, 0, 1.0, 0, 0]})
+    for _ in range(300):
+        *_, term, trunc, info = env.step(np.array([0.05, 1.0], np.float32))
+        if term:
+            break
+    assert term and not info["success"] and abs(info["cross_track"]) > 0.5
+
+
+def test_diverged_state_ends_the_episode_cleanly():
+    env = gym.make("SlipSteerRover-v0")
+    env.reset(seed=0)
+    env.unwrapped.core.y[0, 4] = np.nan  # inject a NaN into v
+    obs, reward, term, trunc, info = env.step(np.zeros(2, np.float32))
+    assert term and info["sim_unstable"] and np.all(np.isfinite(obs)) and np.isfinite(reward)
+    obs, _ = env.reset(seed=1)
+    *_, info = env.step(np.zeros(2, np.float32))
+    assert np.all(np.isfinite(obs)) and not info["sim_unstable"]
+    env.unwrapped.core.y[0, 5] = 1e6  # beyond any physical yaw rate
+    *_, term, _, info = env.step(np.zeros(2, np.float32))
+    assert term and info["sim_unstable"]
+
+
+def test_render_rgb_array_and_video(tmp_path):
+    env = gym.make(
+        "SlipSteerRoverSlope-v0", render_mode="rgb_array", task="circle", max_episode_steps=12
+    )
+    env = gym.wrappers.RecordVideo(
+        env, str(tmp_path / "videos"), episode_trigger=lambda e: True, disable_logger=True
+    )
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (480, 480, 3) and frame.dtype == np.uint8 and frame.std() > 0
+    for _ in range(12):
+        *_, term, trunc, _ = env.step(np.array([0.3, 0.2], np.float32))
+        if term or trunc:
+            break
+    env.close()
+    assert list((tmp_path / "videos").glob("*.mp4"))
+
+
+# ---------------------------------------------------------------- vectorisation
+
+
+def _run_singles(env_id, n, seed, actions, **kw):
+    envs = [gym.make(env_id, **kw) for _ in range(n)]
+    obs = [e.reset(seed=seed + i)[0] for i, e in enumerate(envs)]
+    done = [False] * n
+    history = [np.array(obs)]
+    rewards = []
+    for act in actions:
+        step_obs, step_rew = [], []
+        for i, e in enumerate(envs):
+            if done[i]:  # next-step autoreset
+                o, _ = e.reset()
+                r, done[i] = 0.0, False
+            else:
+                o, r, term, trunc, _ = e.step(act[i])
+                done[i] = term or trunc
+            step_obs.append(o)
+            step_rew.append(r)
+        history.append(np.array(step_obs))
+        rewards.append(step_rew)
+    return np.array(history), np.array(rewards)
+
+
+@pytest.mark.parametrize("env_id", ["SlipSteerRover-v0", "ConventionalSteerRoverSlope-v0"])
+def test_vector_env_equals_single_envs(env_id):
+    n, steps = 4, 100
+    kw = {"task": "random", "path_length": 6.0, "randomize": True, "max_episode_steps": 40}
+    rng = np.random.default_rng(1)
+    actions = rng.uniform(-1, 1, (steps, n, 2)).astype(np.float32)
+    single_obs, single_rew = _run_singles(env_id, n, 10, actions, **kw)
+    vec = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kw)
+    obs, _ = vec.reset(seed=10)
+    vec_obs, vec_rew = [obs], []
+    for act in actions:
+        obs, rew, term, trunc, _ = vec.step(act)
+        vec_obs.append(obs)
+        vec_rew.append(rew)
+    np.testing.assert_array_equal(np.array(vec_obs), single_obs)
+    np.testing.assert_array_equal(np.array(vec_rew), single_rew)
+    # and Gymnasium's own Sync vector env over the same single envs
+    sync = gym.make_vec(env_id, num_envs=n, vectorization_mode="sync", **kw)
+    obs, _ = sync.reset(seed=10)
+    sync_obs = [obs]
+    for act in actions:
+        sync_obs.append(sync.step(act)[0])
+    np.testing.assert_array_equal(np.array(sync_obs), single_obs)
+
+
+def test_sb3_adapter_matches_dummy_vec_env():
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    n, kw = 3, {"task": "random", "path_length": 5.0, "max_episode_steps": 30}
+    dummy = DummyVecEnv([lambda: gym.make("SlipSteerRover-v0", **kw) for _ in range(n)])
+    native = make_sb3_vec_env("SlipSteerRover-v0", n, **kw)
+    dummy.seed(7)
+    native.seed(7)
+    o1, o2 = dummy.reset(), native.reset()
+    np.testing.assert_array_equal(o1, o2)
+    rng = np.random.default_rng(0)
+    ended = 0
+    for _ in range(100):
+        act = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
+        o1, r1, d1, i1 = dummy.step(act)
+        o2, r2, d2, i2 = native.step(act)
+        np.testing.assert_array_equal(o1, o2)
+        np.testing.assert_array_equal(r1, r2)
+        np.testing.assert_array_equal(d1, d2)
+        for a, b, done in zip(i1, i2, d1, strict=True):
+            if done:
+                ended += 1
+                np.testing.assert_array_equal(a["terminal_observation"], b["terminal_observation"])
+                assert a["TimeLimit.truncated"] == b["TimeLimit.truncated"]
+    assert ended > 0
+
+
+# ---------------------------------------------------------------- physics of the env
+
+
+def _settle(env_id, vehicle, mode, radius, speed, seconds=60.0):
+    """Hold dF_x (slip) or the minimum-radius steering (dynamic) with a PI speed loop."""
+    env = _flat(env_id, vehicle=vehicle, target_speed=speed)
+    if mode == "slip":
+        ss = steady_state.slip_steady_state(vehicle, radius, speed)
+        hold = ss.dfx / env.max_differential_force
+    else:
+        ss = steady_state.dynamic_steady_state(vehicle, radius, speed)
+        hold = float(steering.min_radius_angle(env.vehicle, radius)) / env.max_steer_angle
+    assert ss.converged and ss.stable
+    env.reset(seed=0, options={"initial_state": [0, 0, 0, 0.9 * ss.u, 0.0, 0.9 * ss.r]})
+    integral = (
+        ss.fx + env.cfg.rolling_resistance * env.vehicle.wheel_loads()[0]
+    ) / env.max_drive_force
+    for _ in range(int(seconds / env.cfg.control_dt)):
+        state = env.core.y[0, :6]
+        error = (speed - math.hypot(state[3], state[4])) / speed
+        integral += 0.2 * error * env.cfg.control_dt
+        *_, info = env.step(np.array([integral + 0.5 * error, hold], np.float32))
+    state = info["state"]
+    return ss, math.hypot(state[3], state[4]) / state[5], math.atan2(state[4], state[3])
+
+
+@pytest.mark.parametrize(
+    "env_id, vehicle, mode, radius, speed",
+    [
+        ("SlipSteerRover-v0", "mer", "slip", 5.0, 1.0),
+        ("SlipSteerRover-v0", "lrv", "slip", 20.0, 1.0),
+        ("ConventionalSteerRover-v0", "mer", "dynamic", 5.0, 1.0),
+        ("ConventionalSteerRover-v0", "lrv", "dynamic", 5.0, 1.5),
+    ],
+)
+def test_env_settles_to_the_predicted_steady_state(env_id, vehicle, mode, radius, speed):
+    # second method: Newton on the quasi-static equations vs time integration of the lagged
+    # tire model with rolling resistance and drive limits, both in their own code
+    ss, env_radius, env_beta = _settle(env_id, vehicle, mode, radius, speed)
+    assert env_radius == pytest.approx(ss.radius, rel=5e-3)
+    assert env_beta == pytest.approx(ss.beta, rel=5e-3)
+
+
+def test_halving_the_substep_changes_a_20s_path_by_under_1cm():
+    rng = np.random.default_rng(0)
+    actions = np.clip(np.cumsum(rng.normal(scale=0.05, size=(200, 2)), 0), -1, 1).astype(np.float32)
+    actions[:, 0] = 0.3
+    ends = []
+    for substeps in (10, 20):
+        env = _flat(substeps=substeps)
+        env.reset(seed=0, options={"initial_state": [0, 0, 0, 0.5, 0, 0]})
+        for act in actions:
+            env.step(act)
+        ends.append(env.core.y[0, :2].copy())
+    assert np.hypot(*(ends[0] - ends[1])) < 0.01
+
+
+def test_step_size_convergence_against_solve_ivp():
+    # RELIABILITY 11: error against a tight reference falls with the substep, monotonically
+    from scipy.integrate import solve_ivp
+
+    env = _flat(rolling_resistance=0.0)
+    env.reset(seed=0, options={"initial_state": [0, 0, 0, 1.0, 0.05, 0.3]})
+    core = env.core
+    steer, command = core._commands(np.array([[0.2, 0.3]]))
+    u = (np.asarray(steer), (1.0, 0.0), command, core.params._flat_loads.copy(), np.zeros(1))
+    y0 = core.y.copy()
+    ref = solve_ivp(
+        lambda t, y: core._rhs(y[None], u)[0],
+        (0, 2.0),
+        y0[0],
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-12,
+    ).y[:, -1]
+    errors = []
+    for substeps in (10, 20, 40, 80):
+        y = y0.copy()
+        for _ in range(substeps * 20):
+            y = rover_gym.integrators.rk4_step(core._rhs, y, u, 0.1 / substeps)
+        errors.append(np.abs(y[0, :6] - ref[:6]).max())
+    assert all(e1 > e2 for e1, e2 in zip(errors, errors[1:], strict=False))
+    assert errors[0] / errors[2] > 8  # at least second order (RK4 gives ~16 per halving)
+
+
+def test_at_rest_with_zero_input_nothing_moves():
+    for vehicle in ("mer", "lrv"):
+        env = _flat(vehicle=vehicle)
+        env.reset(seed=0, options={"initial_state": [0, 0, 0, 0, 0, 0]})
+        for _ in range(100):
+            env.step(np.zeros(2, np.float32))
+        np.testing.assert_array_equal(env.core.y[0, :6], 0.0)
+
+
+@pytest.mark.parametrize("vehicle", ["mer", "lrv"])
+def test_turning_on_the_spot_stays_bounded(vehicle):
+    for differential in (0.2, 1.0):
+        env = _flat(vehicle=vehicle)
+        env.reset(seed=0, options={"initial_state": [0, 0, 0, 0, 0, 0]})
+        yaw = []
+        for _ in range(300):
+            *_, info = env.step(np.array([0.0, differential], np.float32))
+            yaw.append(info["state"][5])
+            assert not info["sim_unstable"]
+        # the wheel-speed limit bounds the spin: r t / 2 <= 1.1 max_wheel_speed
+        bound = 1.1 * env.cfg.max_wheel_speed / (0.5 * max(env.vehicle.track))
+        assert np.max(np.abs(yaw)) < bound and yaw[-1] > 0
+        assert np.hypot(*info["state"][:2]) < 1.0  # it turns about itself
+
+
+@pytest.mark.parametrize("vehicle", ["mer", "lrv"])
+def test_standing_across_a_15_degree_slope_does_not_creep(vehicle):
+    env = _flat(vehicle=vehicle, slope_deg=15.0)
+    env.reset(seed=0, options={"initial_state": [0, 0, 0, 0, 0, 0]})
+    positions = []
+    for _ in range(300):
+        *_, info = env.step(np.zeros(2, np.float32))
+        positions.append(info["state"][:2].copy())
+    creep = np.hypot(*(positions[-1] - positions[-101])) / 10.0  # m/s over the last 10 s
+    assert creep < 0.01 and np.hypot(*positions[-1]) < 0.05
+
+
+def test_brake_to_a_stop_without_reversing_and_reverse_at_full_steer():
+    env = _flat("ConventionalSteerRover-v0")
+    env.reset(seed=0, options={"initial_state": [0, 0, 0, 1.5, 0, 0]})
+    for _ in range(200):
+        u = env.core.y[0, 3]
+        *_, info = env.step(np.array([np.clip(-2.0 * u, -1, 1), 1.0], np.float32))
+    assert -1e-3 < info["state"][3] < 1e-2
+    for _ in range(100):  # reverse at full steer
+        *_, info = env.step(np.array([-0.3, 1.0], np.float32))
+        assert not info["sim_unstable"] and abs(info["state"][5]) < 5.0
+    assert info["state"][3] < 0
+
+
+def _lag_elastic_energy(vehicle, slip, relaxation_length=0.1):
+    """Energy stored in the lagged tires: sigma * integral of -F_y0(atan s) ds per wheel."""
+    fz = vehicle.wheel_loads()[0]
+    total = 0.0
+    for s in slip:
+        grid = np.linspace(0.0, s, 401)
+        force = -rover_gym.tires.lateral_force(
+            np.arctan(grid), fz, vehicle.mu_y_max, vehicle.cornering_stiffness
+        )
+        total += relaxation_length * np.trapezoid(force, grid)
+    return total
+
+
+def test_energy_never_increases_when_coasting_on_flat_ground():
+    # RELIABILITY 12 with zero drive and no rolling resistance: in ordinary coasting the
+    # kinetic energy never increases; in every case kinetic plus the elastic energy of the
+    # lagged tires never increases (at near standstill a spinning rover's tires give back
+    # some of the energy they stored, which is physical for an elastic tire)
+    env = _flat(rolling_resistance=0.0)
+    for start in ([0, 0, 0, 1.0, 0.2, 0.5], [0, 0, 0, 2.0, -0.3, -1.0], [0, 0, 0, 0.1, 0.0, 2.0]):
+        env.reset(seed=0, options={"initial_state": start})
+        kinetic, total = [], []
+        for _ in range(100):
+            y = env.core.y[0]
+            kinetic.append(dynamics.kinetic_energy(env.vehicle, y[:6]))
+            total.append(kinetic[-1] + _lag_elastic_energy(env.vehicle, y[6:12]))
+            env.step(np.zeros(2, np.float32))
+        assert np.all(np.diff(total) <= 1e-6 * total[0])
+        if start[5] < 1.0:
+            assert np.all(np.diff(kinetic) <= 1e-9 * kinetic[0])
+        assert total[-1] < total[0]  # the sliding dissipated some
+
+
+def test_core_batch_rows_are_independent():
+    cfg = gym.make("SlipSteerRover-v0").unwrapped.cfg
+    core = RoverCore(cfg, 3)
+    for i in range(3):
+        core.seed(i, 100)
+        core.reset_row(i)
+    np.testing.assert_array_equal(core.y[0], core.y[2])
+    core.step(np.array([[0.2, 0.1], [0.5, -0.5], [0.2, 0.1]]))
+    np.testing.assert_array_equal(core.y[0], core.y[2])
+
+
+@pytest.mark.slow
+def test_million_random_steps_never_produce_nan():
+    for env_id in IDS:
+        for vehicle in ("mer", "lrv"):
+            vec = gym.make_vec(
+                env_id,
+                num_envs=250,
+                vectorization_mode="vector_entry_point",
+                vehicle=vehicle,
+                randomize=True,
+            )
+            vec.reset(seed=0)
+            rng = np.random.default_rng(0)
+            for step in range(500):
+                if step % 50 < 25:
+                    act = rng.uniform(-1, 1, (250, 2))
+                else:  # bang-bang
+                    act = rng.choice([-1.0, 1.0], (250, 2))
+                obs, rew, term, trunc, info = vec.step(act.astype(np.float32))
+                assert np.all(np.isfinite(obs)) and np.all(np.isfinite(rew))
+                assert not info["sim_unstable"].any()
+                assert np.all(np.abs(info["state"][:, 5]) < 10.0)

@@ -1,0 +1,114 @@
+"""Reference paths and path-relative errors (rover_gym.tasks)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from rover_gym import tasks
+
+
+def test_circle_is_a_true_circle_and_closes():
+    path = tasks.circle(radius=7.0)
+    # exact arcs: every sample lies on the circle centred at (0, R)
+    np.testing.assert_allclose(np.hypot(path.x, path.y - 7.0), 7.0, atol=1e-9)
+    assert path.heading[-1] == pytest.approx(2 * math.pi * path.length / (2 * math.pi * 7.0))
+    right = tasks.circle(radius=7.0, direction=-1)
+    assert right.y[50] < 0
+
+
+def test_paths_start_at_the_origin_heading_x():
+    rng = np.random.default_rng(0)
+    for name in tasks.TASKS:
+        path = tasks.make_path(name, rng=rng)
+        assert (path.x[0], path.y[0], path.heading[0]) == (0.0, 0.0, 0.0)
+        assert path.length > 5.0
+        steps = np.hypot(np.diff(path.x), np.diff(path.y))
+        assert np.all(steps <= path.spacing + 1e-12)  # chords never exceed the arc length
+
+
+def test_figure_eight_and_traverse_turn_geometry():
+    f8 = tasks.figure_eight(radius=10.0)
+    assert np.hypot(f8.x[-1], f8.y[-1]) < 0.1  # returns to the crossing point
+    assert f8.y.max() == pytest.approx(20.0, abs=1e-3) and f8.y.min() == pytest.approx(
+        -20.0, abs=1e-3
+    )
+    tt = tasks.traverse_turn(leg=15.0, radius=5.0)
+    assert tt.heading[-1] == pytest.approx(math.pi, abs=1e-12)  # back along -X
+    assert tt.y[-1] == pytest.approx(10.0, abs=0.01)  # one diameter up-slope
+
+
+def test_random_paths_are_seeded_and_bounded():
+    a = tasks.random_path(np.random.default_rng(3), min_radius=5.0)
+    b = tasks.random_path(np.random.default_rng(3), min_radius=5.0)
+    c = tasks.random_path(np.random.default_rng(4), min_radius=5.0)
+    np.testing.assert_array_equal(a.curvature, b.curvature)
+    assert not np.array_equal(a.curvature, c.curvature)
+    assert np.abs(a.curvature).max() <= 1 / 5.0 + 1e-12
+    assert a.curvature[0] == 0.0
+
+
+def test_cross_track_and_heading_error_signs():
+    batch = tasks.straight(10.0).batch()
+    state = np.array([[3.0, 0.4, 0.1]])  # left of the path, nose to the left
+    err = tasks.path_errors(batch, state, np.zeros(1, dtype=np.int64))
+    assert err.cross_track[0] == pytest.approx(0.4)
+    assert err.heading_error[0] == pytest.approx(0.1)
+    assert err.progress[0] == pytest.approx(3.0, abs=1e-9)
+    circle = tasks.circle(radius=5.0).batch()
+    inside = tasks.path_errors(circle, np.array([[0.0, 1.0, 0.0]]), np.zeros(1, dtype=np.int64))
+    assert inside.cross_track[0] == pytest.approx(1.0, abs=1e-3)  # centre side is left
+
+
+def test_projection_follows_the_right_branch_of_a_figure_eight():
+    path = tasks.figure_eight(radius=10.0)
+    batch = path.batch()
+    hint = np.zeros(1, dtype=np.int64)
+    # walk along the path: the progress must grow monotonically through the crossing
+    progress = []
+    for k in range(0, path.n_points, 5):
+        state = np.array([[path.x[k], path.y[k] + 0.3, path.heading[k]]])
+        err = tasks.path_errors(batch, state, hint)
+        hint = err.index
+        progress.append(err.progress[0])
+    assert np.all(np.diff(progress) > 0)
+
+
+def test_curvature_ahead_interpolates_and_ends_at_zero():
+    batch = tasks.figure_eight(radius=10.0).batch()
+    kappa = tasks.curvature_ahead(batch, np.array([0.0]), [0.0, 1.0, 70.0, 1e4])
+    np.testing.assert_allclose(kappa[0], [0.1, 0.1, -0.1, 0.0])
+
+
+def test_path_batch_widens_for_longer_paths():
+    batch = tasks.PathBatch.stack([tasks.straight(2.0), tasks.straight(3.0)])
+    batch.set(0, tasks.straight(10.0))
+    assert batch.x.shape[1] == tasks.straight(10.0).n_points
+    np.testing.assert_allclose(batch.length, [10.0, 3.0])
+    np.testing.assert_allclose(batch.x[1, -1], 3.0)  # padding repeats the end
+
+
+def test_reward_terms_signs():
+    terms = tasks.reward_terms(
+        {k: 1.0 for k in tasks.REWARD_TERMS},
+        np.array([1.0]),
+        np.array([0.5]),
+        np.array([0.1]),
+        np.array([0.2]),
+        np.array([[0.3, -0.4]]),
+        np.array([[0.1, 0.1]]),
+    )
+    assert terms["progress"][0] == 1.0
+    assert all(terms[k][0] < 0 for k in tasks.REWARD_TERMS if k != "progress")
+    assert terms["control_effort"][0] == pytest.approx(-(0.09 + 0.16) / 2)
+
+
+def test_bad_input():
+    with pytest.raises(ValueError):
+        tasks.make_path("spiral")
+    with pytest.raises(ValueError):
+        tasks.make_path("random")
+    with pytest.raises(ValueError):
+        tasks.circle(radius=-1.0)
+    with pytest.raises(ValueError):
+        tasks.Path.from_curvature([0.0, np.nan])
