@@ -33,6 +33,7 @@ __all__ = [
     "kinetic_energy",
     "relaxed_derivatives",
     "critical_lag_damping",
+    "slip_limit",
 ]
 
 STATE_FIELDS = ("X", "Y", "psi", "u", "v", "r")
@@ -114,8 +115,8 @@ def _lateral(vehicle: VehicleParams, alpha, fz, drive, interaction: bool, extra_
     # sign(alpha) * (exp(-C|alpha|/(mu F_z)) - 1), written to keep the ufunc count low
     neg_signed_sat = np.sign(alpha) * np.expm1(abs_alpha * (-vehicle.cornering_stiffness / mu_fz))
     fy = mu_fz * neg_signed_sat  # F_y0 = -s mu F_z (1 - exp(...))
-    if extra_fy is not None:
-        fy = fy + extra_fy
+    if extra_fy is not None:  # the lag's damping; the total stays within friction
+        fy = np.clip(fy + extra_fy, -mu_fz, mu_fz)
     if interaction and not (drive.ndim == 0 and drive == 0.0):
         ratio = drive / (vehicle.mu_x_max * fz)
         fy = fy * np.sqrt(np.maximum(1.0 - ratio * ratio, 0.0))  # elliptical interaction
@@ -273,6 +274,18 @@ def critical_lag_damping(vehicle, relaxation_length: float, ratio: float = 1.0):
     )
 
 
+SLIP_SATURATION = 14.0  # C |alpha| / (mu_y F_z) where 1 - exp(-x) is within 1e-6 of 1
+
+
+def slip_limit(vehicle, fz):
+    """Largest transient slip s = tan(alpha') of the tire lag: the angle at which the lateral
+    force is within 1e-6 of mu_y F_z (and the aligning moment has decayed with C_1 alpha),
+    capped at 1.5 rad. Beyond it the tire slides and its deflection stops growing (by 1.5
+    times this slip); steady states beyond it change by under 1e-6 of the lateral force."""
+    angle = np.minimum(SLIP_SATURATION * vehicle.mu_y_max * fz / vehicle.cornering_stiffness, 1.5)
+    return np.tan(angle)
+
+
 def _relaxed_rates(
     vehicle,
     state,
@@ -290,6 +303,12 @@ def _relaxed_rates(
 ):
     """Body rates and slip rates of the lagged tire model, from precomputed wheel velocities."""
     slip_rate = (vt - np.abs(vl) * slip) / relaxation_length  # sigma ds/dt = v_t - |v_l| s
+    # a sliding tire's deflection stops growing where its force has saturated: outward slip
+    # rates fade smoothly, (1 - x^2)^2, from the slip limit to 1.5 times it
+    limit = slip_limit(vehicle, fz)
+    x = np.clip((np.abs(slip) - limit) / (0.5 * limit), 0.0, 1.0)
+    fade = (1.0 - x * x) ** 2
+    slip_rate = np.where(slip * slip_rate > 0.0, slip_rate * fade, slip_rate)
     damping_force = -damping * relaxation_length * slip_rate  # vanishes in steady state
     fy, mz = _lateral(vehicle, np.arctan(slip), fz, drive, interaction, damping_force)
     return _body_rates(vehicle, state, drive, fy, mz, c, s, weight_down), slip_rate, fy, mz
@@ -315,6 +334,9 @@ def relaxed_derivatives(
     damping vanishes: every steady state of :func:`derivatives` is one of this model. At
     standstill ``s`` integrates the lateral deflection, so the tire acts as a stiff spring
     rather than a singular slip angle, which keeps the low-speed equations well posed.
+    While a tire slides its deflection stops growing past :func:`slip_limit` (where the
+    lateral force has saturated to within 1e-6), and spring plus damping force never exceed
+    the friction limit mu_y F_z.
 
     Args:
         state: ``[X, Y, psi, u, v, r]``, shape (..., 6).

@@ -1,0 +1,21 @@
+"""Reference controllers and Stable-Baselines3 agents for the rover_gym environments."""
+
+from .controllers import (
+    CONTROLLERS,
+    Controller,
+    KinematicAckermann,
+    LinearFeedforward,
+    PIDController,
+    SteadyStateFeedforward,
+    make_controller,
+)
+
+__all__ = [
+    "CONTROLLERS",
+    "Controller",
+    "KinematicAckermann",
+    "LinearFeedforward",
+    "PIDController",
+    "SteadyStateFeedforward",
+    "make_controller",
+]
