@@ -1,31 +1,384 @@
-"""rover_gym main job.
+"""Train and evaluate Stable-Baselines3 agents on the rover envs (a thin command line over agents/).
 
-Training PPO on SlipSteerRover-v0 arrives with the Stable-Baselines3 issue. Until then
-``python train.py`` (``make train``) runs the steady-state demo of the physics core: the
-paper's two rovers on a 5 m radius, conventional and slip steering, over a speed sweep.
+``python train.py`` is the project's main job: PPO on SlipSteerRover-v0 with the tuned
+hyperparameters of ``agents/hyperparams/ppo.yml``, then an evaluation against the reference
+controllers (the benchmark's metrics on the training paths and on held-out seeded paths),
+printed as a table and saved in the run folder.
+
+Examples::
+
+    python train.py                                   # the main job
+    python train.py --env ConventionalSteerRover-v0 --timesteps 200000 --seed 3
+    python train.py --env-kwargs '{"vehicle": "lrv"}' --output runs/lrv
+    python train.py --resume runs/lrv                 # continue from its last checkpoint
+    python train.py --eval-only --model runs/lrv/model.zip --video
+
+A run folder holds ``model.zip`` and ``model_vecnormalize.pkl`` (final), ``checkpoint*`` (the
+latest atomic checkpoint), ``best_model.zip`` with its statistics, ``config.yml`` (the
+resolved configuration), ``command.txt``, ``versions.json``, ``eval.csv`` and ``eval.md``,
+and TensorBoard logs under ``tb/``. Ctrl-C saves a checkpoint and exits with status 130.
 """
 
 from __future__ import annotations
 
+import argparse
+import csv
+import json
+import os
+import shlex
 import sys
+import time
+from pathlib import Path
 
-from rover_gym import steady_state
+EVAL_SEED = 10_000  # held-out paths: seeds never used by a training env
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit status 2
+        self.exit(2, f"train.py: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="train.py", description="Train and evaluate SB3 agents on rover_gym envs.")
+    p.add_argument("--env", default="SlipSteerRover-v0", help="env id (default SlipSteerRover-v0)")
+    p.add_argument("--algo", default="ppo", choices=["ppo", "sac", "td3"])
+    p.add_argument("--timesteps", type=int, default=None, help="total env steps (default: yml)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--n-envs", type=int, default=None, help="parallel rovers (default: yml)")
+    p.add_argument("--env-kwargs", default=None, help='JSON, e.g. \'{"vehicle": "lrv"}\'')
+    p.add_argument("--hyperparams", default=None, help="YAML file keyed by env id")
+    p.add_argument("--output", default=None, help="run folder (default runs/<env>_<algo>_s<seed>)")
+    p.add_argument("--resume", default=None, metavar="DIR", help="continue the run in DIR")
+    p.add_argument("--eval-only", action="store_true", help="evaluate --model, no training")
+    p.add_argument("--model", default=None, help="model .zip for --eval-only")
+    p.add_argument("--eval-episodes", type=int, default=10, help="episodes per group (default 10)")
+    p.add_argument("--video", action="store_true", help="record an evaluation episode (mp4)")
+    p.add_argument("--device", default="cpu", help="torch device (default cpu)")
+    p.add_argument("--checkpoint-every", type=int, default=50_000)
+    p.add_argument("--eval-every", type=int, default=100_000, help="periodic evaluation (steps)")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.add_argument("--no-eval", action="store_true", help="skip the final evaluation table")
+    return p
+
+
+def _fail(message: str) -> None:
+    sys.stderr.write(f"train.py: error: {message}\n")
+    raise SystemExit(2)
+
+
+def _validate(args) -> dict:
+    """Check the arguments before any work; returns the parsed env kwargs."""
+    import rover_gym
+    from rover_gym.envs.config import EnvConfig
+    from rover_gym.envs.rover_env import ENV_KWARGS
+
+    if args.env not in rover_gym.ENV_IDS:
+        _fail(f"--env must be one of {', '.join(rover_gym.ENV_IDS)}, got {args.env!r}")
+    if args.timesteps is not None and args.timesteps < 1:
+        _fail("--timesteps must be a positive integer")
+    if args.n_envs is not None and args.n_envs < 1:
+        _fail("--n-envs must be a positive integer")
+    if args.eval_episodes < 1:
+        _fail("--eval-episodes must be a positive integer")
+    if args.eval_only and not args.model:
+        _fail("--eval-only needs --model PATH")
+    if args.model and not args.eval_only:
+        _fail("--model applies to --eval-only")
+    if args.model and not Path(args.model).exists():
+        _fail(f"--model {args.model} does not exist")
+    if args.resume:
+        folder = Path(args.resume)
+        if not (folder / "config.yml").is_file():
+            _fail(f"--resume {args.resume}: no config.yml there")
+        if not (folder / "checkpoint.zip").is_file() and not (folder / "model.zip").is_file():
+            _fail(f"--resume {args.resume}: no checkpoint.zip or model.zip there")
+    if args.hyperparams and not Path(args.hyperparams).is_file():
+        _fail(f"--hyperparams {args.hyperparams} does not exist")
+    env_kwargs = {}
+    if args.env_kwargs is not None:
+        try:
+            env_kwargs = json.loads(args.env_kwargs)
+        except json.JSONDecodeError as exc:
+            _fail(f"--env-kwargs is not valid JSON: {exc.msg}")
+        if not isinstance(env_kwargs, dict):
+            _fail("--env-kwargs must be a JSON object")
+        unknown = sorted(set(env_kwargs) - set(ENV_KWARGS))
+        if unknown:
+            _fail(f"--env-kwargs: unknown keys {unknown}")
+        import gymnasium as gym
+
+        try:
+            steering = "slip" if args.env.startswith("Slip") else "conventional"
+            EnvConfig.build(steering, **{**gym.spec(args.env).kwargs, **env_kwargs})
+        except (TypeError, ValueError) as exc:
+            _fail(f"--env-kwargs: {exc}")
+    return env_kwargs
+
+
+def _controllers_for(env_id: str) -> list[str]:
+    if env_id.startswith("Slip"):
+        return ["linear_feedforward_pure", "linear_feedforward", "steady_state_feedforward", "pid"]
+    return [
+        "kinematic_ackermann",
+        "linear_feedforward_pure",
+        "linear_feedforward",
+        "steady_state_feedforward",
+        "pid",
+    ]
+
+
+def evaluate(
+    env_id: str,
+    env_kwargs: dict,
+    agent,
+    seed: int,
+    episodes: int,
+    out: Path | None,
+    video: bool = False,
+) -> list[dict]:
+    """The evaluation table: the agent and the reference controllers on the training paths
+    (seeds seed .. seed + episodes - 1) and on held-out paths (seeds from EVAL_SEED)."""
+    import gymnasium as gym
+
+    from agents import make_controller
+    from agents.evaluation import markdown_table, run_episode, summarise
+
+    groups = {"training paths": seed, "held-out paths": EVAL_SEED}
+    env = gym.make(env_id, **env_kwargs)
+    policies = [("agent", agent)] if agent is not None else []
+    policies += [(name, make_controller(name, env)) for name in _controllers_for(env_id)]
+    rows = []
+    for group, first in groups.items():
+        for name, policy in policies:
+            print(f"  evaluating {name} on {group} ...", flush=True)
+            results = [run_episode(env, policy, seed=first + k) for k in range(episodes)]
+            rows.append({"group": group, "policy": name, **summarise(results)})
+    columns = [
+        "group",
+        "policy",
+        "completed",
+        "rms_cross_track",
+        "max_cross_track",
+        "rms_heading",
+        "mean_speed_error",
+        "drive_energy_per_m",
+        "sliding_energy_per_m",
+        "peak_sideslip",
+        "peak_friction",
+    ]
+    headers = [
+        "paths",
+        "policy",
+        "completed",
+        "RMS e (m)",
+        "max e (m)",
+        "RMS heading (rad)",
+        "speed err (m/s)",
+        "drive J/m",
+        "sliding J/m",
+        "peak sideslip (rad)",
+        "peak friction",
+    ]
+    table = markdown_table(rows, columns, headers)
+    print(
+        f"\n{env_id} {json.dumps(env_kwargs) if env_kwargs else ''}, {episodes} episodes "
+        "per row (mean):\n" + table + "\n",
+        flush=True,
+    )
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "eval.md").write_text(table + "\n")
+        with open(out / "eval.csv", "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+        if video and agent is not None:
+            _record_video(env_id, env_kwargs, agent, out / "videos", EVAL_SEED)
+    return rows
+
+
+def _record_video(env_id, env_kwargs, agent, folder: Path, seed: int) -> None:
+    import gymnasium as gym
+
+    from agents.evaluation import run_episode
+
+    env = gym.make(env_id, render_mode="rgb_array", **env_kwargs)
+    env = gym.wrappers.RecordVideo(
+        env, str(folder), episode_trigger=lambda e: e == 0, name_prefix="eval", disable_logger=True
+    )
+    run_episode(env, agent, seed=seed)
+    env.close()
+    print(f"  video written to {folder}", flush=True)
+
+
+def train(args, env_kwargs: dict) -> int:
+    import torch
+    import yaml
+    from stable_baselines3.common.callbacks import CallbackList, EvalCallback
+
+    from agents import sb3_agents
+
+    torch.set_num_threads(os.cpu_count() or 1)
+    resume = Path(args.resume) if args.resume else None
+    if resume is not None:
+        config = yaml.safe_load((resume / "config.yml").read_text())
+        args.env, args.algo, args.seed = config["env"], config["algo"], config["seed"]
+        params, env_kwargs = config["hyperparams"], config["env_kwargs"]
+        total = int(args.timesteps or config["timesteps"])
+        out = resume
+    else:
+        params = sb3_agents.load_hyperparams(args.algo, args.env, args.hyperparams)
+        env_kwargs = {**params.get("env_kwargs", {}), **env_kwargs}
+        if args.n_envs is not None:
+            params["n_envs"] = args.n_envs
+        total = int(args.timesteps or params.get("n_timesteps", 1_000_000))
+        out = Path(args.output or f"runs/{args.env}_{args.algo}_s{args.seed}")
+        out.mkdir(parents=True, exist_ok=True)
+        config = {
+            "env": args.env,
+            "algo": args.algo,
+            "seed": args.seed,
+            "timesteps": total,
+            "env_kwargs": env_kwargs,
+            "hyperparams": params,
+            "device": args.device,
+        }
+        (out / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
+        (out / "versions.json").write_text(json.dumps(sb3_agents.package_versions(), indent=2))
+    with open(out / "command.txt", "a") as fh:
+        fh.write(shlex.join([sys.executable, *sys.argv]) + "\n")
+    n_envs = int(params.get("n_envs", 8))
+    gamma = float(params.get("gamma", 0.99))
+    env = sb3_agents.make_training_env(
+        args.env, n_envs, args.seed, env_kwargs, params.get("normalize", True), gamma
+    )
+    if resume is not None:
+        model, env = _restore(args.algo, resume, env, args.device)
+    else:
+        model = sb3_agents.make_model(
+            args.algo, env, params, args.seed, args.device, tensorboard_log=str(out / "tb")
+        )
+    eval_env = sb3_agents.make_training_env(
+        args.env, 4, EVAL_SEED, env_kwargs, params.get("normalize", True), gamma
+    )
+    if hasattr(eval_env, "training"):
+        eval_env.training, eval_env.norm_reward = False, False
+    best_stats = _SaveStatsOnBest(out)
+    callbacks = CallbackList(
+        [
+            sb3_agents.AtomicCheckpoint(out, args.checkpoint_every),
+            EvalCallback(
+                eval_env,
+                n_eval_episodes=8,
+                eval_freq=max(args.eval_every // n_envs, 1),
+                best_model_save_path=str(out),
+                deterministic=True,
+                verbose=0,
+                callback_on_new_best=best_stats.callback(),
+            ),
+        ]
+    )
+    remaining = total - model.num_timesteps
+    print(
+        f"training {args.algo} on {args.env} for {remaining} steps ({n_envs} envs) -> {out}",
+        flush=True,
+    )
+    start = time.time()
+    try:
+        if remaining > 0:
+            model.learn(
+                remaining,
+                callback=callbacks,
+                reset_num_timesteps=resume is None,
+                progress_bar=not args.no_progress,
+                tb_log_name="run",
+            )
+    except KeyboardInterrupt:
+        sb3_agents.save_model_and_stats(model, out, "checkpoint")
+        print(
+            f"\ninterrupted at {model.num_timesteps} steps: checkpoint saved in {out}; "
+            f"continue with: python train.py --resume {out}",
+            flush=True,
+        )
+        return 130
+    sb3_agents.save_run(model, out)
+    sb3_agents.save_model_and_stats(model, out, "checkpoint")
+    elapsed = time.time() - start
+    print(
+        f"trained {model.num_timesteps} steps in {elapsed:.0f} s "
+        f"({remaining / max(elapsed, 1e-9):.0f} steps/s)",
+        flush=True,
+    )
+    if not args.no_eval:
+        agent = sb3_agents.load_agent(out / "model.zip", args.algo)
+        evaluate(args.env, env_kwargs, agent, args.seed, args.eval_episodes, out, args.video)
+    return 0
+
+
+def _restore(algo, folder: Path, env, device):
+    import pickle
+
+    from agents import sb3_agents
+
+    stem = "checkpoint" if (folder / "checkpoint.zip").is_file() else "model"
+    stats = folder / f"{stem}_vecnormalize.pkl"
+    if stats.is_file():
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        with open(stats, "rb") as fh:
+            saved = pickle.load(fh)
+        if isinstance(env, VecNormalize):
+            env.obs_rms, env.ret_rms = saved.obs_rms, saved.ret_rms
+    model = sb3_agents._algo_class(algo).load(folder / f"{stem}.zip", env=env, device=device)
+    print(f"resuming from {folder / stem}.zip at {model.num_timesteps} steps", flush=True)
+    return model, env
+
+
+class _SaveStatsOnBest:
+    """Saves the VecNormalize statistics beside EvalCallback's best_model.zip."""
+
+    def __init__(self, folder: Path):
+        self.folder = folder
+
+    def callback(self):
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        from agents.sb3_agents import _atomic_write
+
+        folder = self.folder
+
+        class _Best(BaseCallback):
+            def _on_step(self) -> bool:
+                env = self.model.get_env()
+                if hasattr(env, "obs_rms"):
+                    _atomic_write(folder / "best_model_vecnormalize.pkl", lambda p: env.save(p))
+                return True
+
+        return _Best()
 
 
 def main(argv=None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if argv:
-        print(
-            "train.py takes no arguments yet (training arrives with the SB3 issue)", file=sys.stderr
-        )
-        return 2
-    for vehicle in ("mer", "lrv"):
-        for mode in ("dynamic", "slip"):
-            print(f"\n== {vehicle}, {mode} steering, radius 5 m ==", flush=True)
-            steady_state.main(
-                ["--vehicle", vehicle, "--mode", mode, "--radius", "5", "--sweep-speed", "0.1:2:8"]
+    args = build_parser().parse_args(argv)
+    env_kwargs = _validate(args)
+    if args.eval_only:
+        from agents import sb3_agents
+
+        try:
+            agent = sb3_agents.load_agent(
+                args.model, None if args.algo == "ppo" else args.algo, device=args.device
             )
-    return 0
+        except Exception as exc:  # a corrupt or foreign file
+            _fail(f"--model {args.model}: cannot load ({exc})")
+        model_dir = Path(args.model).parent if Path(args.model).is_file() else Path(args.model)
+        config = model_dir / "config.yml"
+        if config.is_file() and args.env_kwargs is None:
+            import yaml
+
+            env_kwargs = yaml.safe_load(config.read_text()).get("env_kwargs", {})
+        out = Path(args.output) if args.output else model_dir
+        evaluate(args.env, env_kwargs, agent, args.seed, args.eval_episodes, out, args.video)
+        return 0
+    return train(args, env_kwargs)
 
 
 if __name__ == "__main__":

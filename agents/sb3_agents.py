@@ -1,0 +1,258 @@
+"""Stable-Baselines3 agents for the rover envs: hyperparameters, training, saving, loading.
+
+Hyperparameters live in ``agents/hyperparams/{ppo,sac,td3}.yml`` keyed by env id, in the
+style of rl-baselines3-zoo: ``n_envs``, ``n_timesteps``, ``policy``, ``normalize``,
+``env_kwargs``, ``policy_kwargs`` and the algorithm's own arguments. Schedules are written
+``lin_3e-4`` (linear from 3e-4 to 0). Everything is parsed from YAML data: names such as
+``activation_fn: tanh`` map through a fixed table, nothing is ever evaluated.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+__all__ = [
+    "ALGOS",
+    "HYPERPARAMS_DIR",
+    "load_hyperparams",
+    "make_training_env",
+    "make_model",
+    "AtomicCheckpoint",
+    "save_run",
+    "load_agent",
+    "package_versions",
+]
+
+HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
+ALGOS = ("ppo", "sac", "td3")
+_RUN_KEYS = {
+    "n_envs",
+    "n_timesteps",
+    "policy",
+    "normalize",
+    "env_kwargs",
+    "policy_kwargs",
+    "noise_type",
+    "noise_std",
+}
+
+
+def _algo_class(algo: str):
+    from stable_baselines3 import PPO, SAC, TD3
+
+    return {"ppo": PPO, "sac": SAC, "td3": TD3}[algo]
+
+
+def linear_schedule(initial: float):
+    """progress_remaining (1 -> 0) times ``initial``: SB3 evaluates it from the step count,
+    so a resumed run continues where it stopped."""
+
+    def schedule(progress_remaining: float) -> float:
+        return progress_remaining * initial
+
+    schedule.initial = initial
+    return schedule
+
+
+def _parse_value(key: str, value):
+    if isinstance(value, str) and value.startswith("lin_"):
+        try:
+            return linear_schedule(float(value[4:]))
+        except ValueError as exc:
+            raise ValueError(f"{key}: bad schedule {value!r} (expected lin_<number>)") from exc
+    return value
+
+
+def _policy_kwargs(raw: dict) -> dict:
+    import torch.nn as nn
+
+    activations = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}
+    out = dict(raw or {})
+    if "activation_fn" in out:
+        name = out["activation_fn"]
+        if name not in activations:
+            raise ValueError(f"policy_kwargs.activation_fn must be one of {sorted(activations)}")
+        out["activation_fn"] = activations[name]
+    if "net_arch" in out:
+        arch = out["net_arch"]
+        if isinstance(arch, dict):
+            out["net_arch"] = {k: [int(x) for x in v] for k, v in arch.items()}
+        else:
+            out["net_arch"] = [int(x) for x in arch]
+    return out
+
+
+def load_hyperparams(algo: str, env_id: str, path: str | os.PathLike | None = None) -> dict:
+    """The hyperparameters of ``algo`` for ``env_id`` (from ``path`` if given)."""
+    if algo not in ALGOS:
+        raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
+    path = Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
+    if not path.is_file():
+        raise ValueError(f"hyperparameter file {path} does not exist")
+    with open(path) as fh:
+        table = yaml.safe_load(fh)
+    if not isinstance(table, dict) or env_id not in table:
+        raise ValueError(f"{path} has no entry for {env_id}")
+    params = dict(table[env_id])
+    if not isinstance(params.get("env_kwargs", {}), dict):
+        raise ValueError(f"{path}: env_kwargs of {env_id} must be a mapping")
+    return params
+
+
+def make_training_env(
+    env_id: str, n_envs: int, seed: int, env_kwargs: dict, normalize: bool, gamma: float = 0.99
+):
+    """The batched SB3 VecEnv (one numpy core for all n_envs rovers), monitored and, if
+    ``normalize``, wrapped in VecNormalize."""
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from rover_gym.envs.sb3 import make_sb3_vec_env
+
+    env = make_sb3_vec_env(env_id, n_envs, seed=seed, **env_kwargs)
+    env = VecMonitor(env, info_keywords=("success",))
+    if normalize:
+        env = VecNormalize(env, norm_obs=True, norm_reward=True, gamma=gamma)
+    return env
+
+
+def make_model(
+    algo: str,
+    env,
+    params: dict,
+    seed: int,
+    device: str = "cpu",
+    tensorboard_log: str | None = None,
+    verbose: int = 0,
+):
+    """Build an SB3 model from resolved hyperparameters."""
+    cls = _algo_class(algo)
+    kwargs = {k: _parse_value(k, v) for k, v in params.items() if k not in _RUN_KEYS}
+    kwargs["policy_kwargs"] = _policy_kwargs(params.get("policy_kwargs"))
+    if algo == "td3" and params.get("noise_type"):
+        from stable_baselines3.common.noise import NormalActionNoise
+
+        dim = env.action_space.shape[0]
+        kwargs["action_noise"] = NormalActionNoise(
+            np.zeros(dim), params.get("noise_std", 0.1) * np.ones(dim)
+        )
+    return cls(
+        params.get("policy", "MlpPolicy"),
+        env,
+        seed=seed,
+        device=device,
+        tensorboard_log=tensorboard_log,
+        verbose=verbose,
+        **kwargs,
+    )
+
+
+def _atomic_write(target: Path, write) -> None:
+    """Write through ``write(path)`` to a temporary file, then rename over ``target``."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        write(tmp)
+        written = tmp + ".zip" if os.path.exists(tmp + ".zip") else tmp  # SB3 may add .zip
+        os.chmod(written, 0o644)  # mkstemp makes files private
+        os.replace(written, target)
+    finally:
+        for leftover in (tmp, tmp + ".zip"):
+            if os.path.exists(leftover):
+                os.remove(leftover)
+
+
+def save_model_and_stats(model, folder: Path, stem: str = "model") -> None:
+    """Save ``model.zip`` and (if any) ``vecnormalize.pkl`` atomically into ``folder``."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    folder = Path(folder)
+    _atomic_write(folder / f"{stem}.zip", lambda p: model.save(p))
+    env = model.get_env()
+    if isinstance(env, VecNormalize):
+        _atomic_write(folder / f"{stem}_vecnormalize.pkl", lambda p: env.save(p))
+    meta = {"num_timesteps": int(model.num_timesteps)}
+    _atomic_write(folder / f"{stem}_meta.json", lambda p: Path(p).write_text(json.dumps(meta)))
+
+
+class AtomicCheckpoint:
+    """SB3 callback factory: every ``every`` steps save the model and the VecNormalize
+    statistics atomically as ``checkpoint.zip`` / ``checkpoint_vecnormalize.pkl``."""
+
+    def __new__(cls, folder, every: int):
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        class _Checkpoint(BaseCallback):
+            def __init__(self):
+                super().__init__()
+                self.folder = Path(folder)
+                self.every = max(int(every), 1)
+                self._last = 0
+
+            def _on_step(self) -> bool:
+                if self.num_timesteps - self._last >= self.every:
+                    self._last = self.num_timesteps
+                    save_model_and_stats(self.model, self.folder, "checkpoint")
+                return True
+
+        return _Checkpoint()
+
+
+def save_run(model, folder: Path) -> None:
+    """The final model and statistics of a run."""
+    save_model_and_stats(model, folder, "model")
+
+
+def load_agent(path: str | os.PathLike, algo: str | None = None, device: str = "cpu"):
+    """Load a saved model (``.zip``) with the VecNormalize statistics saved beside it.
+
+    Returns :class:`~agents.evaluation.NormalizedPolicy`. ``algo`` defaults to the
+    ``config.yml`` of the run folder, else PPO.
+    """
+    import pickle
+
+    from .evaluation import NormalizedPolicy
+
+    path = Path(path)
+    if path.is_dir():
+        path = path / "model.zip"
+    if not path.is_file():
+        raise ValueError(f"no model at {path}")
+    if algo is None:
+        config = path.parent / "config.yml"
+        algo = yaml.safe_load(config.read_text()).get("algo", "ppo") if config.is_file() else "ppo"
+    model = _algo_class(algo).load(path, device=device)
+    stats = path.with_name(path.stem + "_vecnormalize.pkl")
+    vecnormalize = None
+    if stats.is_file():
+        with open(stats, "rb") as fh:
+            vecnormalize = pickle.load(fh)
+        vecnormalize.training = False
+        vecnormalize.norm_reward = False
+    return NormalizedPolicy(model, vecnormalize, name=f"{algo}:{path.parent.name}")
+
+
+def package_versions() -> dict:
+    import gymnasium
+    import scipy
+    import stable_baselines3
+    import torch
+
+    import rover_gym
+
+    return {
+        "python": platform.python_version(),
+        "rover_gym": rover_gym.__version__,
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "gymnasium": gymnasium.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": torch.__version__,
+    }

@@ -1,0 +1,85 @@
+"""The steering benchmark: metrics on a known answer, the kinematic-prediction headline, CLI."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import pytest
+
+import rover_gym  # noqa: F401
+from agents import make_controller
+from agents.evaluation import run_episode, summarise
+from benchmarks import steering as bench
+from rover_gym.vehicles import MER
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize(
+    "env_id, name",
+    [
+        ("SlipSteerRover-v0", "linear_feedforward"),
+        ("ConventionalSteerRover-v0", "kinematic_ackermann"),
+    ],
+)
+def test_metrics_on_a_straight_run_with_a_known_answer(env_id, name):
+    # straight path, no slope, started on the path at the target speed: by symmetry no
+    # lateral force arises (zero cross-track error and sliding work), and at constant speed
+    # the drive energy per metre is the rolling resistance work f_r m g (KE is constant)
+    env = gym.make(env_id, task="straight", path_length=20.0, rolling_resistance=0.05)
+    ctrl = make_controller(name, env)
+    ep = run_episode(env, ctrl, seed=0, options={"initial_state": [0, 0, 0, 1.0, 0, 0]})
+    assert ep["completed"] == 1.0 and ep["success"]
+    assert ep["rms_cross_track"] == 0.0 and ep["max_cross_track"] == 0.0
+    assert ep["sliding_energy_per_m"] == pytest.approx(0.0, abs=1e-12)
+    assert ep["peak_sideslip"] == 0.0
+    assert ep["drive_energy_per_m"] == pytest.approx(0.05 * MER.mass * MER.gravity, rel=1e-6)
+    assert ep["mean_speed_error"] == pytest.approx(0.0, abs=1e-9)
+    summary = summarise([ep, ep])
+    assert summary["rms_cross_track_std"] == 0.0 and summary["episodes"] == 2
+
+
+def test_kinematic_model_cannot_predict_the_path_on_a_slope():
+    # the paper's headline: on flat ground the dynamic path tends to the kinematic one as
+    # V -> 0; on a side slope it does not, even at very low speed
+    rows = bench.kinematic_prediction("mer", speeds=(0.01, 1.0), slopes_deg=(0.0, 10.0))
+    dev = {(r["slope_deg"], r["speed"]): r["deviation_after_10m"] for r in rows}
+    assert dev[(0.0, 0.01)] < 1e-3 < dev[(0.0, 1.0)]
+    assert dev[(10.0, 0.01)] > 0.3
+    assert dev[(10.0, 1.0)] > dev[(0.0, 1.0)]
+
+
+def test_scenario_grid():
+    quick = bench.scenarios(quick=True)
+    assert 1 <= len(quick) <= 4
+    full = bench.scenarios()
+    names = {sc.name for _, sc, _ in full}
+    assert names == {s.name for s in bench.SCENARIOS}
+    assert {veh for veh, _, _ in full} == {"mer", "lrv"}
+    speeds = {v for _, _, v in full}
+    assert min(speeds) == 0.2 and max(speeds) > 1.0
+
+
+def test_cli_rejects_bad_arguments():
+    out = subprocess.run(
+        [sys.executable, "-m", "benchmarks.steering", "--model", "/nope.zip"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode == 2 and out.stderr.count("\n") == 1
+
+
+@pytest.mark.slow
+def test_quick_benchmark_runs(tmp_path):
+    out = subprocess.run(
+        [sys.executable, "-m", "benchmarks.steering", "--quick", "--out", str(tmp_path)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "| vehicle | scenario |" in out.stdout
+    assert (tmp_path / "results.csv").is_file() and (tmp_path / "energy.png").is_file()

@@ -1,0 +1,243 @@
+"""train.py and the SB3 agents: smoke runs, save/load, resume, determinism, Ctrl-C, CLI."""
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+import rover_gym
+from agents import sb3_agents
+
+ROOT = Path(__file__).resolve().parents[1]
+
+SMALL = {  # tiny hyperparameters so every algorithm trains within a few hundred steps
+    "ppo": {
+        "n_envs": 2,
+        "policy": "MlpPolicy",
+        "normalize": True,
+        "n_steps": 64,
+        "batch_size": 64,
+        "n_epochs": 2,
+        "learning_rate": "lin_3e-4",
+        "policy_kwargs": {"net_arch": [16, 16], "activation_fn": "tanh"},
+        "env_kwargs": {},
+    },
+    "sac": {
+        "n_envs": 2,
+        "policy": "MlpPolicy",
+        "normalize": True,
+        "learning_starts": 50,
+        "buffer_size": 2000,
+        "batch_size": 32,
+        "policy_kwargs": {"net_arch": [16, 16]},
+        "env_kwargs": {},
+    },
+    "td3": {
+        "n_envs": 2,
+        "policy": "MlpPolicy",
+        "normalize": True,
+        "learning_starts": 50,
+        "buffer_size": 2000,
+        "batch_size": 32,
+        "noise_type": "normal",
+        "noise_std": 0.1,
+        "policy_kwargs": {"net_arch": [16, 16]},
+        "env_kwargs": {},
+    },
+}
+
+
+def _hyperparams(tmp_path, algo):
+    path = tmp_path / f"{algo}.yml"
+    path.write_text(yaml.safe_dump({env_id: SMALL[algo] for env_id in rover_gym.ENV_IDS}))
+    return path
+
+
+def _train(*args, check=True, timeout=600):
+    proc = subprocess.run(
+        [sys.executable, "train.py", "--no-progress", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+    if check:
+        assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+def test_smoke_every_algorithm_on_every_id_saves_and_loads(tmp_path, algo):
+    hp = _hyperparams(tmp_path, algo)
+    for env_id in rover_gym.ENV_IDS:
+        out = tmp_path / f"{algo}_{env_id}"
+        _train(
+            "--algo",
+            algo,
+            "--env",
+            env_id,
+            "--timesteps",
+            "256",
+            "--hyperparams",
+            str(hp),
+            "--output",
+            str(out),
+            "--no-eval",
+        )
+        for name in (
+            "model.zip",
+            "model_vecnormalize.pkl",
+            "checkpoint.zip",
+            "config.yml",
+            "command.txt",
+            "versions.json",
+        ):
+            assert (out / name).is_file(), name
+        agent = sb3_agents.load_agent(out / "model.zip")
+        env = gym.make(env_id)
+        obs, _ = env.reset(seed=0)
+        action, _ = agent.predict(obs)
+        assert env.action_space.contains(np.asarray(action, dtype=np.float32))
+
+
+def test_save_load_round_trip_gives_identical_deterministic_actions(tmp_path):
+    params = dict(SMALL["ppo"])
+    env = sb3_agents.make_training_env("SlipSteerRover-v0", 2, 0, {}, True)
+    model = sb3_agents.make_model("ppo", env, params, seed=0)
+    model.learn(256)
+    sb3_agents.save_run(model, tmp_path)
+    loaded = sb3_agents.load_agent(tmp_path / "model.zip", "ppo")
+    rng = np.random.default_rng(0)
+    obs = rng.normal(size=(20, env.observation_space.shape[0])).astype(np.float32)
+    expected, _ = model.predict(env.normalize_obs(obs), deterministic=True)
+    got, _ = loaded.predict(obs)
+    np.testing.assert_array_equal(expected, got)
+    for a, b in zip(model.policy.parameters(), loaded.model.policy.parameters(), strict=True):
+        assert np.array_equal(a.detach().numpy(), b.detach().numpy())
+
+
+def test_two_seeded_runs_are_identical(tmp_path):
+    hp = _hyperparams(tmp_path, "ppo")
+    for name in ("a", "b"):
+        _train(
+            "--timesteps",
+            "256",
+            "--seed",
+            "4",
+            "--hyperparams",
+            str(hp),
+            "--output",
+            str(tmp_path / name),
+            "--no-eval",
+        )
+    a = sb3_agents.load_agent(tmp_path / "a" / "model.zip").model
+    b = sb3_agents.load_agent(tmp_path / "b" / "model.zip").model
+    for pa, pb in zip(a.policy.parameters(), b.policy.parameters(), strict=True):
+        assert np.array_equal(pa.detach().numpy(), pb.detach().numpy())
+
+
+def test_resume_continues_the_step_counter_and_schedule(tmp_path):
+    hp = _hyperparams(tmp_path, "ppo")
+    out = tmp_path / "run"
+    _train("--timesteps", "256", "--hyperparams", str(hp), "--output", str(out), "--no-eval")
+    first = sb3_agents.load_agent(out / "checkpoint.zip").model
+    assert first.num_timesteps == 256
+    proc = _train("--resume", str(out), "--timesteps", "512", "--no-eval")
+    assert "resuming" in proc.stdout
+    model = sb3_agents.load_agent(out / "model.zip").model
+    assert model.num_timesteps == 512
+    # the linear schedule ran to its end over the whole 512 steps, not restarted
+    assert model._current_progress_remaining == pytest.approx(1 - 448 / 512, abs=0.2)
+    assert model._current_progress_remaining < 0.5
+    assert len((out / "command.txt").read_text().splitlines()) == 2
+
+
+def test_ctrl_c_saves_and_exits_cleanly(tmp_path):
+    hp = _hyperparams(tmp_path, "ppo")
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "train.py",
+            "--no-progress",
+            "--timesteps",
+            "10000000",
+            "--hyperparams",
+            str(hp),
+            "--output",
+            str(out),
+            "--no-eval",
+        ],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.time() + 120
+    while not (out / "config.yml").is_file() and time.time() < deadline:
+        time.sleep(0.5)
+    time.sleep(8)  # let it train a little
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr[-2000:]
+    assert "interrupted" in stdout and "Traceback" not in stderr
+    assert (out / "checkpoint.zip").is_file() and (out / "checkpoint_vecnormalize.pkl").is_file()
+    assert not list(out.glob("*.tmp"))  # atomic: no half-written files left
+    assert sb3_agents.load_agent(out / "checkpoint.zip").model.num_timesteps > 0
+
+
+def test_eval_only_prints_the_table(tmp_path):
+    hp = _hyperparams(tmp_path, "ppo")
+    out = tmp_path / "run"
+    _train("--timesteps", "128", "--hyperparams", str(hp), "--output", str(out), "--no-eval")
+    proc = _train(
+        "--eval-only",
+        "--model",
+        str(out / "model.zip"),
+        "--eval-episodes",
+        "1",
+        "--env-kwargs",
+        '{"path_length": 8.0}',
+    )
+    assert "| paths | policy | completed" in proc.stdout
+    assert "agent" in proc.stdout and "pid" in proc.stdout
+    assert (out / "eval.csv").is_file() and (out / "eval.md").is_file()
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--env", "Nope-v0"],
+        ["--algo", "dqn"],
+        ["--timesteps", "0"],
+        ["--n-envs", "-1"],
+        ["--env-kwargs", "{not json"],
+        ["--env-kwargs", '{"vehicle": "rover9"}'],
+        ["--env-kwargs", '{"speed_target": 1}'],
+        ["--eval-only"],
+        ["--resume", "/nonexistent/run"],
+        ["--hyperparams", "/nonexistent.yml"],
+    ],
+)
+def test_bad_arguments_exit_2_with_one_line(args):
+    proc = _train(*args, check=False, timeout=120)
+    assert proc.returncode == 2
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("train.py: error:")
+
+
+def test_hyperparameter_files_cover_every_id_and_parse_safely():
+    for algo in sb3_agents.ALGOS:
+        for env_id in rover_gym.ENV_IDS:
+            params = sb3_agents.load_hyperparams(algo, env_id)
+            assert params["n_envs"] >= 1 and isinstance(params["env_kwargs"], dict)
+            kwargs = sb3_agents._policy_kwargs(params.get("policy_kwargs"))
+            assert "net_arch" in kwargs
+    with pytest.raises(ValueError, match="activation_fn"):
+        sb3_agents._policy_kwargs({"activation_fn": "__import__('os')"})
