@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup test test-slow lint train steady bench clean
+.PHONY: setup test test-slow lint train bench bench-steering bench-quick clean
 
 setup: $(STAMP)
 
@@ -23,14 +23,20 @@ test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check rover_gym tests benchmarks train.py
-	$(VENV)/bin/ruff format --check rover_gym tests benchmarks train.py
+	$(VENV)/bin/ruff check rover_gym agents tests benchmarks train.py
+	$(VENV)/bin/ruff format --check rover_gym agents tests benchmarks train.py
 
 train: $(STAMP)
 	$(PY) train.py
 
 bench: $(STAMP)
 	$(PY) -m benchmarks.physics
+
+bench-steering: $(STAMP)
+	$(PY) -m benchmarks.steering
+
+bench-quick: $(STAMP)
+	$(PY) -m benchmarks.steering --quick
 
 clean:
 	rm -rf $(VENV) build *.egg-info

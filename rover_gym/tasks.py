@@ -343,8 +343,9 @@ def reward_terms(
 ) -> dict:
     """Named reward terms, each (N,); the reward is their sum.
 
-    - ``progress``: +w * (path progress this step) / (target speed * control period), about
-      +w per step on the path at the target speed (so ending an episode early never pays);
+    - ``progress``: +w * min(path progress this step / (target speed * control period), 1):
+      +w per step on the path at the target speed (so ending an episode early never pays),
+      and no more for going faster;
     - ``cross_track``: -w * (cross-track error / max_cross_track)^2;
     - ``heading``: -w * heading_error^2 (rad^2);
     - ``speed``: -w * (speed error / target speed)^2;
@@ -354,7 +355,7 @@ def reward_terms(
     The caller passes the errors already normalised as above.
     """
     return {
-        "progress": weights["progress"] * progress_rate,
+        "progress": weights["progress"] * np.minimum(progress_rate, 1.0),
         "cross_track": -weights["cross_track"] * cross_track**2,
         "heading": -weights["heading"] * heading_error**2,
         "speed": -weights["speed"] * speed_error**2,

@@ -101,6 +101,16 @@ def test_reward_terms_signs():
     assert terms["progress"][0] == 1.0
     assert all(terms[k][0] < 0 for k in tasks.REWARD_TERMS if k != "progress")
     assert terms["control_effort"][0] == pytest.approx(-(0.09 + 0.16) / 2)
+    faster = tasks.reward_terms(
+        {k: 1.0 for k in tasks.REWARD_TERMS},
+        np.array([1.5]),
+        np.array([0.0]),
+        np.array([0.0]),
+        np.array([0.0]),
+        np.array([[0.0, 0.0]]),
+        np.array([[0.0, 0.0]]),
+    )
+    assert faster["progress"][0] == 1.0  # capped at the target speed
 
 
 def test_bad_input():

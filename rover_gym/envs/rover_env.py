@@ -88,7 +88,7 @@ _DOC_COMMON = """
     ## Rewards
 
     The sum of named terms, each returned in ``info["reward_terms"]``:
-    ``progress`` (+1 per step on the path at the target speed), ``cross_track``
+    ``progress`` (+1 per step on the path at the target speed, capped there), ``cross_track``
     (-(e / max_cross_track)^2), ``heading`` (-0.5 e_psi^2), ``speed`` (-0.5 (dV/V)^2),
     ``control_effort`` (-0.01 mean a^2), ``control_rate`` (-0.1 mean (a - a_prev)^2).
 
