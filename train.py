@@ -22,7 +22,6 @@ and TensorBoard logs under ``tb/``. Ctrl-C saves a checkpoint and exits with sta
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import shlex
@@ -141,7 +140,7 @@ def evaluate(
     import gymnasium as gym
 
     from agents import make_controller
-    from agents.evaluation import markdown_table, run_episode, summarise
+    from agents.evaluation import markdown_table, run_episode, summarise, write_csv
 
     groups = {"training paths": seed, "held-out paths": EVAL_SEED}
     env = gym.make(env_id, **env_kwargs)
@@ -188,10 +187,7 @@ def evaluate(
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         (out / "eval.md").write_text(table + "\n")
-        with open(out / "eval.csv", "w", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
+        write_csv(out / "eval.csv", rows)
         if video and agent is not None:
             _record_video(env_id, env_kwargs, agent, out / "videos", EVAL_SEED)
     return rows

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-__all__ = ["METRICS", "run_episode", "summarise", "NormalizedPolicy"]
+__all__ = ["METRICS", "run_episode", "summarise", "NormalizedPolicy", "markdown_table", "write_csv"]
 
 METRICS = (
     "rms_cross_track",
@@ -121,6 +121,21 @@ def summarise(episodes: list[dict]) -> dict:
         out[key] = float(values.mean()) if values.size else math.nan
         out[f"{key}_std"] = float(values.std()) if values.size > 1 else 0.0
     return out
+
+
+def write_csv(path, rows: list[dict]) -> None:
+    """Write ``rows`` (dicts with the same keys) as CSV: to a temporary file, then renamed."""
+    import csv
+    from pathlib import Path
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    with open(tmp, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    tmp.replace(path)
 
 
 def markdown_table(rows: list[dict], columns: list[str], headers: list[str] | None = None) -> str:

@@ -22,7 +22,6 @@ in ``--out`` (default ``benchmarks/results``). ``--quick`` runs a subset in unde
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 import sys
 import time
@@ -245,16 +244,6 @@ def kinematic_prediction(
     return rows
 
 
-def _write_csv(path: Path, rows: list[dict]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with open(tmp, "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-    tmp.replace(path)
-
-
 def _plots(out: Path, rows: list[dict], traces: list[dict]) -> list[Path]:
     import matplotlib
 
@@ -379,16 +368,18 @@ def main(argv=None) -> int:
     def progress(msg):
         print(msg, file=sys.stderr, flush=True)
 
+    from agents.evaluation import write_csv
+
     rows, traces = run_benchmark(grid, args.model, progress=progress, record=not args.no_plots)
     print(_table(rows))
-    _write_csv(out / "results.csv", rows)
+    write_csv(out / "results.csv", rows)
     kin_rows = []
     for vehicle in ("mer",) if args.quick else ("mer", "lrv"):
         progress(f"kinematic prediction, {vehicle}")
         kin_rows += kinematic_prediction(
             vehicle, speeds=(0.1, 1.0) if args.quick else (0.1, 0.5, 1.0, 2.0)
         )
-    _write_csv(out / "kinematic_prediction.csv", kin_rows)
+    write_csv(out / "kinematic_prediction.csv", kin_rows)
     from agents.evaluation import markdown_table
 
     print(

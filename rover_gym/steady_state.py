@@ -547,20 +547,34 @@ def _explain_failure(vehicle, speed, radius, slope, reason):
     return "; ".join(p for p in parts if p)
 
 
-def _dynamic_result(
-    vehicle, speed, steer, fz, slope, heading, kin_radius, interaction, z, ok, iters, norm, reason
+def _finish(
+    mode,
+    vehicle,
+    speed,
+    u,
+    v,
+    r,
+    steer,
+    drive,
+    fx,
+    dfx,
+    fz,
+    slope,
+    heading,
+    interaction,
+    ok,
+    iters,
+    norm,
+    reason,
+    kin_radius=None,
 ):
-    p, q, f = (float(t) for t in z)
-    u = speed * math.sqrt(max(1.0 - p * p, 0.0))
-    v, r = speed * p, speed * q
-    fx = f * vehicle.weight / vehicle.n_wheels
-    drive = np.full(vehicle.n_wheels, fx)
+    """Wheel outputs, the friction check and the stability of a solved point (both modes)."""
     _, _, _, wheel = _forces_and_partials(vehicle, u, v, r, steer, drive, fz, interaction)
     if ok and np.any(np.abs(drive) >= vehicle.mu_x_max * fz):
         ok, reason = False, "drive force beyond the friction limit mu_x F_z"
     eig, stable = _stability(vehicle, u, v, r, steer, drive, fz, interaction)
     return SteadyState(
-        mode="dynamic",
+        mode=mode,
         speed=speed,
         u=u,
         v=v,
@@ -568,7 +582,7 @@ def _dynamic_result(
         beta=math.atan2(v, u),
         radius=speed / r if r != 0.0 else math.inf,
         fx=fx,
-        dfx=None,
+        dfx=dfx,
         alpha=wheel["alpha"],
         steer=np.asarray(steer, dtype=float).copy(),
         drive=drive,
@@ -584,6 +598,37 @@ def _dynamic_result(
         eigenvalues=eig,
         stable=stable if ok else None,
         vehicle=vehicle.name,
+    )
+
+
+def _dynamic_result(
+    vehicle, speed, steer, fz, slope, heading, kin_radius, interaction, z, ok, iters, norm, reason
+):
+    p, q, f = (float(t) for t in z)
+    u = speed * math.sqrt(max(1.0 - p * p, 0.0))
+    v, r = speed * p, speed * q
+    fx = f * vehicle.weight / vehicle.n_wheels
+    drive = np.full(vehicle.n_wheels, fx)
+    return _finish(
+        "dynamic",
+        vehicle,
+        speed,
+        u,
+        v,
+        r,
+        steer,
+        drive,
+        fx,
+        None,
+        fz,
+        slope,
+        heading,
+        interaction,
+        ok,
+        iters,
+        norm,
+        reason,
+        kin_radius,
     )
 
 
@@ -745,35 +790,25 @@ def _slip_result(vehicle, speed, r, fz, slope, heading, interaction, z, ok, iter
     fx = (weight_down * math.sin(heading) - vehicle.mass * v * r) / vehicle.n_wheels
     dfx = d * vehicle.weight / vehicle.n_wheels
     drive = slip_drive_forces(vehicle, fx, dfx)
-    steer = np.zeros(vehicle.n_wheels)
-    _, _, _, wheel = _forces_and_partials(vehicle, u, v, r, steer, drive, fz, interaction)
-    if ok and np.any(np.abs(drive) >= vehicle.mu_x_max * fz):
-        ok, reason = False, "drive force beyond the friction limit mu_x F_z"
-    eig, stable = _stability(vehicle, u, v, r, steer, drive, fz, interaction)
-    return SteadyState(
-        mode="slip",
-        speed=speed,
-        u=u,
-        v=v,
-        r=r,
-        beta=math.atan2(v, u),
-        radius=speed / r if r != 0.0 else math.inf,
-        fx=fx,
-        dfx=dfx,
-        alpha=wheel["alpha"],
-        steer=steer,
-        drive=drive,
-        fy=wheel["fy"],
-        mz=wheel["mz"],
-        slope=slope,
-        heading=heading,
-        converged=bool(ok),
-        iterations=iters,
-        residual=norm,
-        reason=reason,
-        eigenvalues=eig,
-        stable=stable if ok else None,
-        vehicle=vehicle.name,
+    return _finish(
+        "slip",
+        vehicle,
+        speed,
+        u,
+        v,
+        r,
+        np.zeros(vehicle.n_wheels),
+        drive,
+        fx,
+        dfx,
+        fz,
+        slope,
+        heading,
+        interaction,
+        ok,
+        iters,
+        norm,
+        reason,
     )
 
 

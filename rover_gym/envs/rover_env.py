@@ -135,22 +135,11 @@ _DOC_COMMON = """
 """
 
 
-class RoverEnv(gym.Env):
-    """A rover following a reference path (base class; use the registered ids)."""
+class ActionScales:
+    """The physical scales of the actions, read from ``self.core`` (single and vector env)."""
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
+    core: RoverCore
 
-    def __init__(self, steering: str = "slip", **kwargs):
-        self.cfg = _build_config(steering, kwargs)
-        self.core = RoverCore(self.cfg, 1)
-        self.render_mode = self.cfg.render_mode
-        self.metadata = dict(self.metadata, render_fps=int(round(1.0 / self.cfg.control_dt)))
-        self.action_space = spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)
-        self.observation_space = spaces.Box(-10.0, 10.0, (self.core.obs_dim,), np.float32)
-        self._renderer = None
-        self._last_info: dict = {}
-
-    # physical scales of the actions (documented in the Action Space section)
     @property
     def max_drive_force(self) -> float:
         """Drive force per wheel (N) at action[0] = 1: mu_x F_z on flat ground."""
@@ -165,6 +154,22 @@ class RoverEnv(gym.Env):
     def max_steer_angle(self) -> float:
         """Control angle delta (rad) at a steering action of 1 (conventional steering)."""
         return self.core.max_steer_angle
+
+
+class RoverEnv(ActionScales, gym.Env):
+    """A rover following a reference path (base class; use the registered ids)."""
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
+
+    def __init__(self, steering: str = "slip", **kwargs):
+        self.cfg = _build_config(steering, kwargs)
+        self.core = RoverCore(self.cfg, 1)
+        self.render_mode = self.cfg.render_mode
+        self.metadata = dict(self.metadata, render_fps=int(round(1.0 / self.cfg.control_dt)))
+        self.action_space = spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)
+        self.observation_space = spaces.Box(-10.0, 10.0, (self.core.obs_dim,), np.float32)
+        self._renderer = None
+        self._last_info: dict = {}
 
     @property
     def vehicle(self):

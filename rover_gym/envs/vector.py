@@ -16,7 +16,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .core import RoverCore
-from .rover_env import _build_config
+from .rover_env import ActionScales, _build_config
 
 __all__ = ["RoverVectorEnv", "make_slip_vector", "make_conventional_vector"]
 
@@ -33,7 +33,7 @@ def _vector_info(info: dict, n: int) -> dict:
     return out
 
 
-class RoverVectorEnv(VectorEnv):
+class RoverVectorEnv(ActionScales, VectorEnv):
     """N rovers in one batch (see :class:`~rover_gym.envs.rover_env.SlipSteerRoverEnv` for
     the task, spaces and keyword arguments)."""
 
@@ -54,18 +54,6 @@ class RoverVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self._autoreset = np.zeros(num_envs, dtype=bool)
         self._renderer = None
-
-    @property
-    def max_drive_force(self) -> float:
-        return self.core.max_drive_force
-
-    @property
-    def max_differential_force(self) -> float:
-        return self.core.max_differential_force
-
-    @property
-    def max_steer_angle(self) -> float:
-        return self.core.max_steer_angle
 
     def reset(self, *, seed=None, options=None):
         # like Gymnasium's SyncVectorEnv: an int seeds sub-env i with seed + i; None keeps
