@@ -427,7 +427,7 @@ class PIDController(Controller):
 
     def __init__(self, env, gains=None, **kwargs):
         super().__init__(env, **kwargs)
-        if gains is None:  # tuned on the 20 m circle and random paths at 1 m/s (see README)
+        if gains is None:  # set by hand, checked on the 20 m circle and random paths at 1 m/s
             gains = (0.6, 0.05, 0.8, 1.2) if self.mode == "slip" else (0.5, 0.05, 0.8, 1.5)
         self.kp, self.ki, self.kd, self.kh = gains
 

@@ -520,3 +520,44 @@ def test_million_random_steps_never_produce_nan():
                 assert np.all(np.isfinite(obs)) and np.all(np.isfinite(rew))
                 assert not info["sim_unstable"].any()
                 assert np.all(np.abs(info["state"][:, 5]) < 10.0)
+
+
+def test_steering_rate_limit_and_modes():
+    env = gym.make("ConventionalSteerRover-v0", max_steer_rate=0.5).unwrapped
+    env.reset(seed=0)
+    limit = 0.5 * env.cfg.control_dt
+    previous = env.core.control_angles[0].copy()
+    for _ in range(5):
+        env.step(np.array([0.0, 1.0], np.float32))
+        now = env.core.control_angles[0].copy()
+        assert np.all(np.abs(now - previous) <= limit + 1e-12)
+        previous = now
+    assert previous[0] == pytest.approx(5 * limit) and previous[1] == pytest.approx(-5 * limit)
+    front = gym.make("ConventionalSteerRover-v0", steer_mode="front").unwrapped
+    front.reset(seed=0)
+    *_, info = front.step(np.array([0.0, 1.0], np.float32))
+    assert np.all(info["wheel_steer"][2:] == 0.0) and np.all(info["wheel_steer"][:2] > 0.0)
+    two = gym.make("ConventionalSteerRover-v0", steer_mode="two_angle").unwrapped
+    two.reset(seed=0)
+    *_, info = two.step(np.array([0.0, 0.5, 0.5], np.float32))
+    assert np.allclose(info["wheel_steer"], info["wheel_steer"][0])  # crab: all wheels alike
+
+
+def test_random_slope_per_episode():
+    env = gym.make("SlipSteerRoverSlope-v0", slope_deg_range=(5.0, 15.0))
+    slopes = set()
+    for seed in range(5):
+        _, info = env.reset(seed=seed)
+        slopes.add(round(math.degrees(info["slope"]), 6))
+    assert len(slopes) == 5 and all(5.0 <= s <= 15.0 for s in slopes)
+    _, info = gym.make("SlipSteerRoverSlope-v0").reset(seed=0)
+    assert math.degrees(info["slope"]) == pytest.approx(10.0)
+
+
+def test_human_render_opens_a_window_headless(monkeypatch):
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    env = gym.make("SlipSteerRover-v0", render_mode="human")
+    env.reset(seed=0)
+    assert env.render() is None
+    env.step(np.zeros(2, np.float32))
+    env.close()

@@ -1,7 +1,9 @@
 # PPO hyperparameters keyed by env id (rl-baselines3-zoo style).
-# Tuning: a small manual search on SlipSteerRover-v0 (1M steps, 3 seeds) over n_steps
-# {256, 512}, learning rate {3e-4, lin_3e-4, 1e-3}, log_std_init {-1, -0.5}, n_envs {8, 16};
-# the run folder's evaluation table is the score. See the README for the numbers.
+# Tuning method: start from the zoo's usual continuous-control values (tanh 64x64 MLP,
+# lin_3e-4, gae 0.95, 10 epochs), sized n_envs x n_steps = 4096 for the batched env, and judge a
+# full default run by train.py's evaluation table. Two 1M-step runs so far (seed 0): the first
+# exposed an uncapped progress reward (the agent drove 50% too fast), the second is the README's.
+# The entries for the other ids reuse these values untuned.
 SlipSteerRover-v0: &ppo_default
   n_envs: 16
   n_timesteps: 1000000

@@ -69,10 +69,12 @@ class RoverSB3VecEnv(VecEnv):
         pass
 
     def get_attr(self, attr_name, indices=None):
-        return [
-            getattr(self.core, attr_name, getattr(self.cfg, attr_name, None))
-            for _ in self._get_indices(indices)
-        ]
+        """An attribute of the core (e.g. ``max_drive_force``) or of the config."""
+        for source in (self.core, self.cfg):
+            if hasattr(source, attr_name):
+                value = getattr(source, attr_name)
+                return [value for _ in self._get_indices(indices)]
+        raise AttributeError(f"RoverSB3VecEnv has no attribute {attr_name!r}")
 
     def set_attr(self, attr_name, value, indices=None):
         raise AttributeError("RoverSB3VecEnv attributes are fixed at construction")
