@@ -1,4 +1,4 @@
-"""Environment throughput, measured against Gymnasium's own envs: ``python -m benchmarks.throughput``.
+"""Environment throughput against Gymnasium's own envs: ``python -m benchmarks.throughput``.
 
 In one process, median over repeats:
 
@@ -9,7 +9,9 @@ In one process, median over repeats:
     Gymnasium's native vector CartPole at the same N beside it;
 (c) SB3 PPO training frames per second on SlipSteerRover-v0 with 8 envs (the batched SB3
     adapter) beside Pendulum-v1 (DummyVecEnv) with the same settings;
-(d) the steady-state solver's median solve time over the paper's sweep.
+(d) the steady-state solver's median solve time over the paper's sweep;
+(e) env-steps per second of SlipSteerRover-v0 through the batched SB3 adapter against SB3's
+    DummyVecEnv of single envs, at 16 envs (train.py's choice).
 
 Prints a table and writes JSON (``--json PATH``). ``--quick`` uses fewer repeats and N up to
 1024.
@@ -103,6 +105,28 @@ def ppo_fps(timesteps: int) -> dict:
     return out
 
 
+def adapter_vs_dummy(n: int = 16, steps: int = 100) -> dict:
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    import rover_gym  # noqa: F401
+    from rover_gym.envs.sb3 import make_sb3_vec_env
+
+    out = {}
+    for name, env in (
+        ("adapter", make_sb3_vec_env("SlipSteerRover-v0", n, seed=0)),
+        ("dummy", DummyVecEnv([lambda: gym.make("SlipSteerRover-v0")] * n)),
+    ):
+        env.seed(0)
+        env.reset()
+        action = np.zeros((n, 2), dtype=np.float32)
+        start = time.perf_counter()
+        for _ in range(steps):
+            env.step(action)
+        out[name] = n * steps / (time.perf_counter() - start)
+    return out
+
+
 def solve_times() -> float:
     import math
 
@@ -112,8 +136,11 @@ def solve_times() -> float:
     times = []
     for vehicle in (MER, LRV):
         for mode, radii in (("dynamic", (2, 20, 1000)), ("slip", (1000, 20, 2))):
-            solve = (steady_state.dynamic_steady_state if mode == "dynamic"
-                     else steady_state.slip_steady_state)
+            solve = (
+                steady_state.dynamic_steady_state
+                if mode == "dynamic"
+                else steady_state.slip_steady_state
+            )
             for radius in radii:
                 vmax = math.sqrt(0.9 * vehicle.mu_y_max * vehicle.gravity * radius)
                 for speed in np.linspace(0.01, vmax, 30):
@@ -134,23 +161,44 @@ def main(argv=None) -> int:
     vector = vector_rates(sizes, repeats, 5 if args.quick else 20)
     ppo = ppo_fps(4096 if args.quick else 16384)
     solve = solve_times()
+    sb3 = adapter_vs_dummy(16, 30 if args.quick else 100)
     pend = single["Pendulum-v1"]
     print(f"{'measurement':<46} {'value':>14} {'vs peer':>10}")
     for env_id in ("Pendulum-v1", "SlipSteerRover-v0", "ConventionalSteerRover-v0"):
-        print(f"{'(a) step ' + env_id:<46} {single[env_id] * 1e6:>11.1f} us {single[env_id] / pend:>9.1f}x")
+        label, value = "(a) step " + env_id, single[env_id]
+        print(f"{label:<46} {value * 1e6:>11.1f} us {value / pend:>9.1f}x")
     for n in sizes:
         ours, cart = vector[f"SlipSteerRover-v0@{n}"], vector[f"CartPole-v1@{n}"]
-        print(f"{f'(b) vector N={n} SlipSteerRover steps/s':<46} {ours:>14,.0f} {ours / cart:>9.3f}x")
+        print(
+            f"{f'(b) vector N={n} SlipSteerRover steps/s':<46} {ours:>14,.0f} {ours / cart:>9.3f}x"
+        )
         print(f"{f'    vector N={n} CartPole steps/s':<46} {cart:>14,.0f}")
-    print(f"{'(c) PPO fps SlipSteerRover (8 envs)':<46} {ppo['SlipSteerRover-v0']:>14,.0f} "
-          f"{ppo['SlipSteerRover-v0'] / ppo['Pendulum-v1']:>9.3f}x")
+    print(
+        f"{'(c) PPO fps SlipSteerRover (8 envs)':<46} {ppo['SlipSteerRover-v0']:>14,.0f} "
+        f"{ppo['SlipSteerRover-v0'] / ppo['Pendulum-v1']:>9.3f}x"
+    )
     print(f"{'    PPO fps Pendulum (8 envs)':<46} {ppo['Pendulum-v1']:>14,.0f}")
     print(f"{'(d) steady-state solve, median':<46} {solve * 1e6:>11.1f} us")
+    print(
+        f"{'(e) SB3 adapter, 16 envs, steps/s':<46} {sb3['adapter']:>14,.0f} "
+        f"{sb3['adapter'] / sb3['dummy']:>9.2f}x"
+    )
+    print(f"{'    DummyVecEnv, 16 envs, steps/s':<46} {sb3['dummy']:>14,.0f}")
     if args.json:
         with open(args.json, "w") as fh:
-            json.dump({"single_step_s": single, "vector_steps_per_s": vector, "ppo_fps": ppo,
-                       "steady_state_solve_median_s": solve, "python": platform.python_version(),
-                       "numpy": np.__version__}, fh, indent=2)
+            json.dump(
+                {
+                    "single_step_s": single,
+                    "vector_steps_per_s": vector,
+                    "ppo_fps": ppo,
+                    "steady_state_solve_median_s": solve,
+                    "sb3_vec_steps_per_s": sb3,
+                    "python": platform.python_version(),
+                    "numpy": np.__version__,
+                },
+                fh,
+                indent=2,
+            )
     return 0
 
 
