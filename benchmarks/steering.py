@@ -75,8 +75,9 @@ def speeds_for(scenario: Scenario, vehicle) -> list[float]:
     return sorted({0.2, 1.0, round(min(near, 2.5), 2)})
 
 
-def scenarios(quick: bool = False) -> list[tuple[str, Scenario, float]]:
-    """(vehicle, scenario, speed) triples: the full grid or the quick subset."""
+def scenarios(quick: bool = False, names=None, vehicles=("mer", "lrv")):
+    """(vehicle, scenario, speed) triples: the full grid (optionally only the scenarios
+    ``names`` and the presets ``vehicles``) or the quick subset."""
     from rover_gym.vehicles import get
 
     if quick:
@@ -87,9 +88,8 @@ def scenarios(quick: bool = False) -> list[tuple[str, Scenario, float]]:
                 sc = Scenario(sc.name, sc.env_kwargs, sc.tightest_radius, sc.seeds[:1])
                 out.append(("mer", sc, 1.0))
         return out
-    return [
-        (veh, sc, v) for veh in ("mer", "lrv") for sc in SCENARIOS for v in speeds_for(sc, get(veh))
-    ]
+    chosen = [sc for sc in SCENARIOS if names is None or sc.name in names]
+    return [(veh, sc, v) for veh in vehicles for sc in chosen for v in speeds_for(sc, get(veh))]
 
 
 def _path_length(env) -> float:
@@ -359,11 +359,24 @@ def main(argv=None) -> int:
     parser.add_argument("--model", default=None, help="a trained SB3 model (.zip) to include")
     parser.add_argument("--out", default="benchmarks/results", help="output folder")
     parser.add_argument("--no-plots", action="store_true")
+    parser.add_argument(
+        "--scenarios",
+        default=None,
+        help="comma-separated subset, e.g. traverse_10deg,turn_on_10deg",
+    )
+    parser.add_argument("--vehicles", default="mer,lrv", help="comma-separated presets")
     args = parser.parse_args(argv)
     if args.model is not None and not Path(args.model).is_file():
         parser.error(f"--model {args.model} does not exist")
+    known = {sc.name for sc in SCENARIOS}
+    names = None if args.scenarios is None else set(args.scenarios.split(","))
+    if names is not None and (not names or names - known):
+        parser.error(f"--scenarios must be among {', '.join(sorted(known))}")
+    vehicles = tuple(v for v in args.vehicles.split(",") if v)
+    if not vehicles or set(vehicles) - {"mer", "lrv"}:
+        parser.error("--vehicles must be among mer, lrv")
     out = Path(args.out)
-    grid = scenarios(args.quick)
+    grid = scenarios(args.quick, names, vehicles)
 
     def progress(msg):
         print(msg, file=sys.stderr, flush=True)
@@ -374,7 +387,7 @@ def main(argv=None) -> int:
     print(_table(rows))
     write_csv(out / "results.csv", rows)
     kin_rows = []
-    for vehicle in ("mer",) if args.quick else ("mer", "lrv"):
+    for vehicle in ("mer",) if args.quick else vehicles:
         progress(f"kinematic prediction, {vehicle}")
         kin_rows += kinematic_prediction(
             vehicle, speeds=(0.1, 1.0) if args.quick else (0.1, 0.5, 1.0, 2.0)

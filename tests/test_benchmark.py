@@ -59,11 +59,16 @@ def test_scenario_grid():
     assert {veh for veh, _, _ in full} == {"mer", "lrv"}
     speeds = {v for _, _, v in full}
     assert min(speeds) == 0.2 and max(speeds) > 1.0
+    sloped = bench.scenarios(names={"turn_on_10deg"}, vehicles=("lrv",))
+    assert {(veh, sc.name) for veh, sc, _ in sloped} == {("lrv", "turn_on_10deg")}
 
 
-def test_cli_rejects_bad_arguments():
+@pytest.mark.parametrize(
+    "args", [["--model", "/nope.zip"], ["--scenarios", "moon"], ["--vehicles", "rover9"]]
+)
+def test_cli_rejects_bad_arguments(args):
     out = subprocess.run(
-        [sys.executable, "-m", "benchmarks.steering", "--model", "/nope.zip"],
+        [sys.executable, "-m", "benchmarks.steering", *args],
         cwd=ROOT,
         capture_output=True,
         text=True,
