@@ -561,3 +561,32 @@ def test_human_render_opens_a_window_headless(monkeypatch):
     assert env.render() is None
     env.step(np.zeros(2, np.float32))
     env.close()
+
+
+def test_async_and_subprocess_vector_envs_match_the_native_one():
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    n, kw = 2, {"task": "random", "path_length": 5.0, "max_episode_steps": 30}
+    rng = np.random.default_rng(3)
+    actions = rng.uniform(-1, 1, (50, n, 2)).astype(np.float32)
+    native = gym.make_vec(
+        "SlipSteerRover-v0", num_envs=n, vectorization_mode="vector_entry_point", **kw
+    )
+    asyn = gym.make_vec("SlipSteerRover-v0", num_envs=n, vectorization_mode="async", **kw)
+    o1, _ = native.reset(seed=5)
+    o2, _ = asyn.reset(seed=5)
+    np.testing.assert_array_equal(o1, o2)
+    for act in actions:
+        np.testing.assert_array_equal(native.step(act)[0], asyn.step(act)[0])
+    asyn.close()
+    # subprocesses start fresh: the "module:id" form imports rover_gym there
+    sub = SubprocVecEnv([lambda: gym.make("rover_gym:SlipSteerRover-v0", **kw)] * n)
+    adapter = make_sb3_vec_env("SlipSteerRover-v0", n, **kw)
+    sub.seed(9)
+    adapter.seed(9)
+    np.testing.assert_array_equal(sub.reset(), adapter.reset())
+    for act in actions:
+        a, b = sub.step(act), adapter.step(act)
+        np.testing.assert_array_equal(a[0], b[0])
+        np.testing.assert_array_equal(a[1].astype(np.float32), b[1])  # SB3 stores float32
+    sub.close()
