@@ -199,15 +199,17 @@ def _forces_and_partials(vehicle, u, v, r, steer, drive, fz, interaction):
     da_dv = c * da_dvt + s * da_dvl
     da_dr = (x * c + y * s) * da_dvt + (x * s - y * c) * da_dvl
     mu_y, stiff = vehicle.mu_y_max, vehicle.cornering_stiffness
-    fy0 = tires.lateral_force(alpha, fz, mu_y, stiff)
-    dfy0 = tires.lateral_force_slope(alpha, fz, mu_y, stiff)
-    mz = tires.aligning_moment(alpha, fz, mu_y, stiff, vehicle.aligning_m0, vehicle.aligning_c1)
-    dmz = tires.aligning_moment_slope(
+    fy0 = tires.lateral_force.unchecked(alpha, fz, mu_y, stiff)
+    dfy0 = tires.lateral_force_slope.unchecked(alpha, fz, mu_y, stiff)
+    mz = tires.aligning_moment.unchecked(
+        alpha, fz, mu_y, stiff, vehicle.aligning_m0, vehicle.aligning_c1
+    )
+    dmz = tires.aligning_moment_slope.unchecked(
         alpha, fz, mu_y, stiff, vehicle.aligning_m0, vehicle.aligning_c1
     )
     if interaction:
-        factor = tires.interaction_factor(drive, fz, vehicle.mu_x_max)
-        dfactor = tires.interaction_factor_slope(drive, fz, vehicle.mu_x_max)
+        factor = tires.interaction_factor.unchecked(drive, fz, vehicle.mu_x_max)
+        dfactor = tires.interaction_factor_slope.unchecked(drive, fz, vehicle.mu_x_max)
     else:
         factor, dfactor = 1.0, 0.0
     fy = fy0 * factor
@@ -862,7 +864,9 @@ def slip_slope_straight(
             vehicle=vehicle.name,
         )
     alpha = tires.sideslip_for_lateral_force(np.full(n_w, fy), fz, mu_y, stiff)
-    mz = tires.aligning_moment(alpha, fz, mu_y, stiff, vehicle.aligning_m0, vehicle.aligning_c1)
+    mz = tires.aligning_moment.unchecked(
+        alpha, fz, mu_y, stiff, vehicle.aligning_m0, vehicle.aligning_c1
+    )
     dfx = -(2.0 * fy * sum(vehicle.axle_x) + n_w * float(mz[0])) / sum(vehicle.track)  # eq. 52
     beta = float(alpha[0])  # eq. 51: alpha = atan(v/u) on every wheel
     u, v = speed * math.cos(beta), speed * math.sin(beta)

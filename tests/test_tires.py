@@ -105,3 +105,19 @@ def test_batched_shapes():
     out = tires.lateral_force(alpha, np.full(4, 50.0), 0.6, 1100.0)
     assert out.shape == (2, 3, 4)
     assert np.all(np.sign(out) == -np.sign(alpha))
+
+
+@pytest.mark.parametrize(
+    "call, name",
+    [
+        (lambda: tires.lateral_force(np.nan, 100.0, 0.6, 1100.0), "alpha"),
+        (lambda: tires.lateral_force(0.1, -1.0, 0.6, 1100.0), "fz"),
+        (lambda: tires.aligning_moment(0.1, 100.0, 0.6, 1100.0, -1.0, 20.0), "m0"),
+        (lambda: tires.interaction_factor(np.inf, 100.0, 0.6), "fx"),
+        (lambda: tires.aligning_stiffness(100.0, 0.0, 1100.0, 1.1), "mu_y"),
+        (lambda: tires.combined_lateral_force(0.1, 1.0, 100.0, 0.6, 0.6, np.nan), "stiffness"),
+    ],
+)
+def test_bad_tire_input_raises_value_error_naming_it(call, name):
+    with pytest.raises(ValueError, match=name):
+        call()
