@@ -348,6 +348,75 @@ def _table(rows: list[dict]) -> str:
     )
 
 
+def summary_tables(rows: list[dict]) -> str:
+    """Two Markdown tables from the per-case rows: each controller over all cases (completion
+    rate, median RMS cross-track error, mean energies of the completed cases), and the best
+    completed controller of each steering mode per case."""
+    from collections import defaultdict
+
+    groups = defaultdict(list)
+    for r in rows:
+        groups[(r["vehicle"], r["mode"], r["controller"])].append(r)
+    lines = [
+        "| vehicle | steering | controller | cases | completed | median RMS e (m) | "
+        "drive J/m | sliding J/m |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for (vehicle, mode, name), cases in sorted(groups.items()):
+        done = [c for c in cases if c["completed"] == 1.0]
+        drive = f"{np.mean([c['drive_energy_per_m'] for c in done]):.1f}" if done else "-"
+        slide = f"{np.mean([c['sliding_energy_per_m'] for c in done]):.2f}" if done else "-"
+        rms = np.median([c["rms_cross_track"] for c in cases])
+        lines.append(
+            f"| {vehicle} | {mode} | {name} | {len(cases)} | "
+            f"{np.mean([c['completed'] for c in cases]):.2f} | {rms:.3f} | {drive} | {slide} |"
+        )
+    best = defaultdict(dict)
+    for r in rows:
+        key = (r["vehicle"], r["scenario"], float(r["speed"]))
+        held = best[key].get(r["mode"])
+        if r["completed"] == 1.0 and (
+            held is None or r["rms_cross_track"] < held["rms_cross_track"]
+        ):
+            best[key][r["mode"]] = r
+    lines += [
+        "",
+        "| vehicle | scenario | V (m/s) | best slip: RMS e, drive, sliding J/m | "
+        "best conventional: RMS e, drive, sliding J/m |",
+        "|---|---|---|---|---|",
+    ]
+    for key in sorted(best):
+
+        def cell(mode, key=key):
+            r = best[key].get(mode)
+            if r is None:
+                return "none completed"
+            return (
+                f"{r['controller']}: {r['rms_cross_track']:.3f} m, "
+                f"{r['drive_energy_per_m']:.1f}, {r['sliding_energy_per_m']:.2f}"
+            )
+
+        lines.append(
+            f"| {key[0]} | {key[1]} | {key[2]:g} | {cell('slip')} | {cell('conventional')} |"
+        )
+    return "\n".join(lines)
+
+
+def _read_csv(path: Path) -> list[dict]:
+    import csv
+
+    rows = []
+    with open(path) as fh:
+        for row in csv.DictReader(fh):
+            for key, value in row.items():
+                try:
+                    row[key] = float(value)
+                except ValueError:
+                    pass
+            rows.append(row)
+    return rows
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message}\n")
@@ -365,7 +434,18 @@ def main(argv=None) -> int:
         help="comma-separated subset, e.g. traverse_10deg,turn_on_10deg",
     )
     parser.add_argument("--vehicles", default="mer,lrv", help="comma-separated presets")
+    parser.add_argument(
+        "--summary-from",
+        default=None,
+        metavar="CSV",
+        help="print the summary tables of a saved results.csv and exit",
+    )
     args = parser.parse_args(argv)
+    if args.summary_from is not None:
+        if not Path(args.summary_from).is_file():
+            parser.error(f"--summary-from {args.summary_from} does not exist")
+        print(summary_tables(_read_csv(Path(args.summary_from))))
+        return 0
     if args.model is not None and not Path(args.model).is_file():
         parser.error(f"--model {args.model} does not exist")
     known = {sc.name for sc in SCENARIOS}
@@ -385,6 +465,8 @@ def main(argv=None) -> int:
 
     rows, traces = run_benchmark(grid, args.model, progress=progress, record=not args.no_plots)
     print(_table(rows))
+    print("\nSummary:\n")
+    print(summary_tables(rows))
     write_csv(out / "results.csv", rows)
     kin_rows = []
     for vehicle in ("mer",) if args.quick else vehicles:
