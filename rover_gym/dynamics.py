@@ -116,7 +116,7 @@ def _lateral(vehicle: VehicleParams, alpha, fz, drive, interaction: bool, extra_
     neg_signed_sat = np.sign(alpha) * np.expm1(abs_alpha * (-vehicle.cornering_stiffness / mu_fz))
     fy = mu_fz * neg_signed_sat  # F_y0 = -s mu F_z (1 - exp(...))
     if extra_fy is not None:  # the lag's damping; the total stays within friction
-        fy = np.clip(fy + extra_fy, -mu_fz, mu_fz)
+        fy = np.minimum(np.maximum(fy + extra_fy, -mu_fz), mu_fz)  # np.clip, cheaper
     if interaction and not (drive.ndim == 0 and drive == 0.0):
         ratio = drive / (vehicle.mu_x_max * fz)
         fy = fy * np.sqrt(np.maximum(1.0 - ratio * ratio, 0.0))  # elliptical interaction
@@ -306,7 +306,7 @@ def _relaxed_rates(
     # a sliding tire's deflection stops growing where its force has saturated: outward slip
     # rates fade smoothly, (1 - x^2)^2, from the slip limit to 1.5 times it
     limit = slip_limit(vehicle, fz)
-    x = np.clip((np.abs(slip) - limit) / (0.5 * limit), 0.0, 1.0)
+    x = np.minimum(np.maximum((np.abs(slip) - limit) / (0.5 * limit), 0.0), 1.0)
     fade = (1.0 - x * x) ** 2
     slip_rate = np.where(slip * slip_rate > 0.0, slip_rate * fade, slip_rate)
     damping_force = -damping * relaxation_length * slip_rate  # vanishes in steady state

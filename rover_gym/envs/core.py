@@ -260,19 +260,21 @@ class RoverCore:
         force (motor force less rolling resistance, within friction) of each wheel."""
         cfg = self.cfg
         limit = self.params.mu_x_max * fz
-        force = np.clip(command, -limit, limit)
+        # np.minimum/np.maximum: the same values as np.clip at a third of its call overhead
+        force = np.minimum(np.maximum(command, -limit), limit)
         motoring = force * vl > 0.0
         abs_vl = np.abs(vl)
         power_cap = self.max_drive_power / np.maximum(abs_vl, 1e-9)
-        taper = np.clip(
-            (1.1 * cfg.max_wheel_speed - abs_vl) / (0.1 * cfg.max_wheel_speed), 0.0, 1.0
+        taper = np.minimum(
+            np.maximum((1.1 * cfg.max_wheel_speed - abs_vl) / (0.1 * cfg.max_wheel_speed), 0.0),
+            1.0,
         )
         capped = np.sign(force) * np.minimum(np.abs(force), power_cap) * taper
         motor = np.where(motoring, capped, force)
         if cfg.rolling_resistance == 0.0:
             return motor, motor
         rolling = cfg.rolling_resistance * fz * np.tanh(vl / ROLLING_SPEED_SCALE)
-        return motor, np.clip(motor - rolling, -limit, limit)
+        return motor, np.minimum(np.maximum(motor - rolling, -limit), limit)
 
     def _forces(self, y, steer, cs, command, fz, weight_down):
         nw = self.n_wheels
