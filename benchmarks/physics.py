@@ -39,6 +39,26 @@ def _median_time(fn, number: int, repeats: int) -> float:
     return statistics.median(times)
 
 
+def solve_time_median() -> float:
+    """Median time (s) of one steady-state solve, each point of the paper's sweeps solved on
+    its own (both presets, dynamic and slip steering, small to large radii)."""
+    times = []
+    for vehicle in (MER, LRV):
+        for mode, radii in (("dynamic", (2, 20, 1000)), ("slip", (1000, 20, 2))):
+            solve = (
+                steady_state.dynamic_steady_state
+                if mode == "dynamic"
+                else steady_state.slip_steady_state
+            )
+            for radius in radii:
+                vmax = math.sqrt(0.9 * vehicle.mu_y_max * vehicle.gravity * radius)
+                for speed in np.linspace(0.01, vmax, 30):
+                    start = time.perf_counter()
+                    solve(vehicle, radius, speed)
+                    times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
 def measure(repeats: int = 7) -> dict:
     state = np.array([0.0, 0.0, 0.1, 1.0, 0.02, 0.2])
     steer = steering.min_radius_steer(MER, 5.0)
@@ -65,25 +85,11 @@ def measure(repeats: int = 7) -> dict:
                 solve_times.extend([elapsed / len(speeds)] * len(speeds))
                 failures += sum(not r.converged for r in sweep.results)
                 total += len(speeds)
-    # per-point times inside a sweep: time each point alone, warm-started as the sweep does
-    point_times = []
-    for vehicle in (MER, LRV):
-        for mode, radii in (("dynamic", (2, 20, 1000)), ("slip", (1000, 20, 2))):
-            solve = (
-                steady_state.dynamic_steady_state
-                if mode == "dynamic"
-                else steady_state.slip_steady_state
-            )
-            for radius in radii:
-                vmax = math.sqrt(0.9 * vehicle.mu_y_max * vehicle.gravity * radius)
-                for speed in np.linspace(0.01, vmax, 30):
-                    start = time.perf_counter()
-                    solve(vehicle, radius, speed)
-                    point_times.append(time.perf_counter() - start)
+    point_median = solve_time_median()
     return {
         "derivatives_single_us": single * 1e6,
         "derivatives_batch4096_us": batch * 1e6,
-        "steady_state_solve_median_us": statistics.median(point_times) * 1e6,
+        "steady_state_solve_median_us": point_median * 1e6,
         "sweep_solve_mean_us": statistics.mean(solve_times) * 1e6,
         "sweep_points": total,
         "sweep_points_without_steady_state": failures,

@@ -128,26 +128,9 @@ def adapter_vs_dummy(n: int = 16, steps: int = 100) -> dict:
 
 
 def solve_times() -> float:
-    import math
+    from benchmarks.physics import solve_time_median
 
-    from rover_gym import steady_state
-    from rover_gym.vehicles import LRV, MER
-
-    times = []
-    for vehicle in (MER, LRV):
-        for mode, radii in (("dynamic", (2, 20, 1000)), ("slip", (1000, 20, 2))):
-            solve = (
-                steady_state.dynamic_steady_state
-                if mode == "dynamic"
-                else steady_state.slip_steady_state
-            )
-            for radius in radii:
-                vmax = math.sqrt(0.9 * vehicle.mu_y_max * vehicle.gravity * radius)
-                for speed in np.linspace(0.01, vmax, 30):
-                    start = time.perf_counter()
-                    solve(vehicle, radius, speed)
-                    times.append(time.perf_counter() - start)
-    return statistics.median(times)
+    return solve_time_median()
 
 
 def main(argv=None) -> int:
