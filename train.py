@@ -1,6 +1,6 @@
 """Train and evaluate Stable-Baselines3 agents on the rover envs (a thin command line over agents/).
 
-``python train.py`` is the project's main job: PPO on SlipSteerRover-v0 with the tuned
+``python train.py`` is the project's main job: PPO on SlipSteerRover-v0 with the
 hyperparameters of ``agents/hyperparams/ppo.yml``, then an evaluation against the reference
 controllers (the benchmark's metrics on the training paths and on held-out seeded paths),
 printed as a table and saved in the run folder.
