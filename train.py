@@ -140,7 +140,7 @@ def evaluate(
     import gymnasium as gym
 
     from agents import make_controller
-    from agents.evaluation import markdown_table, run_episode, summarise, write_csv
+    from agents.evaluation import TABLE_METRICS, markdown_table, run_episode, summarise, write_csv
 
     groups = {"training paths": seed, "held-out paths": EVAL_SEED}
     env = gym.make(env_id, **env_kwargs)
@@ -152,32 +152,8 @@ def evaluate(
             print(f"  evaluating {name} on {group} ...", flush=True)
             results = [run_episode(env, policy, seed=first + k) for k in range(episodes)]
             rows.append({"group": group, "policy": name, **summarise(results)})
-    columns = [
-        "group",
-        "policy",
-        "completed",
-        "rms_cross_track",
-        "max_cross_track",
-        "rms_heading",
-        "mean_speed_error",
-        "drive_energy_per_m",
-        "sliding_energy_per_m",
-        "peak_sideslip",
-        "peak_friction",
-    ]
-    headers = [
-        "paths",
-        "policy",
-        "completed",
-        "RMS e (m)",
-        "max e (m)",
-        "RMS heading (rad)",
-        "speed err (m/s)",
-        "drive J/m",
-        "sliding J/m",
-        "peak sideslip (rad)",
-        "peak friction",
-    ]
+    columns = ["group", "policy"] + [key for key, _ in TABLE_METRICS]
+    headers = ["paths", "policy"] + [header for _, header in TABLE_METRICS]
     table = markdown_table(rows, columns, headers)
     print(
         f"\n{env_id} {json.dumps(env_kwargs) if env_kwargs else ''}, {episodes} episodes "

@@ -22,7 +22,15 @@ import math
 
 import numpy as np
 
-__all__ = ["METRICS", "run_episode", "summarise", "NormalizedPolicy", "markdown_table", "write_csv"]
+__all__ = [
+    "METRICS",
+    "TABLE_METRICS",
+    "run_episode",
+    "summarise",
+    "NormalizedPolicy",
+    "markdown_table",
+    "write_csv",
+]
 
 METRICS = (
     "rms_cross_track",
@@ -35,6 +43,20 @@ METRICS = (
     "peak_sideslip",
     "peak_friction",
     "distance",
+)
+
+
+# the metric columns of the evaluation tables (train.py and the benchmark) and their headers
+TABLE_METRICS = (
+    ("completed", "completed"),
+    ("rms_cross_track", "RMS e (m)"),
+    ("max_cross_track", "max e (m)"),
+    ("rms_heading", "RMS heading (rad)"),
+    ("mean_speed_error", "speed err (m/s)"),
+    ("drive_energy_per_m", "drive J/m"),
+    ("sliding_energy_per_m", "sliding J/m"),
+    ("peak_sideslip", "peak sideslip (rad)"),
+    ("peak_friction", "peak friction"),
 )
 
 

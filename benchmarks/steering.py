@@ -307,44 +307,18 @@ def _plots(out: Path, rows: list[dict], traces: list[dict]) -> list[Path]:
 
 
 def _table(rows: list[dict]) -> str:
-    from agents.evaluation import markdown_table
+    from agents.evaluation import TABLE_METRICS, markdown_table
 
     for r in rows:
         r["rms_e"] = f"{r['rms_cross_track']:.3f} ± {r['rms_cross_track_std']:.3f}"
+    metrics = [
+        (("rms_e", header) if key == "rms_cross_track" else (key, header))
+        for key, header in TABLE_METRICS
+    ]
     return markdown_table(
         rows,
-        [
-            "vehicle",
-            "scenario",
-            "speed",
-            "mode",
-            "controller",
-            "completed",
-            "rms_e",
-            "max_cross_track",
-            "rms_heading",
-            "mean_speed_error",
-            "drive_energy_per_m",
-            "sliding_energy_per_m",
-            "peak_sideslip",
-            "peak_friction",
-        ],
-        [
-            "vehicle",
-            "scenario",
-            "V (m/s)",
-            "steering",
-            "controller",
-            "completed",
-            "RMS e (m)",
-            "max e (m)",
-            "RMS heading (rad)",
-            "speed err (m/s)",
-            "drive J/m",
-            "sliding J/m",
-            "peak sideslip (rad)",
-            "peak friction",
-        ],
+        ["vehicle", "scenario", "speed", "mode", "controller"] + [k for k, _ in metrics],
+        ["vehicle", "scenario", "V (m/s)", "steering", "controller"] + [h for _, h in metrics],
     )
 
 
