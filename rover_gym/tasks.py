@@ -41,6 +41,8 @@ __all__ = [
 ]
 
 PATH_SPACING = 0.1  # m between path samples
+PATH_SEARCH_BACK = 10  # segments searched behind and ahead of the previous closest one
+PATH_SEARCH_AHEAD = 40
 TASKS = ("circle", "straight", "figure_eight", "slalom", "traverse_turn", "random")
 
 
@@ -270,7 +272,11 @@ class PathErrors:
 
 
 def path_errors(
-    paths: PathBatch, state: np.ndarray, hint: np.ndarray, back: int = 10, ahead: int = 40
+    paths: PathBatch,
+    state: np.ndarray,
+    hint: np.ndarray,
+    back: int = PATH_SEARCH_BACK,
+    ahead: int = PATH_SEARCH_AHEAD,
 ) -> PathErrors:
     """Project each rover's centre of mass onto its path near the ``hint`` segment.
 

@@ -362,12 +362,13 @@ def test_env_settles_to_the_predicted_steady_state(env_id, vehicle, mode, radius
     assert env_beta == pytest.approx(ss.beta, rel=5e-3)
 
 
-def test_halving_the_substep_changes_a_20s_path_by_under_1cm():
+def test_halving_the_default_substep_changes_a_20s_path_by_under_1cm():
     rng = np.random.default_rng(0)
     actions = np.clip(np.cumsum(rng.normal(scale=0.05, size=(200, 2)), 0), -1, 1).astype(np.float32)
     actions[:, 0] = 0.3
     ends = []
-    for substeps in (10, 20):
+    default = rover_gym.envs.config.EnvConfig.substeps
+    for substeps in (default, 2 * default):
         env = _flat(substeps=substeps)
         env.reset(seed=0, options={"initial_state": [0, 0, 0, 0.5, 0, 0]})
         for act in actions:

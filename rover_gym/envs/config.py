@@ -50,7 +50,7 @@ class EnvConfig:
     task: str = "random"
     target_speed: float = 1.0
     control_dt: float = 0.1
-    substeps: int = 10
+    substeps: int = 4
     interaction: bool = True
     rolling_resistance: float = 0.02
     max_episode_steps: int | None = None
@@ -72,6 +72,7 @@ class EnvConfig:
     lookahead: tuple[float, ...] = (0.0, 1.0, 2.0, 4.0, 8.0)
     reward_weights: dict = field(default_factory=lambda: dict(DEFAULT_REWARD_WEIGHTS))
     initial_offset: tuple[float, float, float] = (0.25, 0.1, 1.0)
+    backend: str = "auto"
 
     @classmethod
     def build(cls, steering: str, **kwargs) -> EnvConfig:
@@ -148,6 +149,8 @@ class EnvConfig:
             and 0.0 <= self.rolling_resistance < self.vehicle.mu_x_max
         ):
             raise ValueError("rolling_resistance must lie in [0, mu_x)")
+        if self.backend not in ("auto", "numba", "numpy"):
+            raise ValueError(f"backend must be 'auto', 'numba' or 'numpy', got {self.backend!r}")
         if self.render_mode not in (None, "human", "rgb_array"):
             raise ValueError(
                 f"render_mode must be None, 'human' or 'rgb_array', got {self.render_mode!r}"

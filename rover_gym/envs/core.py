@@ -25,6 +25,7 @@ from .. import dynamics, tasks
 from ..integrators import rk4_step
 from ..steering import ackermann_angles
 from ..vehicles import VehicleParams
+from . import _layout as L
 from .config import EnvConfig
 
 __all__ = ["VehicleBatch", "RoverCore", "R_REF"]
@@ -32,6 +33,82 @@ __all__ = ["VehicleBatch", "RoverCore", "R_REF"]
 R_REF = 5.0  # m: reference radius that scales yaw rate and curvature in the observation
 ROLLING_SPEED_SCALE = 0.01  # m/s: rolling resistance ramps in over this wheel speed (tanh)
 _GRAVITY_OBS_SCALE = 0.25  # the slope's gravity components are divided by g times this
+PARALLEL_MIN_ENVS = 64  # batches from this size step on all of numba's threads (measured)
+_STEER_MODES = {"ackermann": L.MODE_ACKERMANN, "two_angle": L.MODE_TWO_ANGLE, "front": L.MODE_FRONT}
+
+
+def numba_available() -> bool:
+    """Whether the compiled backend can be used (numba importable)."""
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+_KERNEL_MODULE = None
+
+
+def _kernels():
+    """rover_gym.envs.kernels, imported (with numba) on first use."""
+    global _KERNEL_MODULE
+    if _KERNEL_MODULE is None:
+        from . import kernels
+
+        _KERNEL_MODULE = kernels
+    return _KERNEL_MODULE
+
+
+def _resolve_backend(backend: str) -> str:
+    """``auto`` -> numba when importable, else numpy; ``numba`` without numba raises."""
+    if backend == "auto":
+        return "numba" if numba_available() else "numpy"
+    if backend == "numba" and not numba_available():
+        raise ImportError("backend='numba' needs numba: pip install numba (or backend='numpy')")
+    return backend
+
+
+def _row_info(info: dict, i: int) -> dict:
+    """One rover's info from the core's batched info (scalars as Python numbers)."""
+    out = {}
+    for key, value in info.items():
+        if isinstance(value, dict):
+            out[key] = {k: float(v[i]) for k, v in value.items()}
+        else:
+            item = value[i]
+            if np.ndim(item) == 0:
+                out[key] = bool(item) if isinstance(item, (bool, np.bool_)) else float(item)
+            else:
+                out[key] = np.array(item)
+    return out
+
+
+_WHEEL_INFO = (  # info keys of the kernel's per-wheel outputs, in their row order
+    "wheel_slip_angle",
+    "wheel_steer",
+    "wheel_fx",
+    "wheel_motor_force",
+    "wheel_fy",
+    "wheel_mz",
+    "wheel_fz",
+    "friction_utilisation",
+)
+_SCALAR_INFO = (  # info keys of the kernel's per-rover outputs, in the numpy path's order
+    (L.OUT_DRIVE_POWER, "drive_power"),
+    (L.OUT_ROLLING_POWER, "rolling_power"),
+    (L.OUT_SLIDING_POWER, "sliding_power"),
+    (L.OUT_DRIVE_ENERGY, "drive_energy"),
+    (L.OUT_ROLLING_ENERGY, "rolling_energy"),
+    (L.OUT_SLIDING_ENERGY, "sliding_energy"),
+    (L.OUT_CROSS_TRACK, "cross_track"),
+    (L.OUT_HEADING_ERROR, "heading_error"),
+    (L.OUT_SPEED, "speed"),
+    (L.OUT_PROGRESS, "progress"),
+    (L.OUT_PATH_LENGTH, "path_length"),
+    (L.OUT_SLOPE, "slope"),
+)
+_SCALAR_NAMES = tuple(name for _, name in _SCALAR_INFO)
+assert [k for k, _ in _SCALAR_INFO] == list(range(L.OUT_DRIVE_POWER, L.OUT_SLOPE + 1))
 
 
 class VehicleBatch:
@@ -52,13 +129,17 @@ class VehicleBatch:
         self.aligning_c1 = nominal.aligning_c1
         self.relaxation_length = relaxation_length
         self.damping_ratio = damping_ratio
-        self.mass = np.empty(n)
-        self.yaw_inertia = np.empty(n)
-        self.mu_y_max = np.empty((n, 1))
-        self.mu_x_max = np.empty((n, 1))
-        self.cornering_stiffness = np.empty((n, 1))
+        # one (N, 8) table (columns in _layout) that the compiled kernel reads as is; the
+        # attributes are views of its columns, (N,) or (N, 1) to broadcast against wheels
+        self.table = np.zeros((n, L.N_ROVER))
+        self.table[:, L.GRAVITY] = nominal.gravity
+        self.mass = self.table[:, L.MASS]
+        self.yaw_inertia = self.table[:, L.YAW_INERTIA]
+        self.mu_y_max = self.table[:, L.MU_Y : L.MU_Y + 1]
+        self.mu_x_max = self.table[:, L.MU_X : L.MU_X + 1]
+        self.cornering_stiffness = self.table[:, L.STIFFNESS : L.STIFFNESS + 1]
+        self.lag_damping = self.table[:, L.LAG_DAMPING : L.LAG_DAMPING + 1]
         self._flat_loads = np.empty((n, nominal.n_wheels))
-        self.lag_damping = np.empty((n, 1))
         for i in range(n):
             self.set_row(i, nominal)
 
@@ -92,7 +173,8 @@ class RoverCore:
         self.params = VehicleBatch(veh, num_envs, cfg.relaxation_length, cfg.lag_damping_ratio)
         self.state_dim = 6 + self.n_wheels + 3
         self.y = np.zeros((num_envs, self.state_dim))
-        self.slope = np.full(num_envs, cfg.slope)
+        self.slope = self.params.table[:, L.SLOPE]  # a view: the kernel reads the table
+        self.slope[:] = cfg.slope
         self.steps = np.zeros(num_envs, dtype=np.int64)
         self.rngs = [seeding.np_random(None)[0] for _ in range(num_envs)]
         # action layout and physical scales (per wheel, nominal flat-ground loads)
@@ -129,7 +211,9 @@ class RoverCore:
             )
         self.path_index = np.zeros(num_envs, dtype=np.int64)
         self.progress = np.zeros(num_envs)
-        self.last = {}
+        self.backend = _resolve_backend(cfg.backend)
+        if self.backend == "numba":
+            self._setup_compiled()
 
     # ------------------------------------------------------------------ seeding, reset
 
@@ -253,6 +337,124 @@ class RoverCore:
             steer = steer * self._front_mask
         return steer, np.broadcast_to(drive, (self.n, self.n_wheels))
 
+    # ------------------------------------------------------------------ compiled backend
+
+    def _setup_compiled(self) -> None:
+        """Pack the configuration into the flat arrays of :mod:`rover_gym.envs.kernels`."""
+        _kernels()  # import and load the compiled functions now, not at the first step
+        cfg, veh = self.cfg, self.nominal
+        geom = np.zeros((4, self.n_wheels))
+        geom[L.WHEEL_X], geom[L.WHEEL_Y] = veh.wheel_x, veh.wheel_y
+        geom[L.SIDE], geom[L.FRONT] = self._side, self._front_mask
+        f = np.zeros(L.N_CFG)
+        f[L.MAX_DRIVE] = self.max_drive_force
+        f[L.MAX_DIFF] = self.max_differential_force
+        f[L.MAX_STEER] = self.max_steer_angle
+        f[L.STEER_RATE_LIMIT] = (
+            -1.0 if cfg.max_steer_rate is None else cfg.max_steer_rate * cfg.control_dt
+        )
+        f[L.MAX_POWER] = self.max_drive_power
+        f[L.MAX_WHEEL_SPEED] = cfg.max_wheel_speed
+        f[L.ROLLING] = cfg.rolling_resistance
+        f[L.SIGMA] = cfg.relaxation_length
+        f[L.SUBSTEP] = cfg.substep
+        f[L.CONTROL_DT] = cfg.control_dt
+        f[L.TARGET_SPEED] = cfg.target_speed
+        f[L.MAX_CROSS_TRACK] = cfg.max_cross_track
+        f[L.SPACING] = self.paths.spacing
+        f[L.A_DIST], f[L.B_DIST], f[L.WHEELBASE] = veh.a, veh.b, veh.wheelbase
+        f[L.M0], f[L.C1] = veh.aligning_m0, veh.aligning_c1
+        weights = cfg.reward_weights
+        for col, name in zip(L.REWARD_COLUMNS, tasks.REWARD_TERMS, strict=True):
+            f[col] = weights[name]
+        f[L.R_REF] = R_REF
+        f[L.GRAVITY_OBS_SCALE] = _GRAVITY_OBS_SCALE
+        f[L.ROLLING_SPEED_SCALE] = ROLLING_SPEED_SCALE
+        i = np.zeros(L.N_ICFG, dtype=np.int64)
+        i[L.MODE] = L.MODE_SLIP if cfg.steering == "slip" else _STEER_MODES[cfg.steer_mode]
+        i[L.SUBSTEPS] = cfg.substeps
+        i[L.INTERACTION] = int(cfg.interaction)
+        i[L.MAX_STEPS] = -1 if cfg.max_episode_steps is None else cfg.max_episode_steps
+        i[L.BACK], i[L.AHEAD] = tasks.PATH_SEARCH_BACK, tasks.PATH_SEARCH_AHEAD
+        self._geom, self._cfg_f, self._cfg_i = geom, f, i
+        self._lookahead = np.array(cfg.lookahead, dtype=float)
+        self._out = None
+
+    def _shaped_action(self, action) -> np.ndarray:
+        """(N, A) float64 actions; a wrong shape raises ValueError (the kernel checks NaN)."""
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != (self.n, self.action_dim):
+            if self.n == 1 and action.shape == (self.action_dim,):
+                return action.reshape(1, self.action_dim)
+            expected = (self.n, self.action_dim)
+            raise ValueError(
+                f"action must have shape {expected[1:] if self.n == 1 else expected}, "
+                f"got {action.shape}"
+            )
+        return action
+
+    def _step_compiled(self, action) -> tuple:
+        """Run the kernel; returns (obs, reward, terminated, truncated), the info stays in
+        ``self._out`` for :meth:`batch_info` / :meth:`row_info`."""
+        action = self._shaped_action(action)
+        n = self.n
+        obs = np.empty((n, self.obs_dim), np.float32)
+        flags = np.empty((4, n), dtype=bool)
+        wheel = np.empty((L.N_WHEEL_OUT, n, self.n_wheels))
+        scalar = np.empty((L.N_SCALAR_OUT, n))
+        p = self.paths
+        kernels = _kernels()
+        step = kernels.step_parallel if n >= PARALLEL_MIN_ENVS else kernels.step_serial
+        bad = step(
+            action, self.y, self.prev_action, self.control_angles, self.steps,
+            self.path_index, self.progress, self.params.table, self.params._flat_loads,
+            self._geom, self._cfg_f, self._cfg_i, self._lookahead, p.x, p.y, p.heading,
+            p.curvature, p.n_points, obs, flags, wheel, scalar,
+        )  # fmt: skip
+        if bad >= 0:
+            self.check_action(action)  # raises the numpy path's message
+        self._out = (wheel, scalar, flags)
+        return obs, scalar[L.OUT_REWARD], flags[L.FLAG_TERMINATED], flags[L.FLAG_TRUNCATED]
+
+    def batch_info(self) -> dict:
+        """The info arrays of the last compiled step, (N, ...) each, as the numpy path's."""
+        wheel, scalar, flags = self._out
+        info = {"state": self.y[:, :6].copy()}
+        info["reward_terms"] = {name: scalar[k] for k, name in enumerate(tasks.REWARD_TERMS)}
+        info.update({name: wheel[k] for k, name in enumerate(_WHEEL_INFO)})
+        info.update({name: scalar[k] for k, name in _SCALAR_INFO})
+        info["success"] = flags[L.FLAG_SUCCESS]
+        info["sim_unstable"] = flags[L.FLAG_UNSTABLE]
+        return info
+
+    def row_info(self, info: dict | None, i: int) -> dict:
+        """Rover i's info from the last :meth:`step` (scalars as Python numbers, per-wheel
+        arrays of their own); ``info`` is that step's batched info (numpy backend)."""
+        if self.backend == "numpy":
+            return _row_info(info, i)
+        return self.row_infos(None, [i])[0]
+
+    def row_infos(self, info: dict | None, rows=None) -> list[dict]:
+        """:meth:`row_info` of several rows (default all), sharing the conversions."""
+        rows = range(self.n) if rows is None else rows
+        if self.backend == "numpy":
+            return [_row_info(info, i) for i in rows]
+        wheel, scalar, flags = self._out
+        values = scalar.T.tolist()  # the rows are laid out in the order of the keys
+        ends = flags[L.FLAG_SUCCESS :].T.tolist()
+        states = self.y[:, :6].copy()
+        per_wheel = wheel.transpose(1, 0, 2)
+        out = []
+        for i in rows:
+            row = values[i]
+            terms = dict(zip(tasks.REWARD_TERMS, row, strict=False))  # rows 0..5
+            item = {"state": states[i], "reward_terms": terms}
+            item.update(zip(_WHEEL_INFO, per_wheel[i], strict=True))
+            item.update(zip(_SCALAR_NAMES, row[L.OUT_DRIVE_POWER :], strict=False))
+            item["success"], item["sim_unstable"] = ends[i]
+            out.append(item)
+        return out
+
     # ------------------------------------------------------------------ physics
 
     def _drive_limits(self, command, vl, fz):
@@ -326,6 +528,7 @@ class RoverCore:
         with np.errstate(all="ignore"):
             for _ in range(self.cfg.substeps):
                 y = rk4_step(self._rhs, y, u, h)
+            y[np.abs(y) < L.FLUSH_BELOW] = 0.0  # no subnormal floats (see _layout)
             state = y[:, :6]
             speed_bound = 10.0 * self.cfg.max_wheel_speed
             unstable = (
@@ -352,6 +555,8 @@ class RoverCore:
 
     def step(self, action) -> tuple:
         """Step all rovers; returns (obs, reward, terminated, truncated, info arrays)."""
+        if self.backend == "numba":
+            return (*self._step_compiled(action), self.batch_info())
         cfg = self.cfg
         action = self.check_action(action)
         physics = self.integrate(action)
@@ -382,7 +587,7 @@ class RoverCore:
             truncated = (self.steps >= cfg.max_episode_steps) & ~terminated
         self.prev_action = action
         info = self._info(physics, err, speed, terms, success, unstable)
-        return self.observe(err), reward, terminated, truncated, info
+        return self.observe(err=err), reward, terminated, truncated, info
 
     def _info(self, physics, err, speed, terms, success, unstable) -> dict:
         fz = physics["fz"]
@@ -416,8 +621,21 @@ class RoverCore:
             "sim_unstable": unstable,
         }
 
-    def observe(self, err: tasks.PathErrors | None = None) -> np.ndarray:
-        """The documented observation (N, obs_dim), float32, clipped to [-10, 10]."""
+    def observe(self, rows=None, err: tasks.PathErrors | None = None) -> np.ndarray:
+        """The documented observation (len(rows) or N, obs_dim), float32, clipped to
+        [-10, 10], of the given rows (default all)."""
+        if self.backend == "numba" and err is None:
+            rows = np.arange(self.n) if rows is None else np.asarray(rows, dtype=np.int64)
+            out = np.empty((self.n, self.obs_dim), np.float32)
+            p = self.paths
+            _kernels().observe_rows(
+                rows, self.y, self.prev_action, self.control_angles, self.path_index,
+                self.params.table, self._cfg_f, self._cfg_i, self._lookahead, p.x, p.y,
+                p.heading, p.curvature, p.n_points, out,
+            )  # fmt: skip
+            return out[rows]
+        if rows is not None:
+            return self.observe(err=err)[rows]
         cfg = self.cfg
         if err is None:
             err = tasks.path_errors(self.paths, self.y, self.path_index)

@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .config import EnvConfig
-from .core import RoverCore
+from .core import RoverCore, _row_info  # noqa: F401  (_row_info: used by sb3.py)
 
 __all__ = ["RoverEnv", "SlipSteerRoverEnv", "ConventionalSteerRoverEnv", "ENV_KWARGS"]
 
@@ -26,21 +26,6 @@ def _build_config(steering: str, kwargs: dict) -> EnvConfig:
     return EnvConfig.build(steering, **kwargs)
 
 
-def _row_info(info: dict, i: int) -> dict:
-    """One rover's info from the core's batched info (scalars as Python numbers)."""
-    out = {}
-    for key, value in info.items():
-        if isinstance(value, dict):
-            out[key] = {k: float(v[i]) for k, v in value.items()}
-        else:
-            item = value[i]
-            if np.ndim(item) == 0:
-                out[key] = bool(item) if isinstance(item, (bool, np.bool_)) else float(item)
-            else:
-                out[key] = np.array(item)
-    return out
-
-
 _DOC_COMMON = """
     ## Arguments (keyword arguments of ``gym.make``; unknown ones raise ``TypeError``)
 
@@ -50,7 +35,7 @@ _DOC_COMMON = """
     | ``task`` | ``"random"`` | ``"circle"``, ``"straight"``, ``"figure_eight"``, ``"slalom"``, ``"traverse_turn"``, ``"random"`` |
     | ``target_speed`` | 1.0 | reference speed (m/s) |
     | ``control_dt`` | 0.1 | control period (s) |
-    | ``substeps`` | 10 | RK4 substeps per control period |
+    | ``substeps`` | 4 | RK4 substeps per control period (25 ms; see Integration) |
     | ``interaction`` | True | elliptical Fx-Fy interaction (paper 5.1.4) |
     | ``rolling_resistance`` | 0.02 | rolling resistance coefficient f_r (force f_r F_z per wheel) |
     | ``max_episode_steps`` | 1000 (registered) | truncation (TimeLimit) |
@@ -69,6 +54,7 @@ _DOC_COMMON = """
     | ``lookahead`` | (0, 1, 2, 4, 8) | path curvature look-ahead distances (m) |
     | ``reward_weights`` | see Rewards | dict overriding the weights |
     | ``initial_offset`` | (0.25, 0.1, 1.0) | reset: uniform lateral offset (m), heading offset (rad), speed fraction of target |
+    | ``backend`` | ``"auto"`` | ``"numba"`` (compiled step kernel, the default when numba is installed) or ``"numpy"`` (the reference implementation, held equal to it in the tests) |
 
     ## Observation Space
 
@@ -124,7 +110,9 @@ _DOC_COMMON = """
     wheel's share of the mass on the lateral stiffness C/sigma): the transient slip of every
     wheel relaxes towards v_t/|v_l|, so every steady state equals the paper's quasi-static
     one, and at standstill the tire is a stiff spring instead of a singular slip angle.
-    RK4 at control_dt / substeps (10 ms by default). Drive forces are saturated on every
+    RK4 at control_dt / substeps (25 ms by default: halving it moves a 20 s path by about
+    1 mm; states below 1e-100 are set to 0 after each control period, so a coasting rover
+    never slows the arithmetic with subnormal floats). Drive forces are saturated on every
     wheel the same way: at mu_x F_z (friction), at max_drive_power / |v_l| when motoring
     (power), and tapered to zero between 1.0 and 1.1 max_wheel_speed; rolling resistance
     f_r F_z tanh(v_l / 0.01 m/s) opposes the wheel speed.
@@ -183,7 +171,7 @@ class RoverEnv(ActionScales, gym.Env):
         super().reset(seed=seed)
         self.core.rngs[0] = self.np_random
         self.core.reset_row(0, options)
-        obs = self.core.observe()[0]
+        obs = self.core.observe([0])[0]
         self._last_info = {
             "state": self.core.y[0, :6].copy(),
             "success": False,
@@ -196,8 +184,12 @@ class RoverEnv(ActionScales, gym.Env):
         return obs, dict(self._last_info)
 
     def step(self, action):
-        obs, reward, terminated, truncated, info = self.core.step(action)
-        self._last_info = _row_info(info, 0)
+        if self.core.backend == "numba":  # no batched info to build for one rover
+            obs, reward, terminated, truncated = self.core._step_compiled(action)
+            info = None
+        else:
+            obs, reward, terminated, truncated, info = self.core.step(action)
+        self._last_info = self.core.row_info(info, 0)
         if self.render_mode == "human":
             self.render()
         return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._last_info

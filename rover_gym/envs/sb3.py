@@ -13,7 +13,7 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from .core import RoverCore
-from .rover_env import _build_config, _row_info
+from .rover_env import _build_config
 
 __all__ = ["RoverSB3VecEnv", "make_sb3_vec_env"]
 
@@ -54,15 +54,19 @@ class RoverSB3VecEnv(VecEnv):
         self._actions = np.asarray(actions)
 
     def step_wait(self):
-        obs, reward, terminated, truncated, info = self.core.step(self._actions)
+        if self.core.backend == "numba":  # no batched info to build first
+            obs, reward, terminated, truncated = self.core._step_compiled(self._actions)
+            info = None
+        else:
+            obs, reward, terminated, truncated, info = self.core.step(self._actions)
         dones = terminated | truncated
-        infos = [_row_info(info, i) for i in range(self.num_envs)]
+        infos = self.core.row_infos(info)
         for i in np.flatnonzero(dones):
             infos[i]["terminal_observation"] = obs[i].copy()
             infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
             self.core.reset_row(i)
         if dones.any():
-            obs[dones] = self.core.observe()[dones]
+            obs[dones] = self.core.observe(np.flatnonzero(dones))
         return obs, reward.astype(np.float32), dones, infos
 
     def close(self):

@@ -80,7 +80,7 @@ class RoverVectorEnv(ActionScales, VectorEnv):
             for i in np.flatnonzero(self._autoreset):
                 self.core.reset_row(i)
             rows = self._autoreset
-            obs[rows] = self.core.observe()[rows]
+            obs[rows] = self.core.observe(np.flatnonzero(rows))
             reward[rows] = 0.0
             terminated[rows] = False
             truncated[rows] = False
