@@ -3,9 +3,11 @@
 In one process, median over repeats:
 
 (a) single-env step time of ``gym.make("SlipSteerRover-v0")`` and
-    ``gym.make("ConventionalSteerRover-v0")`` (default wrappers, default substeps) beside
-    ``gym.make("Pendulum-v1")``, and their ratio;
-(b) env-steps per second of the native vector env for N in {1, 64, 1024, 4096}, with
+    ``gym.make("ConventionalSteerRover-v0")`` (default wrappers, default substeps, the
+    default compiled backend) beside ``gym.make("Pendulum-v1")``, and their ratio; and
+    SlipSteerRover-v0 with ``backend="numpy"`` (the reference implementation);
+(b) env-steps per second of the native vector env for N in {1, 64, 1024, 4096} under
+    random actions (drawn beforehand; episodes end and autoreset as in training), with
     Gymnasium's native vector CartPole at the same N beside it;
 (c) SB3 PPO training frames per second on SlipSteerRover-v0 with 8 envs (the batched SB3
     adapter) beside Pendulum-v1 (DummyVecEnv) with the same settings;
@@ -13,8 +15,8 @@ In one process, median over repeats:
 (e) env-steps per second of SlipSteerRover-v0 through the batched SB3 adapter against SB3's
     DummyVecEnv of single envs, at 16 envs (train.py's choice).
 
-Prints a table and writes JSON (``--json PATH``). ``--quick`` uses fewer repeats and N up to
-1024.
+Prints a table and writes JSON (``--json PATH``). ``--quick`` uses fewer repeats and
+shorter runs. The last column says whether the Performance issue's target is met.
 """
 
 from __future__ import annotations
@@ -43,19 +45,26 @@ def single_step_times(repeats: int, number: int) -> dict:
     import rover_gym  # noqa: F401
 
     out = {}
-    for env_id in ("Pendulum-v1", "SlipSteerRover-v0", "ConventionalSteerRover-v0"):
-        env = gym.make(env_id)
+    cases = {
+        "Pendulum-v1": ("Pendulum-v1", {}, number),
+        "SlipSteerRover-v0": ("SlipSteerRover-v0", {}, number),
+        "ConventionalSteerRover-v0": ("ConventionalSteerRover-v0", {}, number),
+        "SlipSteerRover-v0 numpy": ("SlipSteerRover-v0", {"backend": "numpy"}, number // 20),
+    }
+    for name, (env_id, kwargs, count) in cases.items():
+        env = gym.make(env_id, **kwargs)
         env.reset(seed=0)
-        action = env.action_space.sample() * 0.0
+        env.action_space.seed(0)
+        actions = [env.action_space.sample() for _ in range(64)]
 
-        def run(n, env=env, action=action):
-            for _ in range(n):
-                _, _, term, trunc, _ = env.step(action)
+        def run(n, env=env, actions=actions):
+            for k in range(n):
+                _, _, term, trunc, _ = env.step(actions[k % 64])
                 if term or trunc:
                     env.reset()
 
         run(10)
-        out[env_id] = _median(run, number, repeats)
+        out[name] = _median(run, max(count, 10), repeats)
     return out
 
 
@@ -69,13 +78,12 @@ def vector_rates(sizes, repeats: int, steps: int) -> dict:
         for n in sizes:
             vec = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point")
             vec.reset(seed=0)
-            action = vec.action_space.sample()
-            if env_id != "CartPole-v1":
-                action = np.zeros_like(action)
+            vec.action_space.seed(0)
+            actions = [vec.action_space.sample() for _ in range(16)]
 
-            def run(k, vec=vec, action=action):
-                for _ in range(k):
-                    vec.step(action)
+            def run(k, vec=vec, actions=actions):
+                for j in range(k):
+                    vec.step(actions[j % 16])
 
             run(2)
             per_step = _median(run, steps, repeats)
@@ -127,10 +135,22 @@ def adapter_vs_dummy(n: int = 16, steps: int = 100) -> dict:
     return out
 
 
+def _verdict(ok: bool, target: str) -> str:
+    return f"{'met' if ok else 'NOT met'} ({target})"
+
+
 def solve_times() -> float:
     from benchmarks.physics import solve_time_median
 
     return solve_time_median()
+
+
+def _numba_version() -> str | None:
+    try:
+        import numba
+    except ImportError:
+        return None
+    return numba.__version__
 
 
 def main(argv=None) -> int:
@@ -139,26 +159,32 @@ def main(argv=None) -> int:
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
     repeats = 3 if args.quick else 7
-    sizes = (1, 64, 1024) if args.quick else (1, 64, 1024, 4096)
+    sizes = (1, 64, 1024, 4096)
     single = single_step_times(repeats, 200 if args.quick else 1000)
     vector = vector_rates(sizes, repeats, 5 if args.quick else 20)
     ppo = ppo_fps(4096 if args.quick else 16384)
     solve = solve_times()
     sb3 = adapter_vs_dummy(16, 30 if args.quick else 100)
     pend = single["Pendulum-v1"]
-    print(f"{'measurement':<46} {'value':>14} {'vs peer':>10}")
-    for env_id in ("Pendulum-v1", "SlipSteerRover-v0", "ConventionalSteerRover-v0"):
-        label, value = "(a) step " + env_id, single[env_id]
-        print(f"{label:<46} {value * 1e6:>11.1f} us {value / pend:>9.1f}x")
+    print(f"{'measurement':<46} {'value':>14} {'vs peer':>10}  target")
+    for name in single:
+        label, value = "(a) step " + name, single[name]
+        target = ""
+        if name in ("SlipSteerRover-v0", "ConventionalSteerRover-v0"):
+            target = _verdict(value / pend <= 2.0, "<= 2x Pendulum")
+        print(f"{label:<46} {value * 1e6:>11.1f} us {value / pend:>9.1f}x  {target}")
     for n in sizes:
         ours, cart = vector[f"SlipSteerRover-v0@{n}"], vector[f"CartPole-v1@{n}"]
+        target = _verdict(ours >= 1e6, ">= 1e6 steps/s") if n == 4096 else ""
         print(
-            f"{f'(b) vector N={n} SlipSteerRover steps/s':<46} {ours:>14,.0f} {ours / cart:>9.3f}x"
+            f"{f'(b) vector N={n} SlipSteerRover steps/s':<46} {ours:>14,.0f} "
+            f"{ours / cart:>9.3f}x  {target}"
         )
         print(f"{f'    vector N={n} CartPole steps/s':<46} {cart:>14,.0f}")
+    ratio = ppo["SlipSteerRover-v0"] / ppo["Pendulum-v1"]
     print(
         f"{'(c) PPO fps SlipSteerRover (8 envs)':<46} {ppo['SlipSteerRover-v0']:>14,.0f} "
-        f"{ppo['SlipSteerRover-v0'] / ppo['Pendulum-v1']:>9.3f}x"
+        f"{ratio:>9.3f}x  {_verdict(ratio >= 0.9, 'within 10% of Pendulum')}"
     )
     print(f"{'    PPO fps Pendulum (8 envs)':<46} {ppo['Pendulum-v1']:>14,.0f}")
     print(f"{'(d) steady-state solve, median':<46} {solve * 1e6:>11.1f} us")
@@ -178,6 +204,8 @@ def main(argv=None) -> int:
                     "sb3_vec_steps_per_s": sb3,
                     "python": platform.python_version(),
                     "numpy": np.__version__,
+                    "numba": _numba_version(),
+                    "quick": args.quick,
                 },
                 fh,
                 indent=2,

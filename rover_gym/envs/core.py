@@ -59,6 +59,19 @@ def _kernels():
     return _KERNEL_MODULE
 
 
+def _compiled_entry(n: int, args: tuple):
+    """The compiled step for these argument types, without numba's per-call dispatch (type
+    resolution of 22 arguments, about 2 us of a 15 us step). Safe because the core always
+    passes arrays of the same dtypes, dimensions and C layout (actions are made C-contiguous
+    float64 first); the first call goes through the dispatcher, which compiles or loads it."""
+    kernels = _kernels()
+    step = kernels.step_parallel if n >= PARALLEL_MIN_ENVS else kernels.step_serial
+    signature = tuple(step.typeof_pyval(a) for a in args)
+    if signature not in step.overloads:
+        step.compile(signature)
+    return step.overloads[signature].entry_point
+
+
 def _resolve_backend(backend: str) -> str:
     """``auto`` -> numba when importable, else numpy; ``numba`` without numba raises."""
     if backend == "auto":
@@ -193,6 +206,7 @@ class RoverCore:
             self.action_dim = 3 if cfg.steer_mode == "two_angle" else 2
         self.prev_action = np.zeros((num_envs, self.action_dim))
         self.control_angles = np.zeros((num_envs, 2))  # delta_1, delta_n (conventional)
+        self._wheel_xy = list(zip(veh.wheel_x.tolist(), veh.wheel_y.tolist(), strict=True))
         self._side = np.tile([-1.0, 1.0], veh.n_axles)
         self._front_mask = np.zeros(self.n_wheels)
         self._front_mask[:2] = 1.0
@@ -269,16 +283,28 @@ class RoverCore:
             raise ValueError(f"unknown reset options {sorted(options)}")
         self.y[i] = 0.0
         self.y[i, :6] = state
-        # transient slips start at their quasi-static values (zero at rest)
-        vl, vt = dynamics.wheel_velocities(self.nominal, state, 0.0)
-        self.y[i, 6 : 6 + self.n_wheels] = np.where(
-            np.abs(vl) > 1e-9, vt / np.maximum(np.abs(vl), 1e-9), 0.0
-        )
+        # transient slips start at their quasi-static values v_t / |v_l| of the unsteered
+        # wheels (eqs. 1, 2; zero at rest), in scalar Python: one rover, 2n wheels
+        _, _, _, u, v, r = self.y[i, :6].tolist()
+        slips = []
+        for x, y in self._wheel_xy:
+            vl, vt = u - r * y, v + r * x
+            slips.append(vt / max(abs(vl), 1e-9) if abs(vl) > 1e-9 else 0.0)
+        self.y[i, 6 : 6 + self.n_wheels] = slips
         self.prev_action[i] = 0.0
         self.control_angles[i] = 0.0
         self.steps[i] = 0
         self.path_index[i] = 0
-        err = tasks.path_errors(self._row_paths(i), self.y[i : i + 1], np.zeros(1, dtype=np.int64))
+        if self.backend == "numba":  # the kernel's projection of one rover
+            p = self.paths
+            seg, progress, _, _ = _kernels()._path_errors(
+                p.x[i], p.y[i], p.heading[i], int(p.n_points[i]), p.spacing,
+                *self.y[i, :3].tolist(), 0, tasks.PATH_SEARCH_BACK, tasks.PATH_SEARCH_AHEAD,
+            )  # fmt: skip
+            self.path_index[i], self.progress[i] = seg, progress
+            return
+        hint = np.zeros(1, dtype=np.int64)
+        err = tasks.path_errors(self._row_paths(i), self.y[i : i + 1], hint)
         self.path_index[i] = err.index[0]
         self.progress[i] = err.progress[0]
 
@@ -379,10 +405,19 @@ class RoverCore:
         self._geom, self._cfg_f, self._cfg_i = geom, f, i
         self._lookahead = np.array(cfg.lookahead, dtype=float)
         self._out = None
+        self._entry = None
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_entry"] = None  # a compiled function: looked up again after unpickling
+        return state
 
     def _shaped_action(self, action) -> np.ndarray:
-        """(N, A) float64 actions; a wrong shape raises ValueError (the kernel checks NaN)."""
+        """(N, A) C-contiguous float64 actions; a wrong shape raises ValueError (the
+        kernel checks for NaN and inf)."""
         action = np.asarray(action, dtype=np.float64)
+        if not action.flags.c_contiguous:
+            action = np.ascontiguousarray(action)
         if action.shape != (self.n, self.action_dim):
             if self.n == 1 and action.shape == (self.action_dim,):
                 return action.reshape(1, self.action_dim)
@@ -403,14 +438,15 @@ class RoverCore:
         wheel = np.empty((L.N_WHEEL_OUT, n, self.n_wheels))
         scalar = np.empty((L.N_SCALAR_OUT, n))
         p = self.paths
-        kernels = _kernels()
-        step = kernels.step_parallel if n >= PARALLEL_MIN_ENVS else kernels.step_serial
-        bad = step(
+        args = (
             action, self.y, self.prev_action, self.control_angles, self.steps,
             self.path_index, self.progress, self.params.table, self.params._flat_loads,
             self._geom, self._cfg_f, self._cfg_i, self._lookahead, p.x, p.y, p.heading,
             p.curvature, p.n_points, obs, flags, wheel, scalar,
         )  # fmt: skip
+        if self._entry is None:
+            self._entry = _compiled_entry(n, args)
+        bad = self._entry(*args)
         if bad >= 0:
             self.check_action(action)  # raises the numpy path's message
         self._out = (wheel, scalar, flags)
@@ -432,7 +468,14 @@ class RoverCore:
         arrays of their own); ``info`` is that step's batched info (numpy backend)."""
         if self.backend == "numpy":
             return _row_info(info, i)
-        return self.row_infos(None, [i])[0]
+        wheel, scalar, flags = self._out
+        row = scalar[:, i].tolist()  # the rows are laid out in the order of the keys
+        terms = dict(zip(tasks.REWARD_TERMS, row, strict=False))  # rows 0..5
+        item = {"state": self.y[i, :6].copy(), "reward_terms": terms}
+        item.update(zip(_WHEEL_INFO, wheel[:, i], strict=True))
+        item.update(zip(_SCALAR_NAMES, row[L.OUT_DRIVE_POWER :], strict=False))
+        item["success"], item["sim_unstable"] = flags[L.FLAG_SUCCESS :, i].tolist()
+        return item
 
     def row_infos(self, info: dict | None, rows=None) -> list[dict]:
         """:meth:`row_info` of several rows (default all), sharing the conversions."""
