@@ -13,7 +13,9 @@ In one process, median over repeats:
     adapter) beside Pendulum-v1 (DummyVecEnv) with the same settings;
 (d) the steady-state solver's median solve time over the paper's sweep;
 (e) env-steps per second of SlipSteerRover-v0 through the batched SB3 adapter against SB3's
-    DummyVecEnv of single envs, at 16 envs (train.py's choice).
+    DummyVecEnv of single envs, at 16 envs (train.py's choice);
+(f) for 3 to 10 RK4 substeps: the single-env step time and the position error of a 20 s
+    drive against 80 substeps (how the default of 4 was chosen).
 
 Prints a table and writes JSON (``--json PATH``). ``--quick`` uses fewer repeats and
 shorter runs. The last column says whether the Performance issue's target is met.
@@ -113,6 +115,52 @@ def ppo_fps(timesteps: int) -> dict:
     return out
 
 
+def substep_sweep(repeats: int, number: int, counts=(3, 4, 5, 8, 10)) -> dict:
+    """Single-env step time (random actions) and the accuracy of a 20 s drive (a smooth
+    random steering sequence at 0.3 drive, the environment tests' halving case) for each
+    number of RK4 substeps: the position error against 80 substeps (m)."""
+    import gymnasium as gym
+
+    import rover_gym  # noqa: F401
+
+    rng = np.random.default_rng(0)
+    steering = np.clip(np.cumsum(rng.normal(scale=0.05, size=(200, 2)), 0), -1, 1)
+    steering[:, 0] = 0.3
+    steering = steering.astype(np.float32)
+
+    def end_position(substeps):
+        env = gym.make(
+            "SlipSteerRover-v0",
+            task="straight",
+            path_length=200.0,
+            max_cross_track=50.0,
+            substeps=substeps,
+        ).unwrapped
+        env.reset(seed=0, options={"initial_state": [0, 0, 0, 0.5, 0, 0]})
+        for act in steering:
+            env.step(act)
+        return env.core.y[0, :2].copy()
+
+    reference = end_position(80)
+    out = {}
+    for substeps in counts:
+        env = gym.make("SlipSteerRover-v0", substeps=substeps)
+        env.reset(seed=0)
+        env.action_space.seed(0)
+        actions = [env.action_space.sample() for _ in range(64)]
+
+        def run(n, env=env, actions=actions):
+            for k in range(n):
+                _, _, term, trunc, _ = env.step(actions[k % 64])
+                if term or trunc:
+                    env.reset()
+
+        run(10)
+        error = float(np.hypot(*(end_position(substeps) - reference)))
+        out[substeps] = {"step_s": _median(run, number, repeats), "error_20s_m": error}
+    return out
+
+
 def adapter_vs_dummy(n: int = 16, steps: int = 100) -> dict:
     import gymnasium as gym
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -165,6 +213,7 @@ def main(argv=None) -> int:
     ppo = ppo_fps(4096 if args.quick else 16384)
     solve = solve_times()
     sb3 = adapter_vs_dummy(16, 30 if args.quick else 100)
+    sweep = substep_sweep(repeats, 200 if args.quick else 1000)
     pend = single["Pendulum-v1"]
     print(f"{'measurement':<46} {'value':>14} {'vs peer':>10}  target")
     for name in single:
@@ -193,6 +242,9 @@ def main(argv=None) -> int:
         f"{sb3['adapter'] / sb3['dummy']:>9.2f}x"
     )
     print(f"{'    DummyVecEnv, 16 envs, steps/s':<46} {sb3['dummy']:>14,.0f}")
+    for substeps, row in sweep.items():
+        label = f"(f) {substeps} substeps: step, 20 s drive error"
+        print(f"{label:<46} {row['step_s'] * 1e6:>11.1f} us {row['error_20s_m'] * 1e3:>7.2f} mm")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(
@@ -202,6 +254,7 @@ def main(argv=None) -> int:
                     "ppo_fps": ppo,
                     "steady_state_solve_median_s": solve,
                     "sb3_vec_steps_per_s": sb3,
+                    "substep_sweep": sweep,
                     "python": platform.python_version(),
                     "numpy": np.__version__,
                     "numba": _numba_version(),

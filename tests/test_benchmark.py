@@ -88,3 +88,33 @@ def test_quick_benchmark_runs(tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     assert "| vehicle | scenario |" in out.stdout
     assert (tmp_path / "results.csv").is_file() and (tmp_path / "energy.png").is_file()
+
+
+def test_throughput_measurements_are_positive_and_the_default_substep_is_accurate():
+    from benchmarks import throughput
+
+    single = throughput.single_step_times(repeats=1, number=20)
+    assert set(single) >= {"Pendulum-v1", "SlipSteerRover-v0", "ConventionalSteerRover-v0"}
+    assert all(0.0 < t < 1.0 for t in single.values())
+    rates = throughput.vector_rates((1, 4), repeats=1, steps=3)
+    assert all(r > 0.0 for r in rates.values())
+    sweep = throughput.substep_sweep(repeats=1, number=10, counts=(4,))
+    # the README's claim behind the default of 4 substeps: a 20 s drive within 1 cm of the
+    # 80-substep solution (the same bound as the environment tests' halving test)
+    assert sweep[4]["error_20s_m"] < 0.01 and sweep[4]["step_s"] > 0.0
+
+
+def test_tuning_overrides_merge_into_the_yaml_entry():
+    from agents.sb3_agents import load_hyperparams
+    from benchmarks.tune import CANDIDATES, candidate_params
+
+    base = load_hyperparams("ppo", "SlipSteerRover-v0")
+    params = candidate_params(base, CANDIDATES["ppo"]["tight_3M"])
+    assert params["n_timesteps"] == 3_000_000
+    assert params["env_kwargs"]["reward_weights"] == {"cross_track": 4.0}
+    assert params["policy_kwargs"] == base["policy_kwargs"]  # untouched entries kept
+    wide = candidate_params(base, CANDIDATES["ppo"]["wide_tight_3M"])
+    assert wide["policy_kwargs"]["net_arch"] == [128, 128]
+    assert wide["policy_kwargs"]["activation_fn"] == base["policy_kwargs"]["activation_fn"]
+    assert wide["env_kwargs"]["reward_weights"] == {"cross_track": 4.0}
+    assert base["n_timesteps"] == 1_000_000  # the base entry is not modified

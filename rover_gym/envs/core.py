@@ -12,6 +12,11 @@ with s the transient slip of each wheel and three energies integrated along with
 the drive energy (motor forces times wheel speeds), the rolling-resistance loss, and the work
 of the tire forces against sliding, -sum(F_y v_t + M_z r). By the energy balance of eq. 27,
 their difference is the change of kinetic plus potential energy.
+
+Two backends compute the same step: ``numpy`` (the methods below: the reference
+implementation, batched numpy over N rovers) and ``numba`` (:mod:`rover_gym.envs.kernels`:
+the whole control step as one compiled call, about 150 times faster for one rover). The
+default ``auto`` picks numba when it is installed; tests hold the two equal step by step.
 """
 
 from __future__ import annotations

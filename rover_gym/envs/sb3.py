@@ -3,7 +3,7 @@
 SB3 resets a finished sub-env within the same step and hands the last observation of the
 episode in ``info["terminal_observation"]`` (with ``info["TimeLimit.truncated"]``): this
 adapter does exactly that on top of :class:`~rover_gym.envs.core.RoverCore`, so SB3 trains on
-all N rovers stepped as one numpy batch instead of N Python envs.
+all N rovers stepped as one batch (one compiled call) instead of N Python envs.
 """
 
 from __future__ import annotations

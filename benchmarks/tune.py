@@ -1,0 +1,163 @@
+"""Hyperparameter tuning of the SB3 agents: ``python -m benchmarks.tune --env ID --algo ppo``.
+
+The method (the same for every id): each named candidate overrides some entries of the
+algorithm's YAML entry for the id (``agents/hyperparams/<algo>.yml``); every candidate is
+trained by ``train.py`` with the same seed and evaluated by its table (10 random paths per
+group). Candidates are **ranked on the training paths** (seeds 0-9 of the training
+configuration) by completion rate, then RMS cross-track error; the held-out paths (seeds from
+10000) are only reported, so the choice never sees them. The winner's values go into the YAML
+file by hand, with the command that chose them.
+
+Prints a Markdown table and writes ``<out>/tuning.csv``; each run keeps its folder under
+``<out>/<candidate>``, and a candidate already evaluated with the same hyperparameters is
+reused, so an interrupted tuning continues where it stopped. ``--candidates a,b`` runs a
+subset, ``--timesteps`` overrides every candidate's budget (for quick looks; the reported
+tuning uses the candidates' own budgets).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import csv
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# overrides of the YAML entry; "reward_weights" goes into env_kwargs
+CANDIDATES = {
+    "ppo": {
+        "base_1M": {},
+        "base_3M": {"n_timesteps": 3_000_000},
+        "wide_3M": {"n_timesteps": 3_000_000, "policy_kwargs": {"net_arch": [128, 128]}},
+        "smooth_3M": {"n_timesteps": 3_000_000, "reward_weights": {"control_rate": 1.0}},
+        "tight_3M": {"n_timesteps": 3_000_000, "reward_weights": {"cross_track": 4.0}},
+        "wide_tight_3M": {
+            "n_timesteps": 3_000_000,
+            "policy_kwargs": {"net_arch": [128, 128]},
+            "reward_weights": {"cross_track": 4.0},
+        },
+        "wide_smooth_3M": {
+            "n_timesteps": 3_000_000,
+            "policy_kwargs": {"net_arch": [128, 128]},
+            "reward_weights": {"control_rate": 1.0},
+        },
+        "wide_6M": {"n_timesteps": 6_000_000, "policy_kwargs": {"net_arch": [128, 128]}},
+    },
+    "sac": {
+        "base_200k": {"n_timesteps": 200_000},
+    },
+    "td3": {
+        "base_200k": {"n_timesteps": 200_000},
+    },
+}
+
+
+def candidate_params(base: dict, overrides: dict) -> dict:
+    """The YAML entry ``base`` with ``overrides`` applied (nested dicts merged)."""
+    params = copy.deepcopy(base)
+    for key, value in overrides.items():
+        if key == "reward_weights":
+            env_kwargs = dict(params.get("env_kwargs") or {})
+            weights = dict(env_kwargs.get("reward_weights") or {})
+            weights.update(value)
+            env_kwargs["reward_weights"] = weights
+            params["env_kwargs"] = env_kwargs
+        elif isinstance(value, dict) and isinstance(params.get(key), dict):
+            params[key] = {**params[key], **value}
+        else:
+            params[key] = value
+    return params
+
+
+def _agent_rows(run_dir: Path) -> dict:
+    with open(run_dir / "eval.csv") as fh:
+        rows = [r for r in csv.DictReader(fh) if r["policy"] == "agent"]
+    return {r["group"]: r for r in rows}
+
+
+def _result(name: str, overrides: dict, params: dict, run_dir: Path, seconds) -> dict:
+    if seconds is None and (run_dir / "wall_seconds.txt").is_file():
+        seconds = float((run_dir / "wall_seconds.txt").read_text())
+    rows = _agent_rows(run_dir)
+    train, held = rows["training paths"], rows["held-out paths"]
+    return {
+        "candidate": name,
+        "overrides": yaml.safe_dump(overrides, default_flow_style=True).strip(),
+        "timesteps": params["n_timesteps"],
+        "wall_s": "?" if seconds is None else round(seconds),
+        "train_completed": float(train["completed"]),
+        "train_rms_e": float(train["rms_cross_track"]),
+        "heldout_completed": float(held["completed"]),
+        "heldout_rms_e": float(held["rms_cross_track"]),
+        "heldout_drive_J_per_m": float(held["drive_energy_per_m"]),
+        "heldout_sliding_J_per_m": float(held["sliding_energy_per_m"]),
+    }
+
+
+def main(argv=None) -> int:
+    from agents.sb3_agents import load_hyperparams
+
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.tune", description=__doc__)
+    parser.add_argument("--env", default="SlipSteerRover-v0")
+    parser.add_argument("--algo", default="ppo", choices=sorted(CANDIDATES))
+    parser.add_argument("--candidates", default=None, help="comma-separated subset")
+    parser.add_argument("--timesteps", type=int, default=None)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default=None, help="default runs/tune/<env>_<algo>")
+    args = parser.parse_args(argv)
+    table = CANDIDATES[args.algo]
+    names = list(table) if args.candidates is None else args.candidates.split(",")
+    unknown = [n for n in names if n not in table]
+    if unknown:
+        parser.error(f"unknown candidates {unknown}; known: {list(table)}")
+    out = Path(args.out or ROOT / "runs" / "tune" / f"{args.env}_{args.algo}")
+    out.mkdir(parents=True, exist_ok=True)
+    base = load_hyperparams(args.algo, args.env)
+    results = []
+    for name in names:
+        params = candidate_params(base, table[name])
+        if args.timesteps is not None:
+            params["n_timesteps"] = args.timesteps
+        run_dir = out / name
+        hp_file = out / f"{name}.yml"
+        text = yaml.safe_dump({args.env: params}, sort_keys=False)
+        if (run_dir / "eval.csv").is_file() and hp_file.is_file() and hp_file.read_text() == text:
+            print(f"[{name}] reusing {run_dir} (same hyperparameters, already evaluated)")
+            results.append(_result(name, table[name], params, run_dir, None))
+            continue
+        hp_file.write_text(text)
+        cmd = [
+            sys.executable, str(ROOT / "train.py"), "--env", args.env, "--algo", args.algo,
+            "--seed", str(args.seed), "--hyperparams", str(hp_file), "--output", str(run_dir),
+        ]  # fmt: skip
+        print(f"[{name}] {' '.join(cmd)}", flush=True)
+        start = time.perf_counter()
+        subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+        seconds = time.perf_counter() - start
+        (run_dir / "wall_seconds.txt").write_text(f"{seconds:.0f}\n")
+        results.append(_result(name, table[name], params, run_dir, seconds))
+    results.sort(key=lambda r: (-r["train_completed"], r["train_rms_e"]))
+    with open(out / "tuning.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(results[0]))
+        writer.writeheader()
+        writer.writerows(results)
+    print(f"\n{args.env} {args.algo}, seed {args.seed}, ranked on the training paths:")
+    print("| " + " | ".join(results[0]) + " |")
+    print("|" + "---|" * len(results[0]))
+    for r in results:
+        print(
+            "| "
+            + " | ".join(f"{v:.4g}" if isinstance(v, float) else str(v) for v in r.values())
+            + " |"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
