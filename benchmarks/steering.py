@@ -96,8 +96,12 @@ def _path_length(env) -> float:
     return float(env.unwrapped.core.paths.length[0])
 
 
-def run_benchmark(grid, model_path: str | None = None, progress=print, record: bool = True):
-    """Run every controller (and the agent) on every (vehicle, scenario, speed).
+def run_benchmark(grid, model_path=None, progress=print, record: bool = True):
+    """Run every controller (and the agents) on every (vehicle, scenario, speed).
+
+    ``model_path`` is a trained SB3 model, or a list of them (one slip-steering and one
+    conventional agent compare the two steering modes with learned controllers too); each
+    runs as ``agent`` in the steering mode of the env it was trained on.
 
     Returns ``(rows, traces)``: one summary row per case and controller, and recorded
     trajectories of the first seed for plotting.
@@ -108,12 +112,18 @@ def run_benchmark(grid, model_path: str | None = None, progress=print, record: b
     from agents import make_controller
     from agents.evaluation import run_episode, summarise
 
-    agent, agent_mode = None, None
-    if model_path is not None:
+    agents = {}
+    paths = (
+        [] if model_path is None else [model_path] if isinstance(model_path, str) else model_path
+    )
+    if paths:
         from agents.sb3_agents import load_agent
 
-        agent = load_agent(model_path)
-        agent_mode = "slip" if _agent_is_slip(model_path) else "conventional"
+        for path in paths:
+            mode = "slip" if _agent_is_slip(path) else "conventional"
+            if mode in agents:
+                raise ValueError(f"two {mode}-steering models given; pass one per steering mode")
+            agents[mode] = load_agent(path)
     rows, traces = [], []
     total = len(grid)
     start = time.time()
@@ -125,8 +135,8 @@ def run_benchmark(grid, model_path: str | None = None, progress=print, record: b
             steps = int(1.5 * _path_length(env) / (speed * env.unwrapped.cfg.control_dt)) + 200
             env = gym.make(env_id, max_episode_steps=steps, **kwargs)
             policies = [(name, make_controller(name, env)) for name in _CONTROLLERS[mode]]
-            if agent is not None and agent_mode == mode:
-                policies.append(("agent", agent))
+            if mode in agents:
+                policies.append(("agent", agents[mode]))
             for name, policy in policies:
                 episodes = [
                     run_episode(env, policy, seed=s, record=record and i == 0)
@@ -399,7 +409,13 @@ class _Parser(argparse.ArgumentParser):
 def main(argv=None) -> int:
     parser = _Parser(prog="rover-bench", description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="a subset in under two minutes")
-    parser.add_argument("--model", default=None, help="a trained SB3 model (.zip) to include")
+    parser.add_argument(
+        "--model",
+        action="append",
+        default=None,
+        help="a trained SB3 model (.zip) to include as 'agent'; give it twice for one slip and "
+        "one conventional agent",
+    )
     parser.add_argument("--out", default="benchmarks/results", help="output folder")
     parser.add_argument("--no-plots", action="store_true")
     parser.add_argument(
@@ -420,8 +436,11 @@ def main(argv=None) -> int:
             parser.error(f"--summary-from {args.summary_from} does not exist")
         print(summary_tables(_read_csv(Path(args.summary_from))))
         return 0
-    if args.model is not None and not Path(args.model).is_file():
-        parser.error(f"--model {args.model} does not exist")
+    for model in args.model or []:
+        if not Path(model).is_file():
+            parser.error(f"--model {model} does not exist")
+    if args.model and len({_agent_is_slip(m) for m in args.model}) < len(args.model):
+        parser.error("--model: give at most one slip and one conventional model")
     known = {sc.name for sc in SCENARIOS}
     names = None if args.scenarios is None else set(args.scenarios.split(","))
     if names is not None and (not names or names - known):

@@ -241,3 +241,29 @@ def test_hyperparameter_files_cover_every_id_and_parse_safely():
             assert "net_arch" in kwargs
     with pytest.raises(ValueError, match="activation_fn"):
         sb3_agents._policy_kwargs({"activation_fn": "__import__('os')"})
+
+
+def test_benchmark_runs_one_learned_agent_per_steering_mode(tmp_path):
+    from benchmarks import steering as bench
+
+    hp = _hyperparams(tmp_path, "ppo")
+    models = {}
+    for env_id in ("SlipSteerRover-v0", "ConventionalSteerRover-v0"):
+        out = tmp_path / env_id
+        _train("--env", env_id, "--timesteps", "128", "--hyperparams", str(hp), "--output",
+               str(out), "--no-eval")  # fmt: skip
+        models[env_id] = str(out / "model.zip")
+    grid = [t for t in bench.scenarios(names={"traverse_10deg"}, vehicles=("mer",)) if t[2] == 1.0]
+    rows, _ = bench.run_benchmark(
+        grid, list(models.values()), progress=lambda m: None, record=False
+    )
+    agent_modes = {r["mode"] for r in rows if r["controller"] == "agent"}
+    assert agent_modes == {"slip", "conventional"}
+    with pytest.raises(ValueError, match="one per steering mode"):
+        bench.run_benchmark(grid, [models["SlipSteerRover-v0"]] * 2, progress=lambda m: None)
+    proc = subprocess.run(
+        [sys.executable, "-m", "benchmarks.steering", "--model", models["SlipSteerRover-v0"],
+         "--model", models["SlipSteerRover-v0"]],
+        cwd=ROOT, capture_output=True, text=True,
+    )  # fmt: skip
+    assert proc.returncode == 2 and "at most one slip" in proc.stderr
