@@ -86,3 +86,6 @@ FLUSH_BELOW = 1e-100
 # per-wheel quantities held over a control period (kernel scratch rows)
 C_LIMIT, C_MU_FZ, C_EXP_RATE, C_ROLL, C_SLIP_LIMIT, C_HALF_LIMIT = range(6)
 N_CONST = 6
+# per-wheel working rows of one rover in the kernel: inputs, loads, then the forces
+W_COMMAND, W_STEER, W_COS, W_SIN, W_FZ, W_MOTOR, W_DRIVE, W_FY, W_MZ, W_VL, W_VT = range(11)
+N_WHEEL_WORK = 11

@@ -67,6 +67,7 @@ from ._layout import (  # index constants shared with core.py
     MU_X,
     MU_Y,
     N_CONST,
+    N_WHEEL_WORK,
     OUT_CROSS_TRACK,
     OUT_DRIVE_ENERGY,
     OUT_DRIVE_POWER,
@@ -100,12 +101,23 @@ from ._layout import (  # index constants shared with core.py
     SUBSTEP,
     SUBSTEPS,
     TARGET_SPEED,
+    W_COMMAND,
+    W_COS,
     W_CROSS,
+    W_DRIVE,
     W_EFFORT,
+    W_FY,
+    W_FZ,
     W_HEADING,
+    W_MOTOR,
+    W_MZ,
     W_PROGRESS,
     W_RATE,
+    W_SIN,
     W_SPEED,
+    W_STEER,
+    W_VL,
+    W_VT,
     WHEEL_X,
     WHEEL_Y,
     WHEELBASE,
@@ -141,27 +153,21 @@ def _clip(x, lo, hi):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _rhs(
-    y,
-    out,
-    c,
-    s,
-    command,
-    const,
-    geom,
-    rov,
-    weight_down,
-    cfg,
-    icfg,
-    motor,
-    drive,
-    fy,
-    mz,
-    vl,
-    vt,
-):
-    """d/dt of one rover's state [X, Y, psi, u, v, r, s_1..s_2n, E_drive, E_roll, E_slide];
-    the per-wheel forces of the evaluation are left in motor, drive, fy, mz, vl, vt."""
+def _rhs(y, out, wheel, const, geom, rov, weight_down, cfg, icfg):
+    """d/dt of one rover's state [X, Y, psi, u, v, r, s_1..s_2n, E_drive, E_roll, E_slide].
+
+    ``wheel`` holds the per-wheel inputs (rows W_COMMAND, W_COS, W_SIN) and receives the
+    forces of this evaluation (rows W_MOTOR .. W_VT); ``const`` the per-wheel quantities held
+    over the control period (rows C_*)."""
+    command, c, s = wheel[W_COMMAND], wheel[W_COS], wheel[W_SIN]
+    motor, drive, fy, mz, vl, vt = (
+        wheel[W_MOTOR],
+        wheel[W_DRIVE],
+        wheel[W_FY],
+        wheel[W_MZ],
+        wheel[W_VL],
+        wheel[W_VT],
+    )
     nw = c.shape[0]
     psi, u, v, r = y[2], y[3], y[4], y[5]
     mass, jz = rov[MASS], rov[YAW_INERTIA]
@@ -385,15 +391,17 @@ def _step_one(
     rov = rover[i]
     # ---- commands: eq. 44 (slip) or eq. 6 (Ackermann) with the steering rate limit
     # one scratch allocation per rover, carved into the working arrays
-    work = np.empty(n_act + 11 * nw + N_CONST * nw + 7 * dim)
+    n_wheel = N_WHEEL_WORK * nw
+    work = np.empty(n_act + n_wheel + N_CONST * nw + 7 * dim)
     act = work[:n_act]
-    wheel_work = work[n_act : n_act + 11 * nw].reshape((11, nw))
-    const = work[n_act + 11 * nw : n_act + (11 + N_CONST) * nw].reshape((N_CONST, nw))
-    state_work = work[n_act + (11 + N_CONST) * nw :].reshape((7, dim))
+    wheel = work[n_act : n_act + n_wheel].reshape((N_WHEEL_WORK, nw))
+    const = work[n_act + n_wheel : n_act + n_wheel + N_CONST * nw].reshape((N_CONST, nw))
+    states = work[n_act + n_wheel + N_CONST * nw :].reshape((7, dim))
+    y0, cur, ks, tmp = states[0], states[1], states[2:6], states[6]
     for a in range(n_act):
         act[a] = _clip(action[i, a], -1.0, 1.0)
     drive_cmd = act[0] * cfg[MAX_DRIVE]
-    command, steer, c, s = wheel_work[0], wheel_work[1], wheel_work[2], wheel_work[3]
+    command, steer, c, s = wheel[W_COMMAND], wheel[W_STEER], wheel[W_COS], wheel[W_SIN]
     steer[:] = 0.0
     c[:] = 1.0
     s[:] = 0.0
@@ -436,7 +444,7 @@ def _step_one(
     weight_down = rov[MASS] * rov[GRAVITY] * math.sin(rov[SLOPE])
     # per-wheel quantities that only depend on the loads, computed as the numpy path
     # computes them at every stage (the same operations on the same operands)
-    fz = wheel_work[4]
+    fz = wheel[W_FZ]
     for w in range(nw):
         fz[w] = flat_loads[i, w] * cos_slope
         lim = math.tan(min(SLIP_SATURATION * rov[MU_Y] * fz[w] / rov[STIFFNESS], 1.5))
@@ -447,113 +455,22 @@ def _step_one(
         const[C_EXP_RATE, w] = -rov[STIFFNESS] / const[C_MU_FZ, w]
         const[C_ROLL, w] = cfg[ROLLING] * fz[w]
     # ---- RK4 substeps
-    y0, cur, k1, k2, k3, k4, tmp = (
-        state_work[0],
-        state_work[1],
-        state_work[2],
-        state_work[3],
-        state_work[4],
-        state_work[5],
-        state_work[6],
-    )
     y0[:] = y[i]
     cur[:] = y0
-    motor, drive, fy, mz, vl, vt = (
-        wheel_work[5],
-        wheel_work[6],
-        wheel_work[7],
-        wheel_work[8],
-        wheel_work[9],
-        wheel_work[10],
-    )
     h = cfg[SUBSTEP]
     half = 0.5 * h
     sixth = h / 6.0
     for _ in range(icfg[SUBSTEPS]):
-        _rhs(
-            cur,
-            k1,
-            c,
-            s,
-            command,
-            const,
-            geom,
-            rov,
-            weight_down,
-            cfg,
-            icfg,
-            motor,
-            drive,
-            fy,
-            mz,
-            vl,
-            vt,
-        )
+        for stage in range(4):  # classical RK4 (integrators.rk4_step)
+            src = cur if stage == 0 else tmp
+            k = ks[stage]
+            _rhs(src, k, wheel, const, geom, rov, weight_down, cfg, icfg)
+            if stage < 3:
+                weight = h if stage == 2 else half
+                for j in range(dim):
+                    tmp[j] = cur[j] + weight * k[j]
         for j in range(dim):
-            tmp[j] = cur[j] + half * k1[j]
-        _rhs(
-            tmp,
-            k2,
-            c,
-            s,
-            command,
-            const,
-            geom,
-            rov,
-            weight_down,
-            cfg,
-            icfg,
-            motor,
-            drive,
-            fy,
-            mz,
-            vl,
-            vt,
-        )
-        for j in range(dim):
-            tmp[j] = cur[j] + half * k2[j]
-        _rhs(
-            tmp,
-            k3,
-            c,
-            s,
-            command,
-            const,
-            geom,
-            rov,
-            weight_down,
-            cfg,
-            icfg,
-            motor,
-            drive,
-            fy,
-            mz,
-            vl,
-            vt,
-        )
-        for j in range(dim):
-            tmp[j] = cur[j] + h * k3[j]
-        _rhs(
-            tmp,
-            k4,
-            c,
-            s,
-            command,
-            const,
-            geom,
-            rov,
-            weight_down,
-            cfg,
-            icfg,
-            motor,
-            drive,
-            fy,
-            mz,
-            vl,
-            vt,
-        )
-        for j in range(dim):
-            cur[j] = cur[j] + sixth * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j])
+            cur[j] = cur[j] + sixth * (ks[0, j] + 2.0 * (ks[1, j] + ks[2, j]) + ks[3, j])
     for j in range(dim):
         if abs(cur[j]) < FLUSH_BELOW:
             cur[j] = 0.0
@@ -565,25 +482,8 @@ def _step_one(
     if unstable:
         cur[:] = y0  # keep the last finite state for the observation
     y[i] = cur
-    _rhs(
-        cur,
-        k1,
-        c,
-        s,
-        command,
-        const,
-        geom,
-        rov,
-        weight_down,
-        cfg,
-        icfg,
-        motor,
-        drive,
-        fy,
-        mz,
-        vl,
-        vt,
-    )
+    _rhs(cur, ks[0], wheel, const, geom, rov, weight_down, cfg, icfg)  # forces at the end
+    motor, drive, fy, mz = wheel[W_MOTOR], wheel[W_DRIVE], wheel[W_FY], wheel[W_MZ]
     # ---- path errors, reward, episode end
     seg, prog, cross, err = _path_errors(
         px[i],
