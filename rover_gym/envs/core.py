@@ -66,7 +66,7 @@ def _kernels():
 
 def _compiled_entry(n: int, args: tuple):
     """The compiled step for these argument types, without numba's per-call dispatch (type
-    resolution of 22 arguments, about 2 us of a 15 us step). Safe because the core always
+    resolution of the 22 arrays, about 2 us of a 15 us step). Safe because the core always
     passes arrays of the same dtypes, dimensions and C layout (actions are made C-contiguous
     float64 first); the first call goes through the dispatcher, which compiles or loads it."""
     kernels = _kernels()
@@ -417,6 +417,18 @@ class RoverCore:
         state["_entry"] = None  # a compiled function: looked up again after unpickling
         return state
 
+    def _state(self) -> tuple:
+        return (self.y, self.prev_action, self.control_angles, self.steps, self.path_index,
+                self.progress)  # fmt: skip
+
+    def _model(self) -> tuple:
+        p = self.params
+        return (p.table, p._flat_loads, self._geom, self._cfg_f, self._cfg_i, self._lookahead)
+
+    def _paths(self) -> tuple:
+        p = self.paths  # rebuilt per call: set() may widen (replace) the arrays
+        return (p.x, p.y, p.heading, p.curvature, p.n_points)
+
     def _shaped_action(self, action) -> np.ndarray:
         """(N, A) C-contiguous float64 actions; a wrong shape raises ValueError (the
         kernel checks for NaN and inf)."""
@@ -442,13 +454,7 @@ class RoverCore:
         flags = np.empty((4, n), dtype=bool)
         wheel = np.empty((L.N_WHEEL_OUT, n, self.n_wheels))
         scalar = np.empty((L.N_SCALAR_OUT, n))
-        p = self.paths
-        args = (
-            action, self.y, self.prev_action, self.control_angles, self.steps,
-            self.path_index, self.progress, self.params.table, self.params._flat_loads,
-            self._geom, self._cfg_f, self._cfg_i, self._lookahead, p.x, p.y, p.heading,
-            p.curvature, p.n_points, obs, flags, wheel, scalar,
-        )  # fmt: skip
+        args = (action, self._state(), self._model(), self._paths(), (obs, flags, wheel, scalar))
         if self._entry is None:
             self._entry = _compiled_entry(n, args)
         bad = self._entry(*args)
@@ -675,12 +681,7 @@ class RoverCore:
         if self.backend == "numba" and err is None:
             rows = np.arange(self.n) if rows is None else np.asarray(rows, dtype=np.int64)
             out = np.empty((self.n, self.obs_dim), np.float32)
-            p = self.paths
-            _kernels().observe_rows(
-                rows, self.y, self.prev_action, self.control_angles, self.path_index,
-                self.params.table, self._cfg_f, self._cfg_i, self._lookahead, p.x, p.y,
-                p.heading, p.curvature, p.n_points, out,
-            )  # fmt: skip
+            _kernels().observe_rows(rows, self._state(), self._model(), self._paths(), out)
             return out[rows]
         if rows is not None:
             return self.observe(err=err)[rows]

@@ -359,31 +359,13 @@ def _observe_one(
 
 
 @njit(cache=True, error_model="numpy")
-def _step_one(
-    i,
-    action,
-    y,
-    prev_action,
-    control_angles,
-    steps,
-    path_index,
-    progress,
-    rover,
-    flat_loads,
-    geom,
-    cfg,
-    icfg,
-    lookahead,
-    px,
-    py,
-    ph,
-    pk,
-    n_points,
-    obs,
-    flags,
-    wheel_out,
-    scalar_out,
-):
+def _step_one(i, action, state, model, paths, out):
+    """Advance rover i one control period; returns (path length, cross-track error,
+    heading error, progress) for its observation."""
+    y, prev_action, control_angles, steps, path_index, progress = state
+    rover, flat_loads, geom, cfg, icfg, lookahead = model
+    px, py, ph, pk, n_points = paths
+    obs, flags, wheel_out, scalar_out = out
     nw = flat_loads.shape[1]
     dim = y.shape[1]
     n_act = action.shape[1]
@@ -566,72 +548,14 @@ def _step_one(
 
 
 @njit(cache=True, error_model="numpy")
-def _step_row(
-    i,
-    action,
-    y,
-    prev_action,
-    control_angles,
-    steps,
-    path_index,
-    progress,
-    rover,
-    flat_loads,
-    geom,
-    cfg,
-    icfg,
-    lookahead,
-    px,
-    py,
-    ph,
-    pk,
-    n_points,
-    obs,
-    flags,
-    wheel_out,
-    scalar_out,
-):
-    length, cross, err, prog = _step_one(
-        i,
-        action,
-        y,
-        prev_action,
-        control_angles,
-        steps,
-        path_index,
-        progress,
-        rover,
-        flat_loads,
-        geom,
-        cfg,
-        icfg,
-        lookahead,
-        px,
-        py,
-        ph,
-        pk,
-        n_points,
-        obs,
-        flags,
-        wheel_out,
-        scalar_out,
-    )
+def _step_row(i, action, state, model, paths, out):
+    length, cross, err, prog = _step_one(i, action, state, model, paths, out)
+    y, prev_action, control_angles = state[0], state[1], state[2]
+    rover, cfg, icfg, lookahead = model[0], model[3], model[4], model[5]
     _observe_one(
-        i,
-        y,
-        rover[:, SLOPE],
-        prev_action,
-        control_angles,
-        pk,
-        length,
-        cfg,
-        icfg,
-        lookahead,
-        cross,
-        err,
-        prog,
-        obs,
-    )
+        i, y, rover[:, SLOPE], prev_action, control_angles, paths[3], length, cfg, icfg,
+        lookahead, cross, err, prog, out[0],
+    )  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
@@ -645,173 +569,50 @@ def first_nonfinite(action):
 
 
 @njit(cache=True, error_model="numpy")
-def step_serial(
-    action,
-    y,
-    prev_action,
-    control_angles,
-    steps,
-    path_index,
-    progress,
-    rover,
-    flat_loads,
-    geom,
-    cfg,
-    icfg,
-    lookahead,
-    px,
-    py,
-    ph,
-    pk,
-    n_points,
-    obs,
-    flags,
-    wheel_out,
-    scalar_out,
-):
+def step_serial(action, state, model, paths, out):
     """Step N rovers one after the other (see the module docstring). Returns -1, or the
-    flat index of the first non-finite action, in which case nothing was changed."""
+    flat index of the first non-finite action, in which case nothing was changed.
+
+    ``state`` = (y, prev_action, control_angles, steps, path_index, progress), updated in
+    place; ``model`` = (rover table, flat loads, geometry, cfg floats, cfg ints, look-ahead
+    distances); ``paths`` = (x, y, heading, curvature, n_points); ``out`` = (obs, flags,
+    per-wheel outputs, per-rover outputs), written (layouts in ``_layout``)."""
     bad = first_nonfinite(action)
     if bad >= 0:
         return bad
-    for i in range(y.shape[0]):
-        _step_row(
-            i,
-            action,
-            y,
-            prev_action,
-            control_angles,
-            steps,
-            path_index,
-            progress,
-            rover,
-            flat_loads,
-            geom,
-            cfg,
-            icfg,
-            lookahead,
-            px,
-            py,
-            ph,
-            pk,
-            n_points,
-            obs,
-            flags,
-            wheel_out,
-            scalar_out,
-        )
+    for i in range(state[0].shape[0]):
+        _step_row(i, action, state, model, paths, out)
     return -1
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def step_parallel(
-    action,
-    y,
-    prev_action,
-    control_angles,
-    steps,
-    path_index,
-    progress,
-    rover,
-    flat_loads,
-    geom,
-    cfg,
-    icfg,
-    lookahead,
-    px,
-    py,
-    ph,
-    pk,
-    n_points,
-    obs,
-    flags,
-    wheel_out,
-    scalar_out,
-):
+def step_parallel(action, state, model, paths, out):
     """:func:`step_serial` with the rovers spread over numba's threads (large batches:
     a parallel launch costs about 100 us with numba's workqueue layer)."""
     bad = first_nonfinite(action)
     if bad >= 0:
         return bad
-    for i in prange(y.shape[0]):
-        _step_row(
-            i,
-            action,
-            y,
-            prev_action,
-            control_angles,
-            steps,
-            path_index,
-            progress,
-            rover,
-            flat_loads,
-            geom,
-            cfg,
-            icfg,
-            lookahead,
-            px,
-            py,
-            ph,
-            pk,
-            n_points,
-            obs,
-            flags,
-            wheel_out,
-            scalar_out,
-        )
+    for i in prange(state[0].shape[0]):
+        _step_row(i, action, state, model, paths, out)
     return -1
 
 
 @njit(cache=True, error_model="numpy")
-def observe_rows(
-    rows,
-    y,
-    prev_action,
-    control_angles,
-    path_index,
-    rover,
-    cfg,
-    icfg,
-    lookahead,
-    px,
-    py,
-    ph,
-    pk,
-    n_points,
-    obs,
-):
+def observe_rows(rows, state, model, paths, obs):
     """Observation of the given rows (after a reset), from their path errors at the hint."""
+    y, prev_action, control_angles, steps, path_index, progress = state
+    rover, flat_loads, geom, cfg, icfg, lookahead = model
+    px, py, ph, pk, n_points = paths
     for i in rows:
         seg, prog, cross, err = _path_errors(
-            px[i],
-            py[i],
-            ph[i],
-            n_points[i],
-            cfg[SPACING],
-            y[i, 0],
-            y[i, 1],
-            y[i, 2],
-            path_index[i],
-            icfg[BACK],
-            icfg[AHEAD],
-        )
+            px[i], py[i], ph[i], n_points[i], cfg[SPACING], y[i, 0], y[i, 1], y[i, 2],
+            path_index[i], icfg[BACK], icfg[AHEAD],
+        )  # fmt: skip
         length = (n_points[i] - 1) * cfg[SPACING]
         _observe_one(
-            i,
-            y,
-            rover[:, SLOPE],
-            prev_action,
-            control_angles,
-            pk,
-            length,
-            cfg,
-            icfg,
-            lookahead,
-            cross,
-            err,
-            prog,
-            obs,
-        )
+            i, y, rover[:, SLOPE], prev_action, control_angles, pk, length, cfg, icfg,
+            lookahead, cross, err, prog, obs,
+        )  # fmt: skip
 
 
 # ----------------------------------------------------------------------------- cache guard
