@@ -41,6 +41,23 @@ def _median(fn, number: int, repeats: int) -> float:
     return statistics.median(times)
 
 
+def _random_action_step_time(env, number: int, repeats: int) -> float:
+    """Median time of ``env.step`` under 64 random actions drawn beforehand (seeded),
+    resetting where an episode ends, as in training."""
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    actions = [env.action_space.sample() for _ in range(64)]
+
+    def run(n):
+        for k in range(n):
+            _, _, term, trunc, _ = env.step(actions[k % 64])
+            if term or trunc:
+                env.reset()
+
+    run(10)
+    return _median(run, number, repeats)
+
+
 def single_step_times(repeats: int, number: int) -> dict:
     import gymnasium as gym
 
@@ -54,19 +71,7 @@ def single_step_times(repeats: int, number: int) -> dict:
         "SlipSteerRover-v0 numpy": ("SlipSteerRover-v0", {"backend": "numpy"}, number // 20),
     }
     for name, (env_id, kwargs, count) in cases.items():
-        env = gym.make(env_id, **kwargs)
-        env.reset(seed=0)
-        env.action_space.seed(0)
-        actions = [env.action_space.sample() for _ in range(64)]
-
-        def run(n, env=env, actions=actions):
-            for k in range(n):
-                _, _, term, trunc, _ = env.step(actions[k % 64])
-                if term or trunc:
-                    env.reset()
-
-        run(10)
-        out[name] = _median(run, max(count, 10), repeats)
+        out[name] = _random_action_step_time(gym.make(env_id, **kwargs), max(count, 10), repeats)
     return out
 
 
@@ -145,19 +150,11 @@ def substep_sweep(repeats: int, number: int, counts=(3, 4, 5, 8, 10)) -> dict:
     out = {}
     for substeps in counts:
         env = gym.make("SlipSteerRover-v0", substeps=substeps)
-        env.reset(seed=0)
-        env.action_space.seed(0)
-        actions = [env.action_space.sample() for _ in range(64)]
-
-        def run(n, env=env, actions=actions):
-            for k in range(n):
-                _, _, term, trunc, _ = env.step(actions[k % 64])
-                if term or trunc:
-                    env.reset()
-
-        run(10)
         error = float(np.hypot(*(end_position(substeps) - reference)))
-        out[substeps] = {"step_s": _median(run, number, repeats), "error_20s_m": error}
+        out[substeps] = {
+            "step_s": _random_action_step_time(env, number, repeats),
+            "error_20s_m": error,
+        }
     return out
 
 

@@ -173,16 +173,20 @@ def test_ctrl_c_saves_and_exits_cleanly(tmp_path):
             "--output",
             str(out),
             "--no-eval",
+            "--checkpoint-every",
+            "512",
         ],
         cwd=ROOT,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
-    deadline = time.time() + 120
-    while not (out / "config.yml").is_file() and time.time() < deadline:
+    # interrupt once training runs (a first checkpoint exists), whatever the start-up took
+    # (a fresh clone compiles the env kernel first: tens of seconds on a loaded machine)
+    deadline = time.time() + 300
+    while not (out / "checkpoint.zip").is_file() and time.time() < deadline:
         time.sleep(0.5)
-    time.sleep(8)  # let it train a little
+    time.sleep(2)  # let it train a little more
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr[-2000:]
