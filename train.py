@@ -350,7 +350,11 @@ def main(argv=None) -> int:
         out = Path(args.output) if args.output else model_dir
         evaluate(args.env, env_kwargs, agent, args.seed, args.eval_episodes, out, args.video)
         return 0
-    return train(args, env_kwargs)
+    try:
+        return train(args, env_kwargs)
+    except KeyboardInterrupt:  # before training started (while building the envs): no state
+        print("\ninterrupted before training started: nothing to save", flush=True)
+        return 130
 
 
 if __name__ == "__main__":

@@ -204,3 +204,19 @@ def test_a_coasting_rover_leaves_no_subnormal_floats():
         y = np.abs(env.core.y)
         assert not np.any((y > 0) & (y < 1e-100))
         assert np.all(y[0, 3:6] == 0.0)  # at rest exactly
+
+
+def test_ctrl_c_during_compilation_is_held_back_until_it_ends():
+    # numba's compiler is not safe against a KeyboardInterrupt mid-compilation (a later call
+    # then fails with "no compiled object yet", or the interrupt is lost): the core compiles
+    # inside _sigint_deferred, which delivers the interrupt when the block is done
+    import os
+    import signal
+
+    reached_end = False
+    with pytest.raises(KeyboardInterrupt):
+        with core_module._sigint_deferred():
+            os.kill(os.getpid(), signal.SIGINT)
+            reached_end = True
+    assert reached_end
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored

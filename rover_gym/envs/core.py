@@ -21,7 +21,10 @@ default ``auto`` picks numba when it is installed; tests hold the two equal step
 
 from __future__ import annotations
 
+import contextlib
 import math
+import signal
+import threading
 
 import numpy as np
 from gymnasium.utils import seeding
@@ -75,6 +78,28 @@ def _compiled_entry(n: int, args: tuple):
     if signature not in step.overloads:
         step.compile(signature)
     return step.overloads[signature].entry_point
+
+
+@contextlib.contextmanager
+def _sigint_deferred():
+    """Hold Ctrl-C back until the block ends (then deliver it as usual). numba's compiler is
+    not safe against a KeyboardInterrupt: one raised mid-compilation leaves its state
+    inconsistent, and a later call fails or the interrupt is lost."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    received = []
+    previous = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, lambda signum, frame: received.append(frame))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if received:
+            if callable(previous):
+                previous(signal.SIGINT, received[0])
+            elif previous == signal.SIG_DFL:
+                raise KeyboardInterrupt
 
 
 def _resolve_backend(backend: str) -> str:
@@ -410,12 +435,40 @@ class RoverCore:
         self._geom, self._cfg_f, self._cfg_i = geom, f, i
         self._lookahead = np.array(cfg.lookahead, dtype=float)
         self._out = None
-        self._entry = None
+        self._compile()
 
     def __getstate__(self):
         state = self.__dict__.copy()
         state["_entry"] = None  # a compiled function: looked up again after unpickling
         return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        if self.backend == "numba":
+            self._compile()
+
+    def _compile(self) -> None:
+        """Compile (or load from numba's cache) every kernel this core calls, now rather
+        than inside a step, with Ctrl-C held back until it is done."""
+        n, kernels = self.n, _kernels()
+        out = (
+            np.empty((n, self.obs_dim), np.float32),
+            np.empty((4, n), dtype=bool),
+            np.empty((L.N_WHEEL_OUT, n, self.n_wheels)),
+            np.empty((L.N_SCALAR_OUT, n)),
+        )
+        action = np.zeros((n, self.action_dim))
+        with _sigint_deferred():
+            self._entry = _compiled_entry(
+                n, (action, self._state(), self._model(), self._paths(), out)
+            )
+            rows = np.zeros(0, dtype=np.int64)
+            kernels.observe_rows(rows, self._state(), self._model(), self._paths(), out[0])
+            p = self.paths
+            kernels._path_errors(
+                p.x[0], p.y[0], p.heading[0], int(p.n_points[0]), p.spacing, 0.0, 0.0, 0.0,
+                0, tasks.PATH_SEARCH_BACK, tasks.PATH_SEARCH_AHEAD,
+            )  # fmt: skip
 
     def _state(self) -> tuple:
         return (self.y, self.prev_action, self.control_angles, self.steps, self.path_index,
