@@ -1,7 +1,8 @@
 """Hyperparameter tuning of the SB3 agents: ``python -m benchmarks.tune --env ID --algo ppo``.
 
 The method (the same for every id): each named candidate overrides some entries of the
-algorithm's YAML entry for the id (``agents/hyperparams/<algo>.yml``); every candidate is
+untuned starting point (the ``_base`` entry of ``agents/hyperparams/<algo>.yml`` with the id's
+task settings, e.g. its slope range); every candidate is
 trained by ``train.py`` with the same seed and evaluated by its table (10 random paths per
 group). Candidates are **ranked on the training paths** (seeds 0-9 of the training
 configuration) by completion rate, then RMS cross-track error; the held-out paths (seeds from
@@ -75,6 +76,22 @@ def candidate_params(base: dict, overrides: dict) -> dict:
     return params
 
 
+def tuning_base(algo: str, env_id: str) -> dict:
+    """The starting point the candidates override: the file's untuned ``_base`` entry (when
+    it has one) with the id's task settings (its env_kwargs other than reward weights, e.g.
+    the slope range), so the tuning does not depend on the values it chose."""
+    from agents.sb3_agents import HYPERPARAMS_DIR, load_hyperparams
+
+    entry = load_hyperparams(algo, env_id)
+    table = yaml.safe_load((HYPERPARAMS_DIR / f"{algo}.yml").read_text())
+    if "_base" not in table:
+        return entry
+    base = copy.deepcopy(table["_base"])
+    task = {k: v for k, v in entry.get("env_kwargs", {}).items() if k != "reward_weights"}
+    base["env_kwargs"] = {**base.get("env_kwargs", {}), **task}
+    return base
+
+
 def _agent_rows(run_dir: Path) -> dict:
     with open(run_dir / "eval.csv") as fh:
         rows = [r for r in csv.DictReader(fh) if r["policy"] == "agent"]
@@ -101,8 +118,6 @@ def _result(name: str, overrides: dict, params: dict, run_dir: Path, seconds) ->
 
 
 def main(argv=None) -> int:
-    from agents.sb3_agents import load_hyperparams
-
     parser = argparse.ArgumentParser(prog="python -m benchmarks.tune", description=__doc__)
     parser.add_argument("--env", default="SlipSteerRover-v0")
     parser.add_argument("--algo", default="ppo", choices=sorted(CANDIDATES))
@@ -118,7 +133,7 @@ def main(argv=None) -> int:
         parser.error(f"unknown candidates {unknown}; known: {list(table)}")
     out = Path(args.out or ROOT / "runs" / "tune" / f"{args.env}_{args.algo}")
     out.mkdir(parents=True, exist_ok=True)
-    base = load_hyperparams(args.algo, args.env)
+    base = tuning_base(args.algo, args.env)
     results = []
     for name in names:
         params = candidate_params(base, table[name])

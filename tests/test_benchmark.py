@@ -105,10 +105,12 @@ def test_throughput_measurements_are_positive_and_the_default_substep_is_accurat
 
 
 def test_tuning_overrides_merge_into_the_yaml_entry():
-    from agents.sb3_agents import load_hyperparams
-    from benchmarks.tune import CANDIDATES, candidate_params
+    from benchmarks.tune import CANDIDATES, candidate_params, tuning_base
 
-    base = load_hyperparams("ppo", "SlipSteerRover-v0")
+    base = tuning_base("ppo", "SlipSteerRover-v0")
+    assert "reward_weights" not in base["env_kwargs"]  # the untuned start, not the choice
+    sloped = tuning_base("ppo", "SlipSteerRoverSlope-v0")
+    assert sloped["env_kwargs"]["slope_deg_range"] == [0.0, 15.0]  # the task is kept
     params = candidate_params(base, CANDIDATES["ppo"]["tight_3M"])
     assert params["n_timesteps"] == 3_000_000
     assert params["env_kwargs"]["reward_weights"] == {"cross_track": 4.0}

@@ -1,10 +1,12 @@
 # PPO hyperparameters keyed by env id (rl-baselines3-zoo style).
-# Tuning method: start from the zoo's usual continuous-control values (tanh 64x64 MLP,
-# lin_3e-4, gae 0.95, 10 epochs), sized n_envs x n_steps = 4096 for the batched env, and judge a
-# full default run by train.py's evaluation table. Two 1M-step runs so far (seed 0): the first
-# exposed an uncapped progress reward (the agent drove 50% too fast), the second is the README's.
-# The entries for the other ids reuse these values untuned.
-SlipSteerRover-v0: &ppo_default
+#
+# _base is the untuned starting point: the zoo's usual continuous-control values (tanh MLP,
+# lin_3e-4, gae 0.95, 10 epochs), sized n_envs x n_steps = 4096 for the batched env.
+# Tuning method, the same for every id: `python -m benchmarks.tune --env ID --algo ppo`
+# trains named candidates that override _base (seed 0, train.py's evaluation), ranks them on
+# the training paths (completion, then RMS cross-track error) and only reports the held-out
+# paths; the winner's overrides are written below with its numbers (2-core CPU, 2026-12-14).
+_base: &ppo_base
   n_envs: 16
   n_timesteps: 1000000
   policy: MlpPolicy
@@ -25,15 +27,23 @@ SlipSteerRover-v0: &ppo_default
     log_std_init: -1.0
     ortho_init: true
   env_kwargs: {}
+SlipSteerRover-v0:
+  # tuned: tight_3M (3M steps, cross-track reward weight 4). Training-path RMS e: tight_3M
+  # 0.044 m, wide_3M 0.049, wide_tight_3M 0.091, smooth_3M 0.143, base_1M 0.145, base_3M
+  # 0.152; held-out 0.041 m (linear feedforward 0.096, steady-state feedforward 0.031).
+  <<: *ppo_base
+  n_timesteps: 3000000
+  env_kwargs:
+    reward_weights: {cross_track: 4.0}
 SlipSteerRoverSlope-v0:
-  <<: *ppo_default
+  <<: *ppo_base
   env_kwargs:
     slope_deg_range: [0.0, 15.0]
     randomize: {mass: 0.2}
 ConventionalSteerRover-v0:
-  <<: *ppo_default
+  <<: *ppo_base
 ConventionalSteerRoverSlope-v0:
-  <<: *ppo_default
+  <<: *ppo_base
   env_kwargs:
     slope_deg_range: [0.0, 15.0]
     randomize: {mass: 0.2}
