@@ -41,9 +41,17 @@ SlipSteerRoverSlope-v0:
     slope_deg_range: [0.0, 15.0]
     randomize: {mass: 0.2}
 ConventionalSteerRover-v0:
+  # tuned: wide_3M (3M steps, 128x128 MLP). Training-path RMS e: wide_3M 0.063 m,
+  # wide_smooth_3M (control-rate weight 1) 0.123; held-out 0.075 m at 16.4 J/m drive and
+  # 1.5 J/m sliding (pure pursuit 0.016 m, linear feedforward 0.024 m, PID 0.145 m).
   <<: *ppo_base
+  n_timesteps: 3000000
+  policy_kwargs: {net_arch: [128, 128], activation_fn: tanh, log_std_init: -1.0, ortho_init: true}
 ConventionalSteerRoverSlope-v0:
+  # not tuned yet: the ConventionalSteerRover-v0 choice on the sloped task
   <<: *ppo_base
+  n_timesteps: 3000000
+  policy_kwargs: {net_arch: [128, 128], activation_fn: tanh, log_std_init: -1.0, ortho_init: true}
   env_kwargs:
     slope_deg_range: [0.0, 15.0]
     randomize: {mass: 0.2}
