@@ -1,6 +1,7 @@
 """Environment throughput against Gymnasium's own envs: ``python -m benchmarks.throughput``.
 
-In one process, median over repeats:
+In one process, median over repeats (the single-env timings taken in turn, so that a drift of
+the machine's speed affects every env alike):
 
 (a) single-env step time of ``gym.make("SlipSteerRover-v0")`` and
     ``gym.make("ConventionalSteerRover-v0")`` (default wrappers, default substeps, the
@@ -41,8 +42,8 @@ def _median(fn, number: int, repeats: int) -> float:
     return statistics.median(times)
 
 
-def _random_action_step_time(env, number: int, repeats: int) -> float:
-    """Median time of ``env.step`` under 64 random actions drawn beforehand (seeded),
+def _random_action_runner(env):
+    """``run(n)``: n steps of ``env`` under 64 random actions drawn beforehand (seeded),
     resetting where an episode ends, as in training."""
     env.reset(seed=0)
     env.action_space.seed(0)
@@ -55,7 +56,19 @@ def _random_action_step_time(env, number: int, repeats: int) -> float:
                 env.reset()
 
     run(10)
-    return _median(run, number, repeats)
+    return run
+
+
+def _interleaved_medians(runners: dict, counts: dict, repeats: int) -> dict:
+    """Median seconds per step of each runner, the repeats taken in turn (A, B, C, A, B, C,
+    ...) so that a drift of the machine's speed hits every env alike."""
+    times = {name: [] for name in runners}
+    for _ in range(repeats):
+        for name, run in runners.items():
+            start = time.perf_counter()
+            run(counts[name])
+            times[name].append((time.perf_counter() - start) / counts[name])
+    return {name: statistics.median(t) for name, t in times.items()}
 
 
 def single_step_times(repeats: int, number: int) -> dict:
@@ -63,16 +76,17 @@ def single_step_times(repeats: int, number: int) -> dict:
 
     import rover_gym  # noqa: F401
 
-    out = {}
     cases = {
         "Pendulum-v1": ("Pendulum-v1", {}, number),
         "SlipSteerRover-v0": ("SlipSteerRover-v0", {}, number),
         "ConventionalSteerRover-v0": ("ConventionalSteerRover-v0", {}, number),
         "SlipSteerRover-v0 numpy": ("SlipSteerRover-v0", {"backend": "numpy"}, number // 20),
     }
-    for name, (env_id, kwargs, count) in cases.items():
-        out[name] = _random_action_step_time(gym.make(env_id, **kwargs), max(count, 10), repeats)
-    return out
+    runners = {
+        name: _random_action_runner(gym.make(eid, **kw)) for name, (eid, kw, _) in cases.items()
+    }
+    counts = {name: max(count, 10) for name, (_, _, count) in cases.items()}
+    return _interleaved_medians(runners, counts, repeats)
 
 
 def vector_rates(sizes, repeats: int, steps: int) -> dict:
@@ -151,10 +165,12 @@ def substep_sweep(repeats: int, number: int, counts=(3, 4, 5, 8, 10)) -> dict:
     for substeps in counts:
         env = gym.make("SlipSteerRover-v0", substeps=substeps)
         error = float(np.hypot(*(end_position(substeps) - reference)))
-        out[substeps] = {
-            "step_s": _random_action_step_time(env, number, repeats),
-            "error_20s_m": error,
-        }
+        out[substeps] = {"error_20s_m": error, "runner": _random_action_runner(env)}
+    times = _interleaved_medians(
+        {k: v.pop("runner") for k, v in out.items()}, dict.fromkeys(out, number), repeats
+    )
+    for substeps, seconds in times.items():
+        out[substeps]["step_s"] = seconds
     return out
 
 
