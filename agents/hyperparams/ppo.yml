@@ -36,10 +36,14 @@ SlipSteerRover-v0:
   env_kwargs:
     reward_weights: {cross_track: 4.0}
 SlipSteerRoverSlope-v0:
+  # tuned: tight_3M (3M steps, cross-track reward weight 4). Training-path RMS e: tight_3M
+  # 0.054 m, wide_3M 0.119; held-out 0.042 m (steady-state feedforward 0.047, PID 0.31).
   <<: *ppo_base
+  n_timesteps: 3000000
   env_kwargs:
     slope_deg_range: [0.0, 15.0]
     randomize: {mass: 0.2}
+    reward_weights: {cross_track: 4.0}
 ConventionalSteerRover-v0:
   # tuned: wide_3M (3M steps, 128x128 MLP). Training-path RMS e: wide_3M 0.063 m,
   # wide_smooth_3M (control-rate weight 1) 0.123; held-out 0.075 m at 16.4 J/m drive and
