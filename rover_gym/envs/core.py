@@ -68,10 +68,10 @@ def _kernels():
 
 
 def _compiled_entry(n: int, args: tuple):
-    """The compiled step for these argument types, without numba's per-call dispatch (type
-    resolution of the 22 arrays, about 2 us of a 15 us step). Safe because the core always
-    passes arrays of the same dtypes, dimensions and C layout (actions are made C-contiguous
-    float64 first); the first call goes through the dispatcher, which compiles or loads it."""
+    """The compiled step for these argument types, called without numba's per-call dispatch
+    (type resolution of the 22 arrays, about 2 us of a 15 us step). Safe because the core
+    always passes arrays of the same dtypes, dimensions and C layout (actions are made
+    C-contiguous float64 first); compiled here, or loaded from numba's cache, if needed."""
     kernels = _kernels()
     step = kernels.step_parallel if n >= PARALLEL_MIN_ENVS else kernels.step_serial
     signature = tuple(step.typeof_pyval(a) for a in args)
