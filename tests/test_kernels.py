@@ -213,10 +213,16 @@ def test_ctrl_c_during_compilation_is_held_back_until_it_ends():
     import os
     import signal
 
-    reached_end = False
-    with pytest.raises(KeyboardInterrupt):
-        with core_module._sigint_deferred():
-            os.kill(os.getpid(), signal.SIGINT)
-            reached_end = True
-    assert reached_end
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    # Python's own handler, installed here: a shell starting this run in the background may
+    # have left SIGINT ignored
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        reached_end = False
+        with pytest.raises(KeyboardInterrupt):
+            with core_module._sigint_deferred():
+                os.kill(os.getpid(), signal.SIGINT)
+                reached_end = True
+        assert reached_end
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    finally:
+        signal.signal(signal.SIGINT, previous)

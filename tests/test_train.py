@@ -180,6 +180,9 @@ def test_ctrl_c_saves_and_exits_cleanly(tmp_path):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # a shell that started this test run in the background may have left SIGINT ignored,
+        # which children inherit: give train.py the default disposition (Python's Ctrl-C)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     # interrupt once training runs (a first checkpoint exists), whatever the start-up took
     # (a fresh clone compiles the env kernel first: tens of seconds on a loaded machine)
