@@ -151,6 +151,19 @@ _SCALAR_INFO = (  # info keys of the kernel's per-rover outputs, in the numpy pa
     (L.OUT_SLOPE, "slope"),
 )
 _SCALAR_NAMES = tuple(name for _, name in _SCALAR_INFO)
+
+
+def _compiled_row(values: list, wheel, state, ends: list) -> dict:
+    """One rover's info from the kernel's outputs: ``values`` its per-rover outputs as a list
+    (rows laid out in the order of the keys), ``wheel`` its (8, 2n) per-wheel outputs,
+    ``state`` its [X, Y, psi, u, v, r] and ``ends`` its [success, sim_unstable]."""
+    item = {"state": state, "reward_terms": dict(zip(tasks.REWARD_TERMS, values, strict=False))}
+    item.update(zip(_WHEEL_INFO, wheel, strict=True))
+    item.update(zip(_SCALAR_NAMES, values[L.OUT_DRIVE_POWER :], strict=False))
+    item["success"], item["sim_unstable"] = ends
+    return item
+
+
 assert [k for k, _ in _SCALAR_INFO] == list(range(L.OUT_DRIVE_POWER, L.OUT_SLOPE + 1))
 
 
@@ -451,12 +464,7 @@ class RoverCore:
         """Compile (or load from numba's cache) every kernel this core calls, now rather
         than inside a step, with Ctrl-C held back until it is done."""
         n, kernels = self.n, _kernels()
-        out = (
-            np.empty((n, self.obs_dim), np.float32),
-            np.empty((4, n), dtype=bool),
-            np.empty((L.N_WHEEL_OUT, n, self.n_wheels)),
-            np.empty((L.N_SCALAR_OUT, n)),
-        )
+        out = self._new_outputs()
         action = np.zeros((n, self.action_dim))
         with _sigint_deferred():
             self._entry = _compiled_entry(
@@ -469,6 +477,17 @@ class RoverCore:
                 p.x[0], p.y[0], p.heading[0], int(p.n_points[0]), p.spacing, 0.0, 0.0, 0.0,
                 0, tasks.PATH_SEARCH_BACK, tasks.PATH_SEARCH_AHEAD,
             )  # fmt: skip
+
+    def _new_outputs(self) -> tuple:
+        """Fresh kernel outputs (obs, flags, per-wheel, per-rover): the info hands out views
+        of them, so every step gets its own."""
+        n = self.n
+        return (
+            np.empty((n, self.obs_dim), np.float32),
+            np.empty((4, n), dtype=bool),
+            np.empty((L.N_WHEEL_OUT, n, self.n_wheels)),
+            np.empty((L.N_SCALAR_OUT, n)),
+        )
 
     def _state(self) -> tuple:
         return (self.y, self.prev_action, self.control_angles, self.steps, self.path_index,
@@ -502,14 +521,10 @@ class RoverCore:
         """Run the kernel; returns (obs, reward, terminated, truncated), the info stays in
         ``self._out`` for :meth:`batch_info` / :meth:`row_info`."""
         action = self._shaped_action(action)
-        n = self.n
-        obs = np.empty((n, self.obs_dim), np.float32)
-        flags = np.empty((4, n), dtype=bool)
-        wheel = np.empty((L.N_WHEEL_OUT, n, self.n_wheels))
-        scalar = np.empty((L.N_SCALAR_OUT, n))
-        args = (action, self._state(), self._model(), self._paths(), (obs, flags, wheel, scalar))
+        obs, flags, wheel, scalar = out = self._new_outputs()
+        args = (action, self._state(), self._model(), self._paths(), out)
         if self._entry is None:
-            self._entry = _compiled_entry(n, args)
+            self._entry = _compiled_entry(self.n, args)
         bad = self._entry(*args)
         if bad >= 0:
             self.check_action(action)  # raises the numpy path's message
@@ -533,13 +548,10 @@ class RoverCore:
         if self.backend == "numpy":
             return _row_info(info, i)
         wheel, scalar, flags = self._out
-        row = scalar[:, i].tolist()  # the rows are laid out in the order of the keys
-        terms = dict(zip(tasks.REWARD_TERMS, row, strict=False))  # rows 0..5
-        item = {"state": self.y[i, :6].copy(), "reward_terms": terms}
-        item.update(zip(_WHEEL_INFO, wheel[:, i], strict=True))
-        item.update(zip(_SCALAR_NAMES, row[L.OUT_DRIVE_POWER :], strict=False))
-        item["success"], item["sim_unstable"] = flags[L.FLAG_SUCCESS :, i].tolist()
-        return item
+        return _compiled_row(
+            scalar[:, i].tolist(), wheel[:, i], self.y[i, :6].copy(),
+            flags[L.FLAG_SUCCESS :, i].tolist(),
+        )  # fmt: skip
 
     def row_infos(self, info: dict | None, rows=None) -> list[dict]:
         """:meth:`row_info` of several rows (default all), sharing the conversions."""
@@ -551,16 +563,7 @@ class RoverCore:
         ends = flags[L.FLAG_SUCCESS :].T.tolist()
         states = self.y[:, :6].copy()
         per_wheel = wheel.transpose(1, 0, 2)
-        out = []
-        for i in rows:
-            row = values[i]
-            terms = dict(zip(tasks.REWARD_TERMS, row, strict=False))  # rows 0..5
-            item = {"state": states[i], "reward_terms": terms}
-            item.update(zip(_WHEEL_INFO, per_wheel[i], strict=True))
-            item.update(zip(_SCALAR_NAMES, row[L.OUT_DRIVE_POWER :], strict=False))
-            item["success"], item["sim_unstable"] = ends[i]
-            out.append(item)
-        return out
+        return [_compiled_row(values[i], per_wheel[i], states[i], ends[i]) for i in rows]
 
     # ------------------------------------------------------------------ physics
 
