@@ -1,8 +1,9 @@
 """The compiled step kernel (backend="numba") against the numpy reference path of the core.
 
 The two backends evaluate the same equations in the same order; they are not bitwise equal
-because numpy's vectorised sin/exp/atan/tanh round some results differently in the last bit
-from the C library that numba calls. Every comparison below is therefore step by step, with
+because numpy's vectorised sin/exp/atan/tanh and the kernels' own (rover_gym.envs._vmath,
+within 2 epsilons of numpy's: tests/test_vmath.py) round some results differently in the
+last bit. Every comparison below is therefore step by step, with
 tolerances that follow from that: states to 1e-9 (last-bit differences grow little over a
 few hundred steps of a damped system), float32 observations to their own resolution, except
 where noted for the cross-track error at path vertices.
@@ -13,6 +14,7 @@ import numpy as np
 import pytest
 
 import rover_gym
+from rover_gym.envs import _layout as L
 from rover_gym.envs import core as core_module
 from rover_gym.envs.sb3 import make_sb3_vec_env
 
@@ -172,23 +174,26 @@ def test_backend_selection(monkeypatch):
 
 
 def test_a_large_batch_spread_over_threads_equals_single_envs():
-    # the same rovers as rows of one batch split over numba's threads and alone
-    n = 4 * core_module.PARALLEL_MIN_ENVS
+    # the same rovers as rows of one batch split over numba's threads and alone: rows of
+    # full SIMD blocks, and the last block of SIMD_MIN - 1 rovers that goes rover by rover
+    n = 4 * core_module.PARALLEL_MIN_ENVS + L.SIMD_MIN - 1
+    assert n % L.BLOCK == L.SIMD_MIN - 1  # the layout this test is about
     big = _vector("SlipSteerRover-v0", "numba", n)
     big.reset(seed=0)
-    singles = [gym.make("SlipSteerRover-v0", backend="numba").unwrapped for _ in range(8)]
-    for i, env in enumerate(singles):
+    rows = [*range(8), *range(n - L.SIMD_MIN + 1, n)]
+    singles = [gym.make("SlipSteerRover-v0", backend="numba").unwrapped for _ in rows]
+    for i, env in zip(rows, singles, strict=True):
         env.reset(seed=i)
     done = np.zeros(len(singles), dtype=bool)
     for act in _actions((n, 2), 60, seed=3):
         obs, _, term, trunc, _ = big.step(act)
-        for i, env in enumerate(singles):
-            if done[i]:  # next-step autoreset of the vector env
+        for k, (i, env) in enumerate(zip(rows, singles, strict=True)):
+            if done[k]:  # next-step autoreset of the vector env
                 o, _ = env.reset()
-                done[i] = False
+                done[k] = False
             else:
                 o, _, t1, t2, _ = env.step(act[i])
-                done[i] = t1 or t2
+                done[k] = t1 or t2
                 assert (t1, t2) == (term[i], trunc[i])
             np.testing.assert_array_equal(o, obs[i])  # same code, same rounding
 

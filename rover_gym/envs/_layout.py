@@ -83,9 +83,20 @@ FLAG_TERMINATED, FLAG_TRUNCATED, FLAG_SUCCESS, FLAG_UNSTABLE = range(4)
 # a coasting rover's speed decays exponentially and subnormal floats (below 2.2e-308) make
 # x86 arithmetic 5-10x slower; no physical quantity here is meaningful below 1e-100
 FLUSH_BELOW = 1e-100
-# per-wheel quantities held over a control period (kernel scratch rows)
-C_LIMIT, C_MU_FZ, C_EXP_RATE, C_ROLL, C_SLIP_LIMIT, C_HALF_LIMIT = range(6)
-N_CONST = 6
-# per-wheel working rows of one rover in the kernel: inputs, loads, then the forces
-W_COMMAND, W_STEER, W_COS, W_SIN, W_FZ, W_MOTOR, W_DRIVE, W_FY, W_MZ, W_VL, W_VT = range(11)
-N_WHEEL_WORK = 11
+# per-wheel rows of a block in the kernel, (2n, N_WHEEL_WORK, BLOCK): inputs, loads, the
+# forces and slip rate of the last evaluation, then the quantities held over a control period
+# (one constant-size chunk per wheel, so that the SIMD loops see fixed offsets)
+W_COMMAND, W_STEER, W_COS, W_SIN, W_FZ = range(5)
+W_MOTOR, W_DRIVE, W_FY, W_MZ, W_RATE, W_VL, W_VT, W_BODY_X, W_BODY_Y = range(5, 14)
+C_LIMIT, C_MU_FZ, C_EXP_RATE, C_ROLL, C_SLIP_LIMIT, C_HALF_LIMIT = range(14, 20)
+N_WHEEL_WORK = 20
+# per-rover rows of a block, (N_LANE, BLOCK): the force and power sums over the wheels of one
+# evaluation, then mass, yaw inertia, tire-lag damping and downhill weight
+ACC_X, ACC_Y, ACC_YAW, ACC_DRIVE, ACC_ROLL, ACC_SLIDE = range(6)
+N_ACC = 6
+RB_MASS, RB_INERTIA, RB_DAMPING, RB_DOWN = range(6, 10)
+N_LANE = 10
+# rovers stepped together in SIMD lanes; from SIMD_MIN rovers on, a block uses the
+# vectorisable elementary functions (below, the C library's are faster)
+BLOCK = 32
+SIMD_MIN = 4

@@ -153,15 +153,16 @@ _SCALAR_INFO = (  # info keys of the kernel's per-rover outputs, in the numpy pa
 _SCALAR_NAMES = tuple(name for _, name in _SCALAR_INFO)
 
 
+_ROW_KEYS = ("state", "reward_terms", *_WHEEL_INFO, *_SCALAR_NAMES, "success", "sim_unstable")
+
+
 def _compiled_row(values: list, wheel, state, ends: list) -> dict:
     """One rover's info from the kernel's outputs: ``values`` its per-rover outputs as a list
     (rows laid out in the order of the keys), ``wheel`` its (8, 2n) per-wheel outputs,
     ``state`` its [X, Y, psi, u, v, r] and ``ends`` its [success, sim_unstable]."""
-    item = {"state": state, "reward_terms": dict(zip(tasks.REWARD_TERMS, values, strict=False))}
-    item.update(zip(_WHEEL_INFO, wheel, strict=True))
-    item.update(zip(_SCALAR_NAMES, values[L.OUT_DRIVE_POWER :], strict=False))
-    item["success"], item["sim_unstable"] = ends
-    return item
+    terms = dict(zip(tasks.REWARD_TERMS, values, strict=False))
+    scalars = values[L.OUT_DRIVE_POWER : L.OUT_SLOPE + 1]
+    return dict(zip(_ROW_KEYS, (state, terms, *wheel, *scalars, *ends), strict=True))
 
 
 assert [k for k, _ in _SCALAR_INFO] == list(range(L.OUT_DRIVE_POWER, L.OUT_SLOPE + 1))

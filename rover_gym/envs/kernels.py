@@ -4,11 +4,18 @@ One call advances N rovers one control period and computes everything the enviro
 return: drive commands (eq. 44 or eq. 6), ``substeps`` RK4 steps of eq. 27 with the tire
 lag and drive limits, the path errors, the reward terms, the observation and the info
 quantities. It is the same arithmetic as the numpy reference path of ``RoverCore``
-(``backend="numpy"``), written rover by rover and wheel by wheel so that one rover costs
-microseconds instead of the ~80 us per RK4 stage of numpy's small-array calls; the tests
-hold the two equal step by step. The only reordering is the hoisting of quantities that are
-constant over a control period out of the RK4 stages (cos/sin of the steering angles, the
-normal loads, the slip limit), which gives identical values.
+(``backend="numpy"``), written so that one rover costs microseconds instead of the ~80 us
+per RK4 stage of numpy's small-array calls; the tests hold the two equal step by step. The
+only reordering is the hoisting of quantities that are constant over a control period out
+of the RK4 stages (cos/sin of the steering angles, the normal loads, the slip limit), which
+gives identical values.
+
+Rovers go through in blocks of up to BLOCK: the per-rover work (commands, path errors,
+reward, observation, info) one by one, the RK4 stages for the whole block at once with the
+rover index innermost, so that from SIMD_MIN rovers on LLVM compiles the wheel-force loops
+to SIMD code. For that the elementary functions are :mod:`._vmath`'s (the C library's
+cannot be vectorised), on every path, so a rover gets bitwise the same trajectory alone or
+in any block, and N single environments equal a vector environment of N.
 
 All functions use numpy's error model (a division by zero gives inf or NaN, as in the
 numpy path, instead of raising; it also lets LLVM drop the zero checks: 1.7x faster).
@@ -18,6 +25,7 @@ backend, and compiled functions are cached in ``__pycache__`` so later imports a
 
 from __future__ import annotations
 
+import inspect
 import math
 import os
 import zlib
@@ -27,12 +35,19 @@ import numpy as np
 from numba import njit, prange
 
 from ..dynamics import SLIP_SATURATION
-from . import _layout
+from . import _layout, _vmath
 from ._layout import (  # index constants shared with core.py
     A_DIST,
+    ACC_DRIVE,
+    ACC_ROLL,
+    ACC_SLIDE,
+    ACC_X,
+    ACC_Y,
+    ACC_YAW,
     AHEAD,
     B_DIST,
     BACK,
+    BLOCK,
     C1,
     C_EXP_RATE,
     C_HALF_LIMIT,
@@ -66,7 +81,8 @@ from ._layout import (  # index constants shared with core.py
     MODE_TWO_ANGLE,
     MU_X,
     MU_Y,
-    N_CONST,
+    N_ACC,
+    N_LANE,
     N_WHEEL_WORK,
     OUT_CROSS_TRACK,
     OUT_DRIVE_ENERGY,
@@ -90,10 +106,15 @@ from ._layout import (  # index constants shared with core.py
     OUT_STEER,
     OUT_UTILISATION,
     R_REF,
+    RB_DAMPING,
+    RB_DOWN,
+    RB_INERTIA,
+    RB_MASS,
     ROLLING,
     ROLLING_SPEED_SCALE,
     SIDE,
     SIGMA,
+    SIMD_MIN,
     SLOPE,
     SPACING,
     STEER_RATE_LIMIT,
@@ -101,6 +122,8 @@ from ._layout import (  # index constants shared with core.py
     SUBSTEP,
     SUBSTEPS,
     TARGET_SPEED,
+    W_BODY_X,
+    W_BODY_Y,
     W_COMMAND,
     W_COS,
     W_CROSS,
@@ -153,110 +176,185 @@ def _clip(x, lo, hi):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _rhs(y, out, wheel, const, geom, rov, weight_down, cfg, icfg):
-    """d/dt of one rover's state [X, Y, psi, u, v, r, s_1..s_2n, E_drive, E_roll, E_slide].
-
-    ``wheel`` holds the per-wheel inputs (rows W_COMMAND, W_COS, W_SIN) and receives the
-    forces of this evaluation (rows W_MOTOR .. W_VT); ``const`` the per-wheel quantities held
-    over the control period (rows C_*)."""
-    command, c, s = wheel[W_COMMAND], wheel[W_COS], wheel[W_SIN]
-    motor, drive, fy, mz, vl, vt = (
-        wheel[W_MOTOR],
-        wheel[W_DRIVE],
-        wheel[W_FY],
-        wheel[W_MZ],
-        wheel[W_VL],
-        wheel[W_VT],
+def _inputs(wheel, w, b):
+    """The inputs of :func:`_wheel` from lane b of wheel w's chunk: cos and sin of its
+    steering angle, drive command, friction limit, rolling force, slip limit and half of
+    it, mu F_z and the exponential tire law's rate."""
+    return (
+        wheel[w, W_COS, b],
+        wheel[w, W_SIN, b],
+        wheel[w, W_COMMAND, b],
+        wheel[w, C_LIMIT, b],
+        wheel[w, C_ROLL, b],
+        wheel[w, C_SLIP_LIMIT, b],
+        wheel[w, C_HALF_LIMIT, b],
+        wheel[w, C_MU_FZ, b],
+        wheel[w, C_EXP_RATE, b],
     )
-    nw = c.shape[0]
-    psi, u, v, r = y[2], y[3], y[4], y[5]
-    mass, jz = rov[MASS], rov[YAW_INERTIA]
-    kd = rov[LAG_DAMPING]
-    sigma = cfg[SIGMA]
-    vmax = cfg[MAX_WHEEL_SPEED]
-    power = cfg[MAX_POWER]
-    rolling = cfg[ROLLING]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _wheel(u, v, r, slip, inp, wx, wy, damping, par, slip_mode, interaction):
+    """Forces of one wheel at body speeds (u, v, r) and transient slip ``slip``, with its
+    inputs ``inp`` (see :func:`_inputs`); returns (body x force, body y force, slip rate,
+    motor force, drive force, lateral force, aligning moment, longitudinal and transverse
+    wheel speeds). The elementary functions are :mod:`._vmath`'s on every path, so a rover
+    gets bitwise the same forces alone or in a SIMD block. ``par`` holds the configuration
+    (see :func:`_rhs`). Everything comes in as values: an array argument here would be
+    reference-counted inside the loop over the rovers, and the calls to do so stop LLVM
+    from vectorising it."""
+    sigma, vmax, power, rolling, roll_scale, m0, c1 = par
+    c, s, command, limit, c_roll, slip_limit, half_limit, mu_fz, exp_rate = inp
+    vx = u - r * wy  # eq. 1
+    vy = v + r * wx
+    if slip_mode:
+        l_speed, t_speed = vx, vy
+    else:
+        l_speed = vx * c + vy * s  # eq. 2
+        t_speed = vy * c - vx * s
+    # drive limits: friction, motor power, wheel-speed taper, rolling resistance
+    force = _clip(command, -limit, limit)
+    abs_vl = abs(l_speed)
+    power_cap = power / max(abs_vl, 1e-9)
+    taper = _clip((1.1 * vmax - abs_vl) / (0.1 * vmax), 0.0, 1.0)
+    capped = _sign(force) * min(abs(force), power_cap) * taper
+    m_force = capped if force * l_speed > 0.0 else force
+    if rolling == 0.0:
+        d_force = m_force
+    else:
+        x = l_speed / roll_scale
+        roll = c_roll * _vmath.tanh(x)
+        d_force = _clip(m_force - roll, -limit, limit)
+    # tire lag: sigma ds/dt = v_t - |v_l| s, fading out past the slip limit
+    rate = (t_speed - abs_vl * slip) / sigma
+    x = _clip((abs(slip) - slip_limit) / half_limit, 0.0, 1.0)
+    fade = 1.0 - x * x
+    if slip * rate > 0.0:
+        rate = rate * (fade * fade)
+    damping_force = -damping * sigma * rate
+    # exponential tire law (section 5.1.1) at alpha' = atan(s), friction ellipse (5.1.4)
+    alpha = _vmath.atan(slip)
+    abs_alpha = abs(alpha)
+    x = abs_alpha * exp_rate
+    nss = _sign(alpha) * _vmath.expm1(x)
+    lat = _clip(mu_fz * nss + damping_force, -mu_fz, mu_fz)
+    if interaction:
+        ratio = d_force / limit
+        lat = lat * math.sqrt(max(1.0 - ratio * ratio, 0.0))
+    x = -c1 * abs_alpha
+    moment = (-m0 * nss) * _vmath.exp(x)
+    # body-frame forces (eq. 27)
+    if slip_mode:
+        body_x, body_y = d_force, lat
+    else:
+        body_x = d_force * c - lat * s
+        body_y = d_force * s + lat * c
+    return body_x, body_y, rate, m_force, d_force, lat, moment, l_speed, t_speed
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _rhs(nb, src, out, wheel, lane, geom, cfg, icfg):
+    """d/dt of the states of the nb rovers of a block, [X, Y, psi, u, v, r, s_1..s_2n,
+    E_drive, E_roll, E_slide] x lanes (rover index last, so that the loops over the rovers
+    compile to SIMD code from SIMD_MIN rovers on).
+
+    ``wheel`` (2n, N_WHEEL_WORK, BLOCK) holds the per-wheel inputs (rows W_COMMAND, W_COS,
+    W_SIN, C_*) and receives the forces, speeds and slip rates of this evaluation (W_MOTOR ..
+    W_BODY_Y); ``lane`` (N_LANE, BLOCK) the per-rover parameters (RB_*), and its rows ACC_*
+    are scratch. Every array the SIMD loops touch has constant inner dimensions, so LLVM
+    sees fixed offsets between them and needs few aliasing checks."""
+    nw = geom.shape[1]
+    simd = nb >= SIMD_MIN
+    par = (cfg[SIGMA], cfg[MAX_WHEEL_SPEED], cfg[MAX_POWER], cfg[ROLLING],
+           cfg[ROLLING_SPEED_SCALE], cfg[M0], cfg[C1])  # fmt: skip
     slip_mode = icfg[MODE] == MODE_SLIP
     interaction = icfg[INTERACTION] != 0
-    m0, c1 = cfg[M0], cfg[C1]
-    sum_x = 0.0
-    sum_y = 0.0
-    yaw = 0.0
-    e_drive = 0.0
-    e_roll = 0.0
-    e_slide = 0.0
-    for w in range(nw):
-        wx, wy = geom[WHEEL_X, w], geom[WHEEL_Y, w]
-        vx = u - r * wy  # eq. 1
-        vy = v + r * wx
-        if slip_mode:
-            l_speed, t_speed = vx, vy
-        else:
-            l_speed = vx * c[w] + vy * s[w]  # eq. 2
-            t_speed = vy * c[w] - vx * s[w]
-        # drive limits: friction, motor power, wheel-speed taper, rolling resistance
-        limit = const[C_LIMIT, w]
-        force = _clip(command[w], -limit, limit)
-        abs_vl = abs(l_speed)
-        if force * l_speed > 0.0:
-            power_cap = power / max(abs_vl, 1e-9)
-            taper = _clip((1.1 * vmax - abs_vl) / (0.1 * vmax), 0.0, 1.0)
-            m_force = _sign(force) * min(abs(force), power_cap) * taper
-        else:
-            m_force = force
-        if rolling == 0.0:
-            d_force = m_force
-        else:
-            roll = const[C_ROLL, w] * math.tanh(l_speed / cfg[ROLLING_SPEED_SCALE])
-            d_force = _clip(m_force - roll, -limit, limit)
-        # tire lag: sigma ds/dt = v_t - |v_l| s, fading out past the slip limit
-        slip = y[6 + w]
-        rate = (t_speed - abs_vl * slip) / sigma
-        x = _clip((abs(slip) - const[C_SLIP_LIMIT, w]) / const[C_HALF_LIMIT, w], 0.0, 1.0)
-        fade = 1.0 - x * x
-        if slip * rate > 0.0:
-            rate = rate * (fade * fade)
-        damping_force = -kd * sigma * rate
-        # exponential tire law (section 5.1.1) at alpha' = atan(s), friction ellipse (5.1.4)
-        alpha = math.atan(slip)
-        abs_alpha = abs(alpha)
-        mu_fz = const[C_MU_FZ, w]
-        nss = _sign(alpha) * math.expm1(abs_alpha * const[C_EXP_RATE, w])
-        lat = _clip(mu_fz * nss + damping_force, -mu_fz, mu_fz)
-        if interaction:
-            ratio = d_force / limit
-            lat = lat * math.sqrt(max(1.0 - ratio * ratio, 0.0))
-        moment = (-m0 * nss) * math.exp(-c1 * abs_alpha)
-        # body-frame forces (eq. 27)
-        if slip_mode:
-            body_x, body_y = d_force, lat
-        else:
-            body_x = d_force * c[w] - lat * s[w]
-            body_y = d_force * s[w] + lat * c[w]
-        sum_x += body_x
-        sum_y += body_y
-        yaw += body_y * wx - body_x * wy + moment
-        e_drive += m_force * l_speed
-        e_roll += (m_force - d_force) * l_speed
-        e_slide += lat * t_speed + moment * r
-        out[6 + w] = rate
-        motor[w] = m_force
-        drive[w] = d_force
-        fy[w] = lat
-        mz[w] = moment
-        vl[w] = l_speed
-        vt[w] = t_speed
-    cos_psi, sin_psi = math.cos(psi), math.sin(psi)
-    out[0] = u * cos_psi - v * sin_psi  # eq. 16
-    out[1] = u * sin_psi + v * cos_psi
-    out[2] = r
-    out[3] = (sum_x - weight_down * sin_psi) / mass + v * r  # eq. 27
-    out[4] = (sum_y - weight_down * cos_psi) / mass - u * r
-    out[5] = yaw / jz
+    if simd:
+        # wheel by wheel, all lanes at once; every result goes to the wheel's own chunk (a
+        # second output array in these loops would make LLVM's aliasing checks fail and
+        # the loop run scalar)
+        for w in range(nw):
+            wx, wy = geom[WHEEL_X, w], geom[WHEEL_Y, w]
+            for b in range(nb):
+                f = _wheel(src[3, b], src[4, b], src[5, b], src[6 + w, b], _inputs(wheel, w, b),
+                           wx, wy, lane[RB_DAMPING, b], par, slip_mode, interaction)  # fmt: skip
+                _store(wheel, w, b, f)
+        for q in range(N_ACC):
+            for b in range(nb):
+                lane[q, b] = 0.0
+        for w in range(nw):
+            wx, wy = geom[WHEEL_X, w], geom[WHEEL_Y, w]
+            for b in range(nb):
+                _accumulate(lane, b, wheel, w, wx, wy, src[5, b])
+        for w in range(nw):
+            for b in range(nb):
+                out[6 + w, b] = wheel[w, W_RATE, b]
+        for b in range(nb):
+            sin_psi, cos_psi = _vmath.sincos(src[2, b])
+            _body(b, sin_psi, cos_psi, src, out, lane)
+    else:
+        # rover by rover, the sums in registers (the same operations in the same order as
+        # the SIMD path, so the same bits)
+        for b in range(nb):
+            u, v, r = src[3, b], src[4, b], src[5, b]
+            damping = lane[RB_DAMPING, b]
+            sum_x = sum_y = yaw = p_drive = p_roll = p_slide = 0.0
+            for w in range(nw):
+                wx, wy = geom[WHEEL_X, w], geom[WHEEL_Y, w]
+                f = _wheel(u, v, r, src[6 + w, b], _inputs(wheel, w, b), wx, wy, damping, par,
+                           slip_mode, interaction)  # fmt: skip
+                _store(wheel, w, b, f)
+                body_x, body_y, rate, m_force, d_force, lat, moment, l_speed, t_speed = f
+                sum_x += body_x  # as _accumulate
+                sum_y += body_y
+                yaw += body_y * wx - body_x * wy + moment
+                p_drive += m_force * l_speed
+                p_roll += (m_force - d_force) * l_speed
+                p_slide += lat * t_speed + moment * r
+                out[6 + w, b] = rate
+            lane[ACC_X, b], lane[ACC_Y, b], lane[ACC_YAW, b] = sum_x, sum_y, yaw
+            lane[ACC_DRIVE, b], lane[ACC_ROLL, b], lane[ACC_SLIDE, b] = p_drive, p_roll, p_slide
+            sin_psi, cos_psi = _vmath.sincos(src[2, b])
+            _body(b, sin_psi, cos_psi, src, out, lane)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _store(wheel, w, b, f):
+    """The results ``f`` of :func:`_wheel` into lane b of wheel w's chunk."""
+    wheel[w, W_BODY_X, b], wheel[w, W_BODY_Y, b], wheel[w, W_RATE, b] = f[0], f[1], f[2]
+    wheel[w, W_MOTOR, b], wheel[w, W_DRIVE, b], wheel[w, W_FY, b] = f[3], f[4], f[5]
+    wheel[w, W_MZ, b], wheel[w, W_VL, b], wheel[w, W_VT, b] = f[6], f[7], f[8]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _accumulate(lane, b, wheel, w, wx, wy, r):
+    """Add one wheel's forces w (lane b of its chunk, at (wx, wy)) to the sums of
+    eq. 27 and of the three powers in ``lane``."""
+    body_x, body_y, moment = wheel[w, W_BODY_X, b], wheel[w, W_BODY_Y, b], wheel[w, W_MZ, b]
+    m_force, l_speed = wheel[w, W_MOTOR, b], wheel[w, W_VL, b]
+    lane[ACC_X, b] += body_x
+    lane[ACC_Y, b] += body_y
+    lane[ACC_YAW, b] += body_y * wx - body_x * wy + moment
+    lane[ACC_DRIVE, b] += m_force * l_speed
+    lane[ACC_ROLL, b] += (m_force - wheel[w, W_DRIVE, b]) * l_speed
+    lane[ACC_SLIDE, b] += wheel[w, W_FY, b] * wheel[w, W_VT, b] + moment * r
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _body(b, sin_psi, cos_psi, src, out, lane):
+    """Lane b of the body derivatives (eqs. 16 and 27) from the wheel sums in ``lane``."""
+    u, v, r = src[3, b], src[4, b], src[5, b]
+    mass, down = lane[RB_MASS, b], lane[RB_DOWN, b]
+    out[0, b] = u * cos_psi - v * sin_psi  # eq. 16
+    out[1, b] = u * sin_psi + v * cos_psi
+    out[2, b] = r
+    out[3, b] = (lane[ACC_X, b] - down * sin_psi) / mass + v * r  # eq. 27
+    out[4, b] = (lane[ACC_Y, b] - down * cos_psi) / mass - u * r
+    out[5, b] = lane[ACC_YAW, b] / lane[RB_INERTIA, b]
     n = out.shape[0]
-    out[n - 3] = e_drive
-    out[n - 2] = e_roll
-    out[n - 1] = -e_slide
+    out[n - 3, b] = lane[ACC_DRIVE, b]
+    out[n - 2, b] = lane[ACC_ROLL, b]
+    out[n - 1, b] = -lane[ACC_SLIDE, b]
 
 
 @njit(cache=True, error_model="numpy")
@@ -297,6 +395,12 @@ def _path_errors(px, py, ph, n_points, spacing, x, y, psi, hint, back, ahead):
     return seg, (seg + lam_b) * spacing, cross, err
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _put(obs, i, j, x):
+    """obs[i, j] = x as float32, NaN -> 0, clipped to [-10, 10]."""
+    obs[i, j] = np.float32(_clip(0.0 if math.isnan(x) else x, -10.0, 10.0))
+
+
 @njit(cache=True, error_model="numpy")
 def _observe_one(
     i,
@@ -322,13 +426,12 @@ def _observe_one(
     scale = cfg[GRAVITY_OBS_SCALE]
     spacing = cfg[SPACING]
     m = pk.shape[1]
-    vals = np.empty(obs.shape[1])
-    vals[0] = u / v_ref
-    vals[1] = v / v_ref
-    vals[2] = r * cfg[R_REF] / v_ref
-    vals[3] = cross / cfg[MAX_CROSS_TRACK]
-    vals[4] = err
-    vals[5] = (speed - v_ref) / v_ref
+    _put(obs, i, 0, u / v_ref)
+    _put(obs, i, 1, v / v_ref)
+    _put(obs, i, 2, r * cfg[R_REF] / v_ref)
+    _put(obs, i, 3, cross / cfg[MAX_CROSS_TRACK])
+    _put(obs, i, 4, err)
+    _put(obs, i, 5, (speed - v_ref) / v_ref)
     k = 6
     for d in lookahead:
         s_ahead = progress + d
@@ -338,68 +441,52 @@ def _observe_one(
         hi = min(lo + 1, m - 1)
         frac = _clip(pos - lo, 0.0, 1.0)
         if s_ahead <= length:
-            vals[k] = ((1 - frac) * pk[i, lo] + frac * pk[i, hi]) * cfg[R_REF]
+            _put(obs, i, k, ((1 - frac) * pk[i, lo] + frac * pk[i, hi]) * cfg[R_REF])
         else:
-            vals[k] = 0.0
+            _put(obs, i, k, 0.0)
         k += 1
-    vals[k] = -sin_slope * math.sin(psi) / scale
-    vals[k + 1] = -sin_slope * math.cos(psi) / scale
+    _put(obs, i, k, -sin_slope * math.sin(psi) / scale)
+    _put(obs, i, k + 1, -sin_slope * math.cos(psi) / scale)
     k += 2
     for a in range(prev_action.shape[1]):
-        vals[k] = prev_action[i, a]
+        _put(obs, i, k, prev_action[i, a])
         k += 1
     if icfg[MODE] != MODE_SLIP:
-        vals[k] = control_angles[i, 0] / cfg[MAX_STEER]
-        vals[k + 1] = control_angles[i, 1] / cfg[MAX_STEER]
-    for j in range(obs.shape[1]):
-        x = vals[j]
-        if math.isnan(x):
-            x = 0.0
-        obs[i, j] = np.float32(_clip(x, -10.0, 10.0))
+        _put(obs, i, k, control_angles[i, 0] / cfg[MAX_STEER])
+        _put(obs, i, k + 1, control_angles[i, 1] / cfg[MAX_STEER])
 
 
 @njit(cache=True, error_model="numpy")
-def _step_one(i, action, state, model, paths, out):
-    """Advance rover i one control period; returns (path length, cross-track error,
-    heading error, progress) for its observation."""
-    y, prev_action, control_angles, steps, path_index, progress = state
-    rover, flat_loads, geom, cfg, icfg, lookahead = model
-    px, py, ph, pk, n_points = paths
-    obs, flags, wheel_out, scalar_out = out
+def _prepare(i, b, action, state, model, wheel, lane, ys, act):
+    """Lane b of a block <- rover i: its commands (eq. 44 for slip, eq. 6 for Ackermann,
+    with the steering rate limit), the per-wheel quantities held over the control period
+    and its state."""
+    y, control_angles = state[0], state[2]
+    rover, flat_loads, geom, cfg, icfg = model[0], model[1], model[2], model[3], model[4]
     nw = flat_loads.shape[1]
-    dim = y.shape[1]
     n_act = action.shape[1]
     mode = icfg[MODE]
     rov = rover[i]
-    # ---- commands: eq. 44 (slip) or eq. 6 (Ackermann) with the steering rate limit
-    # one scratch allocation per rover, carved into the working arrays
-    n_wheel = N_WHEEL_WORK * nw
-    work = np.empty(n_act + n_wheel + N_CONST * nw + 7 * dim)
-    act = work[:n_act]
-    wheel = work[n_act : n_act + n_wheel].reshape((N_WHEEL_WORK, nw))
-    const = work[n_act + n_wheel : n_act + n_wheel + N_CONST * nw].reshape((N_CONST, nw))
-    states = work[n_act + n_wheel + N_CONST * nw :].reshape((7, dim))
-    y0, cur, ks, tmp = states[0], states[1], states[2:6], states[6]
     for a in range(n_act):
-        act[a] = _clip(action[i, a], -1.0, 1.0)
-    drive_cmd = act[0] * cfg[MAX_DRIVE]
-    command, steer, c, s = wheel[W_COMMAND], wheel[W_STEER], wheel[W_COS], wheel[W_SIN]
-    steer[:] = 0.0
-    c[:] = 1.0
-    s[:] = 0.0
+        act[a, b] = _clip(action[i, a], -1.0, 1.0)
+    drive_cmd = act[0, b] * cfg[MAX_DRIVE]
+    for w in range(nw):
+        wheel[w, W_STEER, b] = 0.0
+        wheel[w, W_COS, b] = 1.0
+        wheel[w, W_SIN, b] = 0.0
     if mode == MODE_SLIP:
-        diff = act[1] * cfg[MAX_DIFF]
+        diff = act[1, b] * cfg[MAX_DIFF]
         for w in range(nw):
-            command[w] = drive_cmd + geom[SIDE, w] * diff
+            wheel[w, W_COMMAND, b] = drive_cmd + geom[SIDE, w] * diff
     else:
         for w in range(nw):
-            command[w] = drive_cmd
+            wheel[w, W_COMMAND, b] = drive_cmd
         if mode == MODE_TWO_ANGLE:
-            t0, t1 = act[1] * cfg[MAX_STEER], act[2] * cfg[MAX_STEER]
+            t0, t1 = act[1, b] * cfg[MAX_STEER], act[2, b] * cfg[MAX_STEER]
         elif mode == MODE_FRONT:
-            t0, t1 = act[1] * cfg[MAX_STEER], 0.0 * cfg[MAX_STEER]
+            t0, t1 = act[1, b] * cfg[MAX_STEER], 0.0 * cfg[MAX_STEER]
         else:
-            t0, t1 = act[1] * cfg[MAX_STEER], -act[1] * cfg[MAX_STEER]
+            t0, t1 = act[1, b] * cfg[MAX_STEER], -act[1, b] * cfg[MAX_STEER]
         limit = cfg[STEER_RATE_LIMIT]
         if limit >= 0.0:
             t0 = control_angles[i, 0] + _clip(t0 - control_angles[i, 0], -limit, limit)
@@ -418,55 +505,45 @@ def _step_one(i, action, state, model, paths, out):
                 angle += _PI
             if mode == MODE_FRONT:
                 angle = angle * geom[FRONT, w]
-            steer[w] = angle
-            c[w] = math.cos(angle)
-            s[w] = math.sin(angle)
-    # ---- inputs held over the control period
-    cos_slope = math.cos(rov[SLOPE])
-    weight_down = rov[MASS] * rov[GRAVITY] * math.sin(rov[SLOPE])
+            wheel[w, W_STEER, b] = angle
+            wheel[w, W_COS, b] = math.cos(angle)
+            wheel[w, W_SIN, b] = math.sin(angle)
     # per-wheel quantities that only depend on the loads, computed as the numpy path
     # computes them at every stage (the same operations on the same operands)
-    fz = wheel[W_FZ]
+    cos_slope = math.cos(rov[SLOPE])
+    lane[RB_MASS, b] = rov[MASS]
+    lane[RB_INERTIA, b] = rov[YAW_INERTIA]
+    lane[RB_DAMPING, b] = rov[LAG_DAMPING]
+    lane[RB_DOWN, b] = rov[MASS] * rov[GRAVITY] * math.sin(rov[SLOPE])
     for w in range(nw):
-        fz[w] = flat_loads[i, w] * cos_slope
-        lim = math.tan(min(SLIP_SATURATION * rov[MU_Y] * fz[w] / rov[STIFFNESS], 1.5))
-        const[C_SLIP_LIMIT, w] = lim
-        const[C_HALF_LIMIT, w] = 0.5 * lim
-        const[C_LIMIT, w] = rov[MU_X] * fz[w]
-        const[C_MU_FZ, w] = rov[MU_Y] * fz[w]
-        const[C_EXP_RATE, w] = -rov[STIFFNESS] / const[C_MU_FZ, w]
-        const[C_ROLL, w] = cfg[ROLLING] * fz[w]
-    # ---- RK4 substeps
-    y0[:] = y[i]
-    cur[:] = y0
-    h = cfg[SUBSTEP]
-    half = 0.5 * h
-    sixth = h / 6.0
-    for _ in range(icfg[SUBSTEPS]):
-        for stage in range(4):  # classical RK4 (integrators.rk4_step)
-            src = cur if stage == 0 else tmp
-            k = ks[stage]
-            _rhs(src, k, wheel, const, geom, rov, weight_down, cfg, icfg)
-            if stage < 3:
-                weight = h if stage == 2 else half
-                for j in range(dim):
-                    tmp[j] = cur[j] + weight * k[j]
-        for j in range(dim):
-            cur[j] = cur[j] + sixth * (ks[0, j] + 2.0 * (ks[1, j] + ks[2, j]) + ks[3, j])
-    for j in range(dim):
-        if abs(cur[j]) < FLUSH_BELOW:
-            cur[j] = 0.0
-    bound = 10.0 * cfg[MAX_WHEEL_SPEED]
-    unstable = abs(cur[3]) > bound or abs(cur[4]) > bound or abs(cur[5]) > 20.0
-    for j in range(dim):
-        if not math.isfinite(cur[j]):
-            unstable = True
-    if unstable:
-        cur[:] = y0  # keep the last finite state for the observation
-    y[i] = cur
-    _rhs(cur, ks[0], wheel, const, geom, rov, weight_down, cfg, icfg)  # forces at the end
-    motor, drive, fy, mz = wheel[W_MOTOR], wheel[W_DRIVE], wheel[W_FY], wheel[W_MZ]
-    # ---- path errors, reward, episode end
+        fz = flat_loads[i, w] * cos_slope
+        wheel[w, W_FZ, b] = fz
+        lim = math.tan(min(SLIP_SATURATION * rov[MU_Y] * fz / rov[STIFFNESS], 1.5))
+        wheel[w, C_SLIP_LIMIT, b] = lim
+        wheel[w, C_HALF_LIMIT, b] = 0.5 * lim
+        wheel[w, C_LIMIT, b] = rov[MU_X] * fz
+        mu_fz = rov[MU_Y] * fz
+        wheel[w, C_MU_FZ, b] = mu_fz
+        wheel[w, C_EXP_RATE, b] = -rov[STIFFNESS] / mu_fz
+        wheel[w, C_ROLL, b] = cfg[ROLLING] * fz
+    for j in range(y.shape[1]):
+        ys[0, j, b] = y[i, j]
+        ys[1, j, b] = y[i, j]
+
+
+@njit(cache=True, error_model="numpy")
+def _finish(i, b, state, model, paths, out, wheel, ys, act, unstable):
+    """Rover i from lane b after its control period: path errors, reward, episode end and
+    info; returns (path length, cross-track error, heading error, progress)."""
+    y, prev_action, control_angles, steps, path_index, progress = state
+    rover, cfg, icfg = model[0], model[3], model[4]
+    px, py, ph, pk, n_points = paths
+    obs, flags, wheel_out, scalar_out = out
+    nw = wheel.shape[0]
+    dim = y.shape[1]
+    n_act = act.shape[0]
+    rov = rover[i]
+    cur = y[i]
     seg, prog, cross, err = _path_errors(
         px[i],
         py[i],
@@ -492,10 +569,10 @@ def _step_one(i, action, state, model, paths, out):
     effort = 0.0
     change = 0.0
     for a in range(n_act):
-        effort += act[a] * act[a]
-        d = act[a] - prev_action[i, a]
+        effort += act[a, b] * act[a, b]
+        d = act[a, b] - prev_action[i, a]
         change += d * d
-        prev_action[i, a] = act[a]
+        prev_action[i, a] = act[a, b]
     terms = (
         cfg[W_PROGRESS] * min(rate, 1.0),
         -cfg[W_CROSS] * (ct * ct),
@@ -521,9 +598,10 @@ def _step_one(i, action, state, model, paths, out):
     flags[FLAG_UNSTABLE, i] = unstable
     # ---- info quantities
     dt = cfg[CONTROL_DT]
-    scalar_out[OUT_DRIVE_POWER, i] = (cur[dim - 3] - y0[dim - 3]) / dt
-    scalar_out[OUT_ROLLING_POWER, i] = (cur[dim - 2] - y0[dim - 2]) / dt
-    scalar_out[OUT_SLIDING_POWER, i] = (cur[dim - 1] - y0[dim - 1]) / dt
+    y0 = ys[0]
+    scalar_out[OUT_DRIVE_POWER, i] = (cur[dim - 3] - y0[dim - 3, b]) / dt
+    scalar_out[OUT_ROLLING_POWER, i] = (cur[dim - 2] - y0[dim - 2, b]) / dt
+    scalar_out[OUT_SLIDING_POWER, i] = (cur[dim - 1] - y0[dim - 1, b]) / dt
     scalar_out[OUT_CROSS_TRACK, i] = cross
     scalar_out[OUT_HEADING_ERROR, i] = err
     scalar_out[OUT_SPEED, i] = speed
@@ -534,28 +612,96 @@ def _step_one(i, action, state, model, paths, out):
     scalar_out[OUT_PATH_LENGTH, i] = length
     scalar_out[OUT_SLOPE, i] = rov[SLOPE]
     for w in range(nw):
+        fz, drive, fy = wheel[w, W_FZ, b], wheel[w, W_DRIVE, b], wheel[w, W_FY, b]
         wheel_out[OUT_SLIP_ANGLE, i, w] = math.atan(cur[6 + w])
-        wheel_out[OUT_STEER, i, w] = steer[w]
-        wheel_out[OUT_FX, i, w] = drive[w]
-        wheel_out[OUT_MOTOR, i, w] = motor[w]
-        wheel_out[OUT_FY, i, w] = fy[w]
-        wheel_out[OUT_MZ, i, w] = mz[w]
-        wheel_out[OUT_FZ, i, w] = fz[w]
-        ux = drive[w] / (rov[MU_X] * fz[w])
-        uy = fy[w] / (rov[MU_Y] * fz[w])
+        wheel_out[OUT_STEER, i, w] = wheel[w, W_STEER, b]
+        wheel_out[OUT_FX, i, w] = drive
+        wheel_out[OUT_MOTOR, i, w] = wheel[w, W_MOTOR, b]
+        wheel_out[OUT_FY, i, w] = fy
+        wheel_out[OUT_MZ, i, w] = wheel[w, W_MZ, b]
+        wheel_out[OUT_FZ, i, w] = fz
+        ux = drive / (rov[MU_X] * fz)
+        uy = fy / (rov[MU_Y] * fz)
         wheel_out[OUT_UTILISATION, i, w] = math.sqrt(ux * ux + uy * uy)
     return length, cross, err, prog
 
 
 @njit(cache=True, error_model="numpy")
-def _step_row(i, action, state, model, paths, out):
-    length, cross, err, prog = _step_one(i, action, state, model, paths, out)
-    y, prev_action, control_angles = state[0], state[1], state[2]
-    rover, cfg, icfg, lookahead = model[0], model[3], model[4], model[5]
-    _observe_one(
-        i, y, rover[:, SLOPE], prev_action, control_angles, paths[3], length, cfg, icfg,
-        lookahead, cross, err, prog, out[0],
-    )  # fmt: skip
+def _end_of_period(nb, i0, y, cur, y0, unstable, cfg, dim):
+    """After the last substep: flush tiny state entries to 0, flag unstable rovers (speeds
+    past 10 x the wheel-speed limit, yaw rate past 20 rad/s, or non-finite) and give them
+    back their state at the start of the period, and store the states in ``y``."""
+    bound = 10.0 * cfg[MAX_WHEEL_SPEED]
+    for b in range(nb):
+        for j in range(dim):
+            if abs(cur[j, b]) < FLUSH_BELOW:
+                cur[j, b] = 0.0
+        bad = abs(cur[3, b]) > bound or abs(cur[4, b]) > bound or abs(cur[5, b]) > 20.0
+        for j in range(dim):
+            if not math.isfinite(cur[j, b]):
+                bad = True
+        if bad:
+            cur[:, b] = y0[:, b]  # keep the last finite state for the observation
+        unstable[b] = bad
+        y[i0 + b] = cur[:, b]
+
+
+@njit(cache=True, error_model="numpy")
+def _step_block(i0, action, state, model, paths, out):
+    """Advance rovers i0 .. i0 + BLOCK - 1 (those that exist) one control period and write
+    their observations. The RK4 substeps run on all the block's rovers at once (SIMD lanes
+    from SIMD_MIN rovers on)."""
+    y = state[0]
+    rover, flat_loads, geom, cfg, icfg, lookahead = model
+    nw = flat_loads.shape[1]
+    dim = y.shape[1]
+    n_act = action.shape[1]
+    nb = min(BLOCK, y.shape[0] - i0)
+    # scratch with the rover index last; allocated here, not carved out of one buffer with
+    # reshape (an opaque call): LLVM must see the constant inner dimensions to vectorise
+    wheel = np.empty((nw, N_WHEEL_WORK, BLOCK))
+    ys = np.empty((7, dim, BLOCK))
+    lane = np.empty((N_LANE, BLOCK))
+    act = np.empty((n_act, BLOCK))
+    y0, cur, ks, tmp = ys[0], ys[1], ys[2:6], ys[6]
+    for b in range(nb):
+        _prepare(i0 + b, b, action, state, model, wheel, lane, ys, act)
+    # ---- RK4 substeps (integrators.rk4_step), all lanes at once
+    h = cfg[SUBSTEP]
+    half = 0.5 * h
+    sixth = h / 6.0
+    # one evaluation site for the 4 stages of every substep and the forces at the end (each
+    # inlined copy of _rhs costs seconds of compilation)
+    n_stages = 4 * icfg[SUBSTEPS]
+    unstable = np.zeros(BLOCK, dtype=np.bool_)
+    for e in range(n_stages + 1):
+        stage = e % 4
+        if e == n_stages:
+            _end_of_period(nb, i0, y, cur, y0, unstable, cfg, dim)
+        k = ks[stage]
+        _rhs(nb, cur if stage == 0 else tmp, k, wheel, lane, geom, cfg, icfg)
+        if e == n_stages:
+            break
+        if stage < 3:
+            weight = h if stage == 2 else half
+            for j in range(dim):
+                for b in range(nb):
+                    tmp[j, b] = cur[j, b] + weight * k[j, b]
+        else:
+            for j in range(dim):
+                for b in range(nb):
+                    cur[j, b] = cur[j, b] + sixth * (
+                        ks[0, j, b] + 2.0 * (ks[1, j, b] + ks[2, j, b]) + ks[3, j, b]
+                    )
+    for b in range(nb):
+        i = i0 + b
+        length, cross, err, prog = _finish(
+            i, b, state, model, paths, out, wheel, ys, act, unstable[b]
+        )
+        _observe_one(
+            i, y, rover[:, SLOPE], state[1], state[2], paths[3], length, cfg, icfg,
+            lookahead, cross, err, prog, out[0],
+        )  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
@@ -580,8 +726,8 @@ def step_serial(action, state, model, paths, out):
     bad = first_nonfinite(action)
     if bad >= 0:
         return bad
-    for i in range(state[0].shape[0]):
-        _step_row(i, action, state, model, paths, out)
+    for blk in range((state[0].shape[0] + BLOCK - 1) // BLOCK):
+        _step_block(blk * BLOCK, action, state, model, paths, out)
     return -1
 
 
@@ -592,8 +738,8 @@ def step_parallel(action, state, model, paths, out):
     bad = first_nonfinite(action)
     if bad >= 0:
         return bad
-    for i in prange(state[0].shape[0]):
-        _step_row(i, action, state, model, paths, out)
+    for blk in prange((state[0].shape[0] + BLOCK - 1) // BLOCK):
+        _step_block(blk * BLOCK, action, state, model, paths, out)
     return -1
 
 
@@ -617,9 +763,10 @@ def observe_rows(rows, state, model, paths, obs):
 
 # ----------------------------------------------------------------------------- cache guard
 # numba's on-disk cache is keyed on this file only, but the compiled code has the constants
-# of _layout.py and dynamics.py frozen in. If those change while this file does not (a
-# developer's edit), the cache would hold stale constants: their fingerprint is compiled in
-# too, and a mismatch at import clears the cache so everything recompiles.
+# of _layout.py and dynamics.py and the functions of _vmath.py frozen in. If those change
+# while this file does not (a developer's edit), the cache would hold stale code: their
+# fingerprint is compiled in too, and a mismatch at import clears the cache so everything
+# recompiles.
 _FINGERPRINT = zlib.crc32(
     repr(
         sorted(
@@ -629,6 +776,7 @@ _FINGERPRINT = zlib.crc32(
         )
         + [("SLIP_SATURATION", SLIP_SATURATION)]
     ).encode()
+    + inspect.getsource(_vmath).encode()  # inlined into the kernels, cached with them
 )
 
 
