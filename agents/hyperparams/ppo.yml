@@ -5,7 +5,8 @@
 # Tuning method, the same for every id: `python -m benchmarks.tune --env ID --algo ppo`
 # trains named candidates that override _base (seed 0, train.py's evaluation), ranks them on
 # the training paths (completion, then RMS cross-track error) and only reports the held-out
-# paths; the winner's overrides are written below with its numbers (2-core CPU, 2026-12-14).
+# paths; the winner's overrides are written below with its numbers (2-core CPU, 2026-12-14,
+# env kernel of commit b1af147; the retrain with today's kernel is in the README).
 _base: &ppo_base
   n_envs: 16
   n_timesteps: 1000000
