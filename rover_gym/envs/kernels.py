@@ -293,27 +293,18 @@ def _rhs(nb, src, out, wheel, lane, geom, cfg, icfg):
             sin_psi, cos_psi = _vmath.sincos(src[2, b])
             _body(b, sin_psi, cos_psi, src, out, lane)
     else:
-        # rover by rover, the sums in registers (the same operations in the same order as
-        # the SIMD path, so the same bits)
+        # rover by rover (the same operations in the same order as the SIMD path, so the
+        # same bits)
         for b in range(nb):
-            u, v, r = src[3, b], src[4, b], src[5, b]
-            damping = lane[RB_DAMPING, b]
-            sum_x = sum_y = yaw = p_drive = p_roll = p_slide = 0.0
+            for q in range(N_ACC):
+                lane[q, b] = 0.0
             for w in range(nw):
                 wx, wy = geom[WHEEL_X, w], geom[WHEEL_Y, w]
-                f = _wheel(u, v, r, src[6 + w, b], _inputs(wheel, w, b), wx, wy, damping, par,
-                           slip_mode, interaction)  # fmt: skip
+                f = _wheel(src[3, b], src[4, b], src[5, b], src[6 + w, b], _inputs(wheel, w, b),
+                           wx, wy, lane[RB_DAMPING, b], par, slip_mode, interaction)  # fmt: skip
                 _store(wheel, w, b, f)
-                body_x, body_y, rate, m_force, d_force, lat, moment, l_speed, t_speed = f
-                sum_x += body_x  # as _accumulate
-                sum_y += body_y
-                yaw += body_y * wx - body_x * wy + moment
-                p_drive += m_force * l_speed
-                p_roll += (m_force - d_force) * l_speed
-                p_slide += lat * t_speed + moment * r
-                out[6 + w, b] = rate
-            lane[ACC_X, b], lane[ACC_Y, b], lane[ACC_YAW, b] = sum_x, sum_y, yaw
-            lane[ACC_DRIVE, b], lane[ACC_ROLL, b], lane[ACC_SLIDE, b] = p_drive, p_roll, p_slide
+                _accumulate(lane, b, wheel, w, wx, wy, src[5, b])
+                out[6 + w, b] = f[2]
             sin_psi, cos_psi = _vmath.sincos(src[2, b])
             _body(b, sin_psi, cos_psi, src, out, lane)
 
