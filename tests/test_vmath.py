@@ -9,7 +9,7 @@ from numba import njit  # noqa: E402
 
 from rover_gym.envs import _vmath  # noqa: E402
 
-REL_TOL = 2 * np.finfo(float).eps  # 4.4e-16: double rounding level (the kernels need 1e-9)
+TOL = 2 * np.finfo(float).eps  # 4.4e-16, relative (absolute for sin, cos): the kernels need 1e-9
 
 
 def _vectorised(fn):
@@ -54,7 +54,7 @@ def test_within_two_epsilons_of_numpy(name):
     with np.errstate(invalid="ignore", divide="ignore"):
         rel = np.abs(got - want) / np.abs(want)
     rel[want == 0] = np.abs(got[want == 0])
-    assert np.max(rel) <= REL_TOL, x[np.argmax(rel)]
+    assert np.max(rel) <= TOL, x[np.argmax(rel)]
 
 
 @pytest.mark.parametrize("name", FUNCTIONS)
@@ -79,7 +79,7 @@ def test_exp_flushes_subnormal_results_and_overflows_like_numpy():
     edge = np.linspace(-708.39, -700.0, 500)
     got, want = _vectorised(_vmath.exp)(edge), np.exp(edge)
     assert np.all(want >= np.finfo(float).tiny)
-    assert np.max(np.abs(got - want) / want) <= REL_TOL
+    assert np.max(np.abs(got - want) / want) <= TOL
 
 
 def _sincos(x):
@@ -102,8 +102,8 @@ def test_sincos_within_two_epsilons_of_numpy():
     )
     x = np.concatenate([x, -x, np.arange(-64, 65) * (np.pi / 4)])
     s, c = _sincos(x)
-    assert np.max(np.abs(s - np.sin(x))) <= REL_TOL
-    assert np.max(np.abs(c - np.cos(x))) <= REL_TOL
+    assert np.max(np.abs(s - np.sin(x))) <= TOL
+    assert np.max(np.abs(c - np.cos(x))) <= TOL
     # the small-angle identities, exact in double
     tiny = np.array([1e-300, -1e-300, 1e-20, 0.0, -0.0])
     s, c = _sincos(tiny)

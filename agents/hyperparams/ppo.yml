@@ -53,10 +53,14 @@ ConventionalSteerRover-v0:
   n_timesteps: 3000000
   policy_kwargs: {net_arch: [128, 128], activation_fn: tanh, log_std_init: -1.0, ortho_init: true}
 ConventionalSteerRoverSlope-v0:
-  # not tuned yet: the ConventionalSteerRover-v0 choice on the sloped task
+  # tuned: wide_tight_3M (3M steps, 128x128 MLP, cross-track reward weight 4), with the env
+  # kernel of commit a4f769e. Training-path RMS e: wide_tight_3M 0.038 m, tight_3M 0.073,
+  # wide_3M 0.129; held-out 0.036 m at 19.3 J/m drive and 11.4 J/m sliding (pure pursuit
+  # 0.025 m, steady-state feedforward 0.025 m, linear feedforward 0.032 m, PID 0.135 m).
   <<: *ppo_base
   n_timesteps: 3000000
   policy_kwargs: {net_arch: [128, 128], activation_fn: tanh, log_std_init: -1.0, ortho_init: true}
   env_kwargs:
     slope_deg_range: [0.0, 15.0]
     randomize: {mass: 0.2}
+    reward_weights: {cross_track: 4.0}
