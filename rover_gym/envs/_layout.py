@@ -96,7 +96,7 @@ ACC_X, ACC_Y, ACC_YAW, ACC_DRIVE, ACC_ROLL, ACC_SLIDE = range(6)
 N_ACC = 6
 RB_MASS, RB_INERTIA, RB_DAMPING, RB_DOWN = range(6, 10)
 N_LANE = 10
-# rovers stepped together in SIMD lanes; from SIMD_MIN rovers on, a block uses the
-# vectorisable elementary functions (below, the C library's are faster)
+# rovers stepped together; a block of SIMD_MIN rovers or more runs its loops wheel by wheel
+# over all lanes (SIMD code), a smaller one rover by rover (faster there, same bits)
 BLOCK = 32
 SIMD_MIN = 4
