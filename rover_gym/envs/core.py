@@ -159,12 +159,58 @@ _ROW_KEYS = ("state", "reward_terms", *_WHEEL_INFO, *_SCALAR_NAMES, "success", "
 def _compiled_row(values: list, wheel, state, ends: list) -> dict:
     """One rover's info from the kernel's outputs: ``values`` its per-rover outputs as a list
     (rows laid out in the order of the keys), ``wheel`` its (8, 2n) per-wheel outputs,
-    ``state`` its [X, Y, psi, u, v, r] and ``ends`` its [success, sim_unstable]."""
-    terms = dict(zip(tasks.REWARD_TERMS, values, strict=False))
-    scalars = values[L.OUT_DRIVE_POWER : L.OUT_SLOPE + 1]
-    return dict(zip(_ROW_KEYS, (state, terms, *wheel, *scalars, *ends), strict=True))
+    ``state`` its [X, Y, psi, u, v, r] and ``ends`` its [success, sim_unstable].
+
+    Unpacked into a dict display rather than built with zip (2.7 vs 4.4 us of a 20 us single
+    step); the asserts below hold the names to the layout."""
+    (p_term, c_term, h_term, s_term, e_term, r_term,
+     drive_p, roll_p, slide_p, drive_e, roll_e, slide_e,
+     cross, heading, speed, progress, length, slope, _reward) = values  # fmt: skip
+    slip, steer, fx, motor, fy, mz, fz, util = wheel
+    success, unstable = ends
+    return {
+        "state": state,
+        "reward_terms": {
+            "progress": p_term,
+            "cross_track": c_term,
+            "heading": h_term,
+            "speed": s_term,
+            "control_effort": e_term,
+            "control_rate": r_term,
+        },
+        "wheel_slip_angle": slip,
+        "wheel_steer": steer,
+        "wheel_fx": fx,
+        "wheel_motor_force": motor,
+        "wheel_fy": fy,
+        "wheel_mz": mz,
+        "wheel_fz": fz,
+        "friction_utilisation": util,
+        "drive_power": drive_p,
+        "rolling_power": roll_p,
+        "sliding_power": slide_p,
+        "drive_energy": drive_e,
+        "rolling_energy": roll_e,
+        "sliding_energy": slide_e,
+        "cross_track": cross,
+        "heading_error": heading,
+        "speed": speed,
+        "progress": progress,
+        "path_length": length,
+        "slope": slope,
+        "success": success,
+        "sim_unstable": unstable,
+    }
 
 
+# the unpacking above follows the layout: the reward terms (REWARD_TERMS order), the
+# scalars of _SCALAR_INFO, the reward; the per-wheel rows in _WHEEL_INFO order
+_probe = _compiled_row(list(range(L.N_SCALAR_OUT)), list(range(8)), "state", ["s", "u"])
+assert list(_probe) == list(_ROW_KEYS) and L.OUT_REWARD == L.N_SCALAR_OUT - 1
+assert list(_probe["reward_terms"].items()) == list(zip(tasks.REWARD_TERMS, range(6)))
+assert all(_probe[name] == k for k, name in _SCALAR_INFO)
+assert [_probe[name] for name in _WHEEL_INFO] == list(range(L.N_WHEEL_OUT))
+del _probe
 assert [k for k, _ in _SCALAR_INFO] == list(range(L.OUT_DRIVE_POWER, L.OUT_SLOPE + 1))
 
 
@@ -449,6 +495,7 @@ class RoverCore:
         self._geom, self._cfg_f, self._cfg_i = geom, f, i
         self._lookahead = np.array(cfg.lookahead, dtype=float)
         self._out = None
+        self._one = None  # step_one's reused outputs
         self._compile()
 
     def __getstate__(self):
@@ -531,6 +578,30 @@ class RoverCore:
             self.check_action(action)  # raises the numpy path's message
         self._out = (wheel, scalar, flags)
         return obs, scalar[L.OUT_REWARD], flags[L.FLAG_TERMINATED], flags[L.FLAG_TRUNCATED]
+
+    def step_one(self, action) -> tuple:
+        """:meth:`_step_compiled` of a core of one rover, returned as the single env returns
+        it: (observation (obs_dim,), reward, terminated, truncated, info) with Python numbers
+        and :meth:`row_info`'s dict, from two ``tolist`` calls (the single env's step is
+        dominated by such conversions: each numpy scalar costs about 0.1 us)."""
+        action = np.array(action, dtype=np.float64, ndmin=2)  # C-contiguous, a copy
+        if action.shape != (1, self.action_dim):
+            self._shaped_action(action)  # raises its message
+        if self._one is None:  # per-rover outputs and flags: read here, so reused
+            self._one = (np.empty((4, 1), dtype=bool), np.empty((L.N_SCALAR_OUT, 1)))
+        flags, scalar = self._one
+        obs = np.empty((1, self.obs_dim), np.float32)
+        wheel = np.empty((L.N_WHEEL_OUT, 1, self.n_wheels))
+        args = (action, self._state(), self._model(), self._paths(), (obs, flags, wheel, scalar))
+        if self._entry is None:
+            self._entry = _compiled_entry(1, args)
+        if self._entry(*args) >= 0:
+            self.check_action(action)  # raises the numpy path's message
+        self._out = (wheel, scalar, flags)
+        values = scalar[:, 0].tolist()
+        terminated, truncated, success, unstable = flags[:, 0].tolist()
+        info = _compiled_row(values, wheel[:, 0], self.y[0, :6].copy(), (success, unstable))
+        return obs[0], values[L.OUT_REWARD], terminated, truncated, info
 
     def batch_info(self) -> dict:
         """The info arrays of the last compiled step, (N, ...) each, as the numpy path's."""

@@ -185,14 +185,15 @@ class RoverEnv(ActionScales, gym.Env):
 
     def step(self, action):
         if self.core.backend == "numba":  # no batched info to build for one rover
-            obs, reward, terminated, truncated = self.core._step_compiled(action)
-            info = None
+            obs, reward, terminated, truncated, self._last_info = self.core.step_one(action)
         else:
             obs, reward, terminated, truncated, info = self.core.step(action)
-        self._last_info = self.core.row_info(info, 0)
+            self._last_info = self.core.row_info(info, 0)
+            obs, reward = obs[0], float(reward[0])
+            terminated, truncated = bool(terminated[0]), bool(truncated[0])
         if self.render_mode == "human":
             self.render()
-        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), self._last_info
+        return obs, reward, terminated, truncated, self._last_info
 
     def render(self):
         if self.render_mode is None:
