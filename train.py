@@ -93,6 +93,15 @@ def _validate(args) -> dict:
             _fail(f"--resume {args.resume}: no checkpoint.zip or model.zip there")
     if args.hyperparams and not Path(args.hyperparams).is_file():
         _fail(f"--hyperparams {args.hyperparams} does not exist")
+    if not args.eval_only and not args.resume:
+        import yaml
+
+        from agents import sb3_agents
+
+        try:  # the entry this run would use: a missing id or a bad value stops it here
+            sb3_agents.load_hyperparams(args.algo, args.env, args.hyperparams)
+        except (ValueError, yaml.YAMLError) as exc:
+            _fail(f"--hyperparams: {exc}")
     env_kwargs = {}
     if args.env_kwargs is not None:
         try:
@@ -183,6 +192,15 @@ def _record_video(env_id, env_kwargs, agent, folder: Path, seed: int) -> None:
     print(f"  video written to {folder}", flush=True)
 
 
+def _available_cores() -> int:
+    """The cores this process may run on (its affinity mask: ``taskset`` or a container's
+    cpuset can give it fewer than the machine has)."""
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
 def train(args, env_kwargs: dict) -> int:
     import torch
     import yaml
@@ -190,7 +208,7 @@ def train(args, env_kwargs: dict) -> int:
 
     from agents import sb3_agents
 
-    torch.set_num_threads(os.cpu_count() or 1)
+    torch.set_num_threads(_available_cores())
     resume = Path(args.resume) if args.resume else None
     if resume is not None:
         config = yaml.safe_load((resume / "config.yml").read_text())

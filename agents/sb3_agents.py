@@ -23,6 +23,7 @@ __all__ = [
     "HYPERPARAMS_DIR",
     "load_hyperparams",
     "make_training_env",
+    "normalize_options",
     "make_model",
     "AtomicCheckpoint",
     "save_run",
@@ -103,22 +104,46 @@ def load_hyperparams(algo: str, env_id: str, path: str | os.PathLike | None = No
     params = dict(table[env_id])
     if not isinstance(params.get("env_kwargs", {}), dict):
         raise ValueError(f"{path}: env_kwargs of {env_id} must be a mapping")
+    try:
+        normalize_options(params.get("normalize", True))
+    except ValueError as exc:
+        raise ValueError(f"{path}: {env_id}: {exc}") from None
     return params
 
 
+def normalize_options(normalize) -> dict | None:
+    """VecNormalize's ``norm_obs`` / ``norm_reward`` from the ``normalize`` entry: ``true``
+    (both), ``false`` (no VecNormalize) or, as in rl-baselines3-zoo, a mapping such as
+    ``{norm_obs: true, norm_reward: false}`` (YAML data, never evaluated); None for none."""
+    if isinstance(normalize, bool):
+        return {"norm_obs": True, "norm_reward": True} if normalize else None
+    if isinstance(normalize, dict):
+        unknown = sorted(set(normalize) - {"norm_obs", "norm_reward"})
+        if unknown or not all(isinstance(v, bool) for v in normalize.values()):
+            raise ValueError(
+                "normalize must be true, false or a mapping of norm_obs / norm_reward to "
+                f"true or false, got {normalize!r}"
+            )
+        options = {"norm_obs": normalize.get("norm_obs", True),
+                   "norm_reward": normalize.get("norm_reward", True)}  # fmt: skip
+        return options if any(options.values()) else None
+    raise ValueError(f"normalize must be true, false or a mapping, got {normalize!r}")
+
+
 def make_training_env(
-    env_id: str, n_envs: int, seed: int, env_kwargs: dict, normalize: bool, gamma: float = 0.99
+    env_id: str, n_envs: int, seed: int, env_kwargs: dict, normalize=True, gamma: float = 0.99
 ):
-    """The batched SB3 VecEnv (one numpy core for all n_envs rovers), monitored and, if
-    ``normalize``, wrapped in VecNormalize."""
+    """The batched SB3 VecEnv (one numpy core for all n_envs rovers), monitored and, unless
+    ``normalize`` is false, wrapped in VecNormalize (see :func:`normalize_options`)."""
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from rover_gym.envs.sb3 import make_sb3_vec_env
 
+    options = normalize_options(normalize)
     env = make_sb3_vec_env(env_id, n_envs, seed=seed, **env_kwargs)
     env = VecMonitor(env, info_keywords=("success",))
-    if normalize:
-        env = VecNormalize(env, norm_obs=True, norm_reward=True, gamma=gamma)
+    if options is not None:
+        env = VecNormalize(env, gamma=gamma, **options)
     return env
 
 

@@ -50,11 +50,25 @@ CANDIDATES = {
         },
         "wide_6M": {"n_timesteps": 6_000_000, "policy_kwargs": {"net_arch": [128, 128]}},
     },
+    # off-policy: the replay buffer holds raw rewards that VecNormalize rescales at sampling
+    # time with its running statistics; "obsnorm" keeps the observation scaling only
     "sac": {
-        "base_200k": {"n_timesteps": 200_000},
+        "base_300k": {"n_timesteps": 300_000},
+        "tight_300k": {"n_timesteps": 300_000, "reward_weights": {"cross_track": 4.0}},
+        "tight_obsnorm_300k": {
+            "n_timesteps": 300_000,
+            "reward_weights": {"cross_track": 4.0},
+            "normalize": {"norm_obs": True, "norm_reward": False},
+        },
     },
     "td3": {
-        "base_200k": {"n_timesteps": 200_000},
+        "base_300k": {"n_timesteps": 300_000},
+        "tight_300k": {"n_timesteps": 300_000, "reward_weights": {"cross_track": 4.0}},
+        "tight_obsnorm_300k": {
+            "n_timesteps": 300_000,
+            "reward_weights": {"cross_track": 4.0},
+            "normalize": {"norm_obs": True, "norm_reward": False},
+        },
     },
 }
 

@@ -274,3 +274,23 @@ def test_benchmark_runs_one_learned_agent_per_steering_mode(tmp_path):
         cwd=ROOT, capture_output=True, text=True,
     )  # fmt: skip
     assert proc.returncode == 2 and "at most one slip" in proc.stderr
+
+
+def test_normalize_entry_true_false_or_a_zoo_style_mapping(tmp_path):
+    # the mapping form of rl-baselines3-zoo; anything else is refused with the file named
+    opts = sb3_agents.normalize_options
+    assert opts(True) == {"norm_obs": True, "norm_reward": True} and opts(False) is None
+    assert opts({"norm_reward": False}) == {"norm_obs": True, "norm_reward": False}
+    assert opts({"norm_obs": False, "norm_reward": False}) is None
+    env = sb3_agents.make_training_env("SlipSteerRover-v0", 2, 0, {}, {"norm_reward": False})
+    assert env.norm_obs and not env.norm_reward
+    env.close()
+    for bad in ("{'norm_obs': True}", {"norm_obs": 1}, {"clip_obs": True}):
+        with pytest.raises(ValueError, match="normalize"):
+            opts(bad)
+    hp = tmp_path / "bad.yml"
+    hp.write_text(yaml.safe_dump({"SlipSteerRover-v0": {**SMALL["sac"], "normalize": "yes"}}))
+    with pytest.raises(ValueError, match="bad.yml: SlipSteerRover-v0: normalize"):
+        sb3_agents.load_hyperparams("sac", "SlipSteerRover-v0", hp)
+    proc = _train("--algo", "sac", "--hyperparams", str(hp), check=False, timeout=120)
+    assert proc.returncode == 2 and proc.stderr.strip().startswith("train.py: error:")
