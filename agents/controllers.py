@@ -74,6 +74,8 @@ class Controller:
         self.kp_speed, self.ki_speed = speed_gains
         k = len(cfg.lookahead)
         self._idx = {"kappa": slice(6, 6 + k), "gravity": slice(6 + k, 8 + k)}
+        # with target_speed_range the episode's target speed is the last observation element
+        self._speed_in_obs = cfg.target_speed_range is not None
         self._memory = None
 
     # ------------------------------------------------------------------ interface
@@ -111,11 +113,12 @@ class Controller:
 
     def _decode(self, o: np.ndarray) -> dict:
         cfg = self.cfg
-        v_ref = cfg.target_speed
+        v_ref = float(o[-1]) if self._speed_in_obs else cfg.target_speed
         g = self.vehicle.gravity
         gx, gy = o[self._idx["gravity"]] * _GRAVITY_OBS_SCALE  # -sin(slope) sin/cos(psi)
         u, v = o[0] * v_ref, o[1] * v_ref
         return {
+            "target_speed": v_ref,
             "u": u,
             "v": v,
             "r": o[2] * v_ref / R_REF,
@@ -142,7 +145,7 @@ class Controller:
         at that bound (anti-windup).
         """
         cfg, veh = self.cfg, self.vehicle
-        error = (cfg.target_speed - d["speed"]) / cfg.target_speed
+        error = (d["target_speed"] - d["speed"]) / d["target_speed"]
         per_wheel = cfg.rolling_resistance * veh.weight / veh.n_wheels
         per_wheel -= veh.mass * d["gravity_body"][0] / veh.n_wheels  # climb the slope's pull
         if self.mode == "slip":
@@ -307,7 +310,7 @@ class SteadyStateFeedforward(LinearFeedforward):
         **kwargs,
     ):
         super().__init__(env, **kwargs)
-        top = 2.5 * self.cfg.target_speed
+        top = 2.5 * max((self.cfg.target_speed, *(self.cfg.target_speed_range or ())))
         self.speeds = np.asarray(speeds if speeds is not None else np.linspace(0.1, top, 10), float)
         self.radii = np.asarray(sorted(radii), float)
         self._build_tables()
@@ -372,12 +375,15 @@ class SteadyStateFeedforward(LinearFeedforward):
         return steering.ackermann_angles(veh, delta, -delta)
 
     def _slope_delta(self, slope: float) -> float:
-        """Control angle that gives r = 0 across ``slope`` at the target speed (heading 0)."""
+        """Control angle that gives r = 0 across ``slope`` at the target speed (heading 0;
+        the middle of ``target_speed_range`` when the env draws one per episode)."""
         if slope == 0.0:
             return 0.0
         from scipy.optimize import brentq
 
         speed = self.cfg.target_speed
+        if self.cfg.target_speed_range is not None:
+            speed = 0.5 * sum(self.cfg.target_speed_range)
 
         def yaw_rate(delta):
             res = steady_state.dynamic_steady_state(

@@ -92,7 +92,7 @@ def run_episode(
         policy.reset()
     obs, info = env.reset(seed=seed, options=options)
     base = env.unwrapped
-    target = base.cfg.target_speed
+    target = info.get("target_speed", base.cfg.target_speed)  # the episode's
     state, start = None, np.array([True])
     cross, heading, speed_err, states = [], [], [], [info["state"]]
     peak_slip = peak_fric = 0.0

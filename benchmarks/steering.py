@@ -123,7 +123,7 @@ def run_benchmark(grid, model_path=None, progress=print, record: bool = True):
             mode = "slip" if _agent_is_slip(path) else "conventional"
             if mode in agents:
                 raise ValueError(f"two {mode}-steering models given; pass one per steering mode")
-            agents[mode] = load_agent(path)
+            agents[mode] = (load_agent(path), _agent_reads_target_speed(path))
     rows, traces = [], []
     total = len(grid)
     start = time.time()
@@ -134,12 +134,18 @@ def run_benchmark(grid, model_path=None, progress=print, record: bool = True):
             env.reset(seed=scenario.seeds[0])
             steps = int(1.5 * _path_length(env) / (speed * env.unwrapped.cfg.control_dt)) + 200
             env = gym.make(env_id, max_episode_steps=steps, **kwargs)
-            policies = [(name, make_controller(name, env)) for name in _CONTROLLERS[mode]]
+            policies = [(name, make_controller(name, env), env) for name in _CONTROLLERS[mode]]
             if mode in agents:
-                policies.append(("agent", agents[mode]))
-            for name, policy in policies:
+                agent, reads_speed = agents[mode]
+                agent_env = env
+                if reads_speed:  # its observation ends with the target speed: a range of one
+                    agent_env = gym.make(  # speed draws the same episodes as target_speed
+                        env_id, max_episode_steps=steps, **kwargs, target_speed_range=(speed, speed)
+                    )  # fmt: skip
+                policies.append(("agent", agent, agent_env))
+            for name, policy, run_env in policies:
                 episodes = [
-                    run_episode(env, policy, seed=s, record=record and i == 0)
+                    run_episode(run_env, policy, seed=s, record=record and i == 0)
                     for i, s in enumerate(scenario.seeds)
                 ]
                 row = {
@@ -153,7 +159,7 @@ def run_benchmark(grid, model_path=None, progress=print, record: bool = True):
                 rows.append(row)
                 if record:
                     ep = episodes[0]
-                    path = env.unwrapped.core.paths.path(0)
+                    path = run_env.unwrapped.core.paths.path(0)
                     traces.append(
                         {
                             **{
@@ -171,6 +177,17 @@ def run_benchmark(grid, model_path=None, progress=print, record: bool = True):
             f"[{k}/{total}] {vehicle} {scenario.name} {speed:g} m/s ({time.time() - start:.0f} s)"
         )
     return rows, traces
+
+
+def _agent_reads_target_speed(model_path: str) -> bool:
+    """Whether the model was trained with ``target_speed_range`` (the speed observed)."""
+    import yaml
+
+    config = Path(model_path).parent / "config.yml"
+    if config.is_file():
+        env_kwargs = yaml.safe_load(config.read_text()).get("env_kwargs") or {}
+        return env_kwargs.get("target_speed_range") is not None
+    return False
 
 
 def _agent_is_slip(model_path: str) -> bool:

@@ -50,6 +50,27 @@ def test_feedback_controllers_follow_the_20m_circle(env_id, name):
     np.testing.assert_array_equal(actions, actions2)  # deterministic
 
 
+@pytest.mark.parametrize("name", ["steady_state_feedforward", "pid"])
+def test_controllers_drive_at_the_episode_target_speed_read_from_the_observation(name):
+    # with target_speed_range the controllers read the episode's target from the observation
+    # (its last element); their speed loop must settle there, checked against the env's draw
+    env = gym.make(
+        "SlipSteerRover-v0", task="circle", radius=20.0, target_speed_range=(0.3, 2.0),
+        max_episode_steps=600,
+    )  # fmt: skip
+    ctrl = make_controller(name, env)
+    for v_ref in (0.4, 1.8):
+        ctrl.reset()
+        obs, info = env.reset(seed=0, options={"target_speed": v_ref})
+        speeds, done = [], False
+        while not done:
+            obs, _, term, trunc, info = env.step(ctrl.predict(obs)[0])
+            speeds.append(info["speed"])
+            done = term or trunc
+        assert info["success"] or len(speeds) == 600
+        assert np.mean(speeds[-100:]) == pytest.approx(v_ref, rel=0.03)
+
+
 def test_controllers_work_with_sb3_evaluate_policy_on_a_vector_env():
     from stable_baselines3.common.vec_env import DummyVecEnv
 

@@ -555,6 +555,53 @@ def test_random_slope_per_episode():
     assert math.degrees(info["slope"]) == pytest.approx(10.0)
 
 
+def test_random_target_speed_per_episode():
+    base = gym.make("SlipSteerRoverSlope-v0")
+    env = gym.make("SlipSteerRoverSlope-v0", target_speed_range=(0.5, 2.0))
+    assert env.observation_space.shape[0] == base.observation_space.shape[0] + 1
+    assert env.unwrapped.observation_names[-1] == "target_speed"
+    speeds = set()
+    for seed in range(4):
+        obs, info = env.reset(seed=seed)
+        v_ref = info["target_speed"]
+        assert 0.5 <= v_ref <= 2.0 and v_ref == env.unwrapped.target_speed
+        assert obs[-1] == np.float32(v_ref)
+        speeds.add(v_ref)
+        prev = None
+        for _ in range(5):
+            obs, _, _, _, info = env.step(np.array([0.5, 0.0], np.float32))
+            assert obs[-1] == np.float32(v_ref)
+            # the scalings use the episode's target: the speed-error element and the progress
+            # term, recomputed from the info's speed and progress
+            assert obs[5] == pytest.approx((info["speed"] - v_ref) / v_ref, abs=1e-6)
+            if prev is not None:
+                rate = (info["progress"] - prev) / (v_ref * 0.1)
+                assert info["reward_terms"]["progress"] == pytest.approx(min(rate, 1.0))
+            prev = info["progress"]
+    assert len(speeds) == 4
+    _, info = env.reset(seed=0, options={"target_speed": 0.3})
+    assert info["target_speed"] == 0.3
+    for bad in ((0.0, 1.0), (2.0, 1.0), (1.0,), "fast", (1.0, math.inf)):
+        with pytest.raises(ValueError, match="target_speed_range"):
+            gym.make("SlipSteerRover-v0", target_speed_range=bad)
+    for bad in (-1.0, math.nan, True):
+        with pytest.raises(ValueError, match="target_speed"):
+            env.reset(options={"target_speed": bad})
+    _, info = base.reset(seed=0)
+    assert info["target_speed"] == 1.0
+    # drawn last: a range of one speed gives the episodes of that fixed target_speed (the
+    # benchmark runs speed-observing agents on the controllers' scenarios this way)
+    fixed = gym.make("SlipSteerRoverSlope-v0", target_speed=1.7, randomize=True)
+    ranged = gym.make("SlipSteerRoverSlope-v0", target_speed_range=(1.7, 1.7), randomize=True)
+    for env_ in (fixed, ranged):
+        env_.reset(seed=11)
+    for _ in range(20):
+        a = fixed.step(np.array([0.8, 0.2], np.float32))
+        b = ranged.step(np.array([0.8, 0.2], np.float32))
+        np.testing.assert_array_equal(a[0], b[0][:-1])
+        np.testing.assert_array_equal(a[4]["state"], b[4]["state"])
+
+
 def test_human_render_opens_a_window_headless(monkeypatch):
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
     env = gym.make("SlipSteerRover-v0", render_mode="human")

@@ -33,6 +33,7 @@ CROSS_TRACK_OBS = 3  # index of cross_track in the observation
 CASES = [
     ("SlipSteerRover-v0", {}),
     ("SlipSteerRoverSlope-v0", {"randomize": True}),
+    ("SlipSteerRoverSlope-v0", {"target_speed_range": (0.2, 2.5)}),
     ("ConventionalSteerRover-v0", {}),
     ("ConventionalSteerRoverSlope-v0", {"steer_mode": "two_angle", "max_steer_rate": 1.0}),
     ("ConventionalSteerRover-v0", {"steer_mode": "front", "vehicle": "lrv"}),

@@ -1,9 +1,9 @@
 """Array layouts shared by :mod:`rover_gym.envs.core` and its compiled kernels (no numba
 import here, so the numpy backend never loads it)."""
 
-# per-rover parameters, columns of ``rover`` (N, 8)
-MASS, YAW_INERTIA, MU_Y, MU_X, STIFFNESS, LAG_DAMPING, GRAVITY, SLOPE = range(8)
-N_ROVER = 8
+# per-rover parameters, columns of ``rover`` (N, 9); TARGET: the episode's target speed
+MASS, YAW_INERTIA, MU_Y, MU_X, STIFFNESS, LAG_DAMPING, GRAVITY, SLOPE, TARGET = range(9)
+N_ROVER = 9
 # geometry rows of ``geom`` (4, 2n)
 WHEEL_X, WHEEL_Y, SIDE, FRONT = range(4)
 # configuration floats, ``cfg`` (K,)
@@ -18,7 +18,6 @@ WHEEL_X, WHEEL_Y, SIDE, FRONT = range(4)
     SIGMA,
     SUBSTEP,
     CONTROL_DT,
-    TARGET_SPEED,
     MAX_CROSS_TRACK,
     SPACING,
     A_DIST,
@@ -35,12 +34,12 @@ WHEEL_X, WHEEL_Y, SIDE, FRONT = range(4)
     R_REF,
     GRAVITY_OBS_SCALE,
     ROLLING_SPEED_SCALE,
-) = range(27)
-N_CFG = 27
+) = range(26)
+N_CFG = 26
 REWARD_COLUMNS = (W_PROGRESS, W_CROSS, W_HEADING, W_SPEED, W_EFFORT, W_RATE)  # REWARD_TERMS order
-# configuration integers, ``icfg``
-MODE, SUBSTEPS, INTERACTION, MAX_STEPS, BACK, AHEAD = range(6)
-N_ICFG = 6
+# configuration integers, ``icfg``; SPEED_OBS: 1 if the observation ends with the target speed
+MODE, SUBSTEPS, INTERACTION, MAX_STEPS, BACK, AHEAD, SPEED_OBS = range(7)
+N_ICFG = 7
 MODE_SLIP, MODE_ACKERMANN, MODE_TWO_ANGLE, MODE_FRONT = range(4)
 # per-wheel outputs, rows of ``wheel_out`` (8, N, 2n)
 (

@@ -49,6 +49,7 @@ class EnvConfig:
     vehicle: VehicleParams
     task: str = "random"
     target_speed: float = 1.0
+    target_speed_range: tuple[float, float] | None = None
     control_dt: float = 0.1
     substeps: int = 4
     interaction: bool = True
@@ -110,8 +111,12 @@ class EnvConfig:
             kwargs["lookahead"] = tuple(float(d) for d in kwargs["lookahead"])
         if "initial_offset" in kwargs:
             kwargs["initial_offset"] = tuple(float(d) for d in kwargs["initial_offset"])
-        if kwargs.get("slope_deg_range") is not None:
-            kwargs["slope_deg_range"] = tuple(float(d) for d in kwargs["slope_deg_range"])
+        for name in ("slope_deg_range", "target_speed_range"):
+            if kwargs.get(name) is not None:
+                value = kwargs[name]
+                if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
+                    raise ValueError(f"{name} must be (low, high), got {value!r}")
+                kwargs[name] = tuple(float(d) for d in value)
         cfg = cls(steering=steering, **kwargs)
         cfg._validate()
         return cfg
@@ -164,9 +169,16 @@ class EnvConfig:
         if not (math.isfinite(self.slope_deg) and abs(self.slope_deg) < 45.0):
             raise ValueError(f"slope_deg must lie in (-45, 45) degrees, got {self.slope_deg}")
         if self.slope_deg_range is not None:
-            lo, hi = self.slope_deg_range
+            lo, hi = self.slope_deg_range if len(self.slope_deg_range) == 2 else (0.0, -1.0)
             if not (-45.0 < lo <= hi < 45.0):
                 raise ValueError("slope_deg_range must be (low, high) within (-45, 45) degrees")
+        if self.target_speed_range is not None:
+            lo, hi = self.target_speed_range if len(self.target_speed_range) == 2 else (0, -1)
+            if not (0.0 < lo <= hi and math.isfinite(hi)):
+                raise ValueError(
+                    "target_speed_range must be (low, high) with 0 < low <= high (m/s), "
+                    f"got {self.target_speed_range}"
+                )
         if not all(math.isfinite(d) and d >= 0.0 for d in self.lookahead) or not self.lookahead:
             raise ValueError("lookahead must be non-negative distances (m)")
         if len(self.initial_offset) != 3 or not all(d >= 0 for d in self.initial_offset):

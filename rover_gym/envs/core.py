@@ -207,7 +207,7 @@ def _compiled_row(values: list, wheel, state, ends: list) -> dict:
 # scalars of _SCALAR_INFO, the reward; the per-wheel rows in _WHEEL_INFO order
 _probe = _compiled_row(list(range(L.N_SCALAR_OUT)), list(range(8)), "state", ["s", "u"])
 assert list(_probe) == list(_ROW_KEYS) and L.OUT_REWARD == L.N_SCALAR_OUT - 1
-assert list(_probe["reward_terms"].items()) == list(zip(tasks.REWARD_TERMS, range(6)))
+assert list(_probe["reward_terms"].items()) == [(n, k) for k, n in enumerate(tasks.REWARD_TERMS)]
 assert all(_probe[name] == k for k, name in _SCALAR_INFO)
 assert [_probe[name] for name in _WHEEL_INFO] == list(range(L.N_WHEEL_OUT))
 del _probe
@@ -278,6 +278,8 @@ class RoverCore:
         self.y = np.zeros((num_envs, self.state_dim))
         self.slope = self.params.table[:, L.SLOPE]  # a view: the kernel reads the table
         self.slope[:] = cfg.slope
+        self.target_speed = self.params.table[:, L.TARGET]  # the episodes' target speeds
+        self.target_speed[:] = cfg.target_speed
         self.steps = np.zeros(num_envs, dtype=np.int64)
         self.rngs = [seeding.np_random(None)[0] for _ in range(num_envs)]
         # action layout and physical scales (per wheel, nominal flat-ground loads)
@@ -303,6 +305,8 @@ class RoverCore:
         self.obs_dim = 6 + len(cfg.lookahead) + 2 + self.action_dim
         if cfg.steering == "conventional":
             self.obs_dim += 2
+        if cfg.target_speed_range is not None:
+            self.obs_dim += 1
         # task
         self._fixed_path = None
         if cfg.task != "random":
@@ -361,7 +365,21 @@ class RoverCore:
         lateral, heading, speed_frac = cfg.initial_offset
         offset = rng.uniform(-lateral, lateral)
         dpsi = rng.uniform(-heading, heading)
-        speed = rng.uniform(0.0, speed_frac) * cfg.target_speed
+        speed_draw = rng.uniform(0.0, speed_frac)
+        # drawn last, so that a range of one speed gives the episode of a fixed target_speed
+        target = cfg.target_speed
+        if cfg.target_speed_range is not None:
+            target = rng.uniform(*cfg.target_speed_range)
+        if "target_speed" in options:
+            target = options.pop("target_speed")
+            if (
+                isinstance(target, bool)
+                or not isinstance(target, (int, float))
+                or not (math.isfinite(target) and target > 0)
+            ):
+                raise ValueError(f"options['target_speed'] must be positive (m/s), got {target!r}")
+        self.target_speed[i] = target
+        speed = speed_draw * target
         state = np.array([0.0, offset, dpsi, speed, 0.0, 0.0])
         if "initial_state" in options:
             state = np.asarray(options.pop("initial_state"), dtype=float)
@@ -475,7 +493,6 @@ class RoverCore:
         f[L.SIGMA] = cfg.relaxation_length
         f[L.SUBSTEP] = cfg.substep
         f[L.CONTROL_DT] = cfg.control_dt
-        f[L.TARGET_SPEED] = cfg.target_speed
         f[L.MAX_CROSS_TRACK] = cfg.max_cross_track
         f[L.SPACING] = self.paths.spacing
         f[L.A_DIST], f[L.B_DIST], f[L.WHEELBASE] = veh.a, veh.b, veh.wheelbase
@@ -492,6 +509,7 @@ class RoverCore:
         i[L.INTERACTION] = int(cfg.interaction)
         i[L.MAX_STEPS] = -1 if cfg.max_episode_steps is None else cfg.max_episode_steps
         i[L.BACK], i[L.AHEAD] = tasks.PATH_SEARCH_BACK, tasks.PATH_SEARCH_AHEAD
+        i[L.SPEED_OBS] = int(cfg.target_speed_range is not None)
         self._geom, self._cfg_f, self._cfg_i = geom, f, i
         self._lookahead = np.array(cfg.lookahead, dtype=float)
         self._out = None
@@ -750,10 +768,10 @@ class RoverCore:
         speed = np.hypot(state[:, 3], state[:, 4])
         terms = tasks.reward_terms(
             cfg.reward_weights,
-            progress_rate=delta_progress / (cfg.target_speed * cfg.control_dt),
+            progress_rate=delta_progress / (self.target_speed * cfg.control_dt),
             cross_track=err.cross_track / cfg.max_cross_track,
             heading_error=err.heading_error,
-            speed_error=(speed - cfg.target_speed) / cfg.target_speed,
+            speed_error=(speed - self.target_speed) / self.target_speed,
             action=action,
             action_change=action - self.prev_action,
         )
@@ -817,7 +835,7 @@ class RoverCore:
         if err is None:
             err = tasks.path_errors(self.paths, self.y, self.path_index)
         state = self.y[:, :6]
-        v_ref = cfg.target_speed
+        v_ref = self.target_speed[:, None]
         speed = np.hypot(state[:, 3], state[:, 4])
         kappa = tasks.curvature_ahead(self.paths, err.progress, cfg.lookahead)
         sin_slope = np.sin(self.slope)
@@ -838,6 +856,8 @@ class RoverCore:
         ]
         if cfg.steering == "conventional":
             parts.append(self.control_angles / self.max_steer_angle)
+        if cfg.target_speed_range is not None:
+            parts.append(v_ref)
         obs = np.concatenate(parts, axis=1)
         obs = np.nan_to_num(obs, nan=0.0, posinf=10.0, neginf=-10.0)
         return np.clip(obs, -10.0, 10.0).astype(np.float32)
@@ -854,4 +874,6 @@ class RoverCore:
             names += ["prev_drive", "prev_steer"]
         if self.cfg.steering == "conventional":
             names += ["delta_front", "delta_rear"]
+        if self.cfg.target_speed_range is not None:
+            names += ["target_speed"]
         return names

@@ -117,11 +117,12 @@ from ._layout import (  # index constants shared with core.py
     SIMD_MIN,
     SLOPE,
     SPACING,
+    SPEED_OBS,
     STEER_RATE_LIMIT,
     STIFFNESS,
     SUBSTEP,
     SUBSTEPS,
-    TARGET_SPEED,
+    TARGET,
     W_BODY_X,
     W_BODY_Y,
     W_COMMAND,
@@ -396,7 +397,7 @@ def _put(obs, i, j, x):
 def _observe_one(
     i,
     y,
-    slope,
+    rover,
     prev_action,
     control_angles,
     pk,
@@ -410,10 +411,10 @@ def _observe_one(
     obs,
 ):
     """Observation row i (RoverCore.observe), float32, NaN -> 0, clipped to [-10, 10]."""
-    v_ref = cfg[TARGET_SPEED]
+    v_ref = rover[i, TARGET]
     u, v, r, psi = y[i, 3], y[i, 4], y[i, 5], y[i, 2]
     speed = math.hypot(u, v)
-    sin_slope = math.sin(slope[i])
+    sin_slope = math.sin(rover[i, SLOPE])
     scale = cfg[GRAVITY_OBS_SCALE]
     spacing = cfg[SPACING]
     m = pk.shape[1]
@@ -445,6 +446,9 @@ def _observe_one(
     if icfg[MODE] != MODE_SLIP:
         _put(obs, i, k, control_angles[i, 0] / cfg[MAX_STEER])
         _put(obs, i, k + 1, control_angles[i, 1] / cfg[MAX_STEER])
+        k += 2
+    if icfg[SPEED_OBS] != 0:
+        _put(obs, i, k, v_ref)
 
 
 @njit(cache=True, error_model="numpy")
@@ -553,7 +557,7 @@ def _finish(i, b, state, model, paths, out, wheel, ys, act, unstable):
     progress[i] = prog
     steps[i] += 1
     speed = math.hypot(cur[3], cur[4])
-    v_ref = cfg[TARGET_SPEED]
+    v_ref = rov[TARGET]
     rate = delta_progress / (v_ref * cfg[CONTROL_DT])
     ct = cross / cfg[MAX_CROSS_TRACK]
     se = (speed - v_ref) / v_ref
@@ -690,7 +694,7 @@ def _step_block(i0, action, state, model, paths, out):
             i, b, state, model, paths, out, wheel, ys, act, unstable[b]
         )
         _observe_one(
-            i, y, rover[:, SLOPE], state[1], state[2], paths[3], length, cfg, icfg,
+            i, y, rover, state[1], state[2], paths[3], length, cfg, icfg,
             lookahead, cross, err, prog, out[0],
         )  # fmt: skip
 
@@ -747,7 +751,7 @@ def observe_rows(rows, state, model, paths, obs):
         )  # fmt: skip
         length = (n_points[i] - 1) * cfg[SPACING]
         _observe_one(
-            i, y, rover[:, SLOPE], prev_action, control_angles, pk, length, cfg, icfg,
+            i, y, rover, prev_action, control_angles, pk, length, cfg, icfg,
             lookahead, cross, err, prog, obs,
         )  # fmt: skip
 

@@ -34,6 +34,7 @@ _DOC_COMMON = """
     | ``vehicle`` | ``"mer"`` | ``"mer"``, ``"lrv"`` or a ``VehicleParams`` |
     | ``task`` | ``"random"`` | ``"circle"``, ``"straight"``, ``"figure_eight"``, ``"slalom"``, ``"traverse_turn"``, ``"random"`` |
     | ``target_speed`` | 1.0 | reference speed (m/s) |
+    | ``target_speed_range`` | None | (low, high): a uniform random target speed per episode (m/s), then also the last observation element |
     | ``control_dt`` | 0.1 | control period (s) |
     | ``substeps`` | 4 | RK4 substeps per control period (25 ms; see Integration) |
     | ``interaction`` | True | elliptical Fx-Fy interaction (paper 5.1.4) |
@@ -70,6 +71,11 @@ _DOC_COMMON = """
     | 6 .. 6+K-1 | path curvature at each look-ahead distance | * 5 m |
     | next 2 | the slope's gravity components in the body frame (what an IMU sees) | / (0.25 g) |
     | next A | the previous action | as applied (clipped) |
+    | (conventional) next 2 | the control angles delta_1, delta_n | / max_steer_angle |
+    | (with ``target_speed_range``) last | the episode's target speed | m/s |
+
+    "target speed" above is the episode's: ``target_speed``, or the draw from
+    ``target_speed_range`` (``env.unwrapped.target_speed``, ``info["target_speed"]`` at reset).
 
     ## Rewards
 
@@ -83,7 +89,8 @@ _DOC_COMMON = """
     At the start of the path (heading +X, across the slope), with a uniform lateral offset,
     heading offset and speed drawn from the env's seeded RNG (``initial_offset``); tire slips
     at their quasi-static values. ``reset(options={"initial_state": [X, Y, psi, u, v, r]})``
-    starts from a given state, ``options={"slope_deg": s}`` on a given slope.
+    starts from a given state, ``options={"slope_deg": s}`` on a given slope,
+    ``options={"target_speed": v}`` with a given target speed (m/s).
 
     ## Episode End
 
@@ -164,6 +171,12 @@ class RoverEnv(ActionScales, gym.Env):
         return self.cfg.vehicle
 
     @property
+    def target_speed(self) -> float:
+        """The episode's target speed (m/s): ``target_speed``, or the draw from
+        ``target_speed_range``."""
+        return float(self.core.target_speed[0])
+
+    @property
     def observation_names(self) -> list[str]:
         return self.core.observation_names()
 
@@ -177,6 +190,7 @@ class RoverEnv(ActionScales, gym.Env):
             "success": False,
             "sim_unstable": False,
             "slope": float(self.core.slope[0]),
+            "target_speed": float(self.core.target_speed[0]),
             "path_length": float(self.core.paths.length[0]),
         }
         if self.render_mode == "human":

@@ -71,7 +71,11 @@ class RoverVectorEnv(ActionScales, VectorEnv):
             self.core.reset_row(i, options)
         self._autoreset[:] = False
         obs = self.core.observe()
-        info = {"state": self.core.y[:, :6].copy(), "slope": self.core.slope.copy()}
+        info = {
+            "state": self.core.y[:, :6].copy(),
+            "slope": self.core.slope.copy(),
+            "target_speed": self.core.target_speed.copy(),
+        }
         return obs, _vector_info(info, self.num_envs)
 
     def step(self, actions):
