@@ -49,6 +49,18 @@ CANDIDATES = {
             "reward_weights": {"control_rate": 1.0},
         },
         "wide_6M": {"n_timesteps": 6_000_000, "policy_kwargs": {"net_arch": [128, 128]}},
+        # a per-episode target speed over the benchmark's speeds, observed by the policy
+        "tight_speeds_3M": {
+            "n_timesteps": 3_000_000,
+            "reward_weights": {"cross_track": 4.0},
+            "env_kwargs": {"target_speed_range": [0.2, 2.5]},
+        },
+        "wide_tight_speeds_3M": {
+            "n_timesteps": 3_000_000,
+            "policy_kwargs": {"net_arch": [128, 128]},
+            "reward_weights": {"cross_track": 4.0},
+            "env_kwargs": {"target_speed_range": [0.2, 2.5]},
+        },
     },
     # off-policy: the replay buffer holds raw rewards that VecNormalize rescales at sampling
     # time with its running statistics; "obsnorm" keeps the observation scaling only
