@@ -16,7 +16,10 @@ the machine's speed affects every env alike):
 (e) env-steps per second of SlipSteerRover-v0 through the batched SB3 adapter against SB3's
     DummyVecEnv of single envs, at 16 envs (train.py's choice);
 (f) for 3 to 10 RK4 substeps: the single-env step time and the position error of a 20 s
-    drive against 80 substeps (how the default of 4 was chosen).
+    drive against 80 substeps (how the default of 4 was chosen);
+(g) where the time of (b) goes at N=4096: the kernel's cost per RK4 substep and its fixed
+    per-rover work (one thread, fitted over 3 to 8 substeps), the threaded kernel, and the
+    resets, beside the budget that 1e6 steps/s leaves.
 
 Prints a table and writes JSON (``--json PATH``). ``--quick`` uses fewer repeats and
 shorter runs. The last column says whether the Performance issue's target is met.
@@ -26,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import time
@@ -174,6 +178,68 @@ def substep_sweep(repeats: int, number: int, counts=(3, 4, 5, 8, 10)) -> dict:
     return out
 
 
+def vector_breakdown(repeats: int, n: int = 4096, counts=(3, 4, 6, 8)) -> dict:
+    """Where the vector env's time goes at N rovers: the compiled kernel on one thread, per
+    rover, for several substep counts (a straight-line fit gives the cost of one substep and
+    the fixed per-rover work: commands, path projection, reward, observation, info), the
+    threaded kernel at the default 4 substeps, and the resets (the vector env's autoreset of
+    the rovers whose episodes ended, under the random actions of (b))."""
+    import gymnasium as gym
+
+    import rover_gym  # noqa: F401
+    from rover_gym.envs import kernels
+
+    def kernel_time(step, substeps):
+        vec = gym.make_vec(
+            "SlipSteerRover-v0", num_envs=n, vectorization_mode="vector_entry_point",
+            substeps=substeps,
+        )  # fmt: skip
+        vec.reset(seed=0)
+        core = vec.unwrapped.core
+        action = np.random.default_rng(0).uniform(-0.3, 0.3, (n, 2))
+        action[:, 0] = 0.5
+        state = core._state()
+        saved = [a.copy() for a in state]
+        args = (action, state, core._model(), core._paths(), core._new_outputs())
+
+        def run(k):
+            for _ in range(k):
+                for a, s in zip(state, saved, strict=True):
+                    a[...] = s  # every repeat steps the same states
+                step(*args)
+
+        run(1)
+        return _median(run, 3, repeats) / n
+
+    serial = {s: kernel_time(kernels.step_serial, s) for s in counts}
+    slope, fixed = np.polyfit(list(serial), list(serial.values()), 1)
+    parallel = kernel_time(kernels.step_parallel, 4)
+    vec = gym.make_vec("SlipSteerRover-v0", num_envs=n, vectorization_mode="vector_entry_point")
+    vec.reset(seed=0)
+    vec.action_space.seed(0)
+    actions = [vec.action_space.sample() for _ in range(16)]
+    ends, steps = 0, 142  # as many steps as (b) takes (2 + 7 repeats of 20)
+    for j in range(steps):
+        _, _, term, trunc, _ = vec.step(actions[j % 16])
+        ends += int((term | trunc).sum())
+    core = vec.unwrapped.core
+
+    def resets(k):
+        for i in range(k):
+            core.reset_row(i % n)
+
+    reset_s = _median(resets, 50, repeats)
+    return {
+        "serial_s_per_rover": serial,
+        "substep_s_per_rover": float(slope),
+        "fixed_s_per_rover": float(fixed),
+        "parallel_s_per_rover": parallel,
+        "resets_per_step": ends / steps,
+        "reset_s": reset_s,
+        "reset_s_per_rover_step": ends / steps * reset_s / n,
+    }
+
+
 def adapter_vs_dummy(n: int = 16, steps: int = 100) -> dict:
     import gymnasium as gym
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -227,6 +293,7 @@ def main(argv=None) -> int:
     solve = solve_times()
     sb3 = adapter_vs_dummy(16, 30 if args.quick else 100)
     sweep = substep_sweep(repeats, 200 if args.quick else 1000)
+    parts = vector_breakdown(repeats)
     pend = single["Pendulum-v1"]
     print(f"{'measurement':<46} {'value':>14} {'vs peer':>10}  target")
     for name in single:
@@ -258,6 +325,23 @@ def main(argv=None) -> int:
     for substeps, row in sweep.items():
         label = f"(f) {substeps} substeps: step, 20 s drive error"
         print(f"{label:<46} {row['step_s'] * 1e6:>11.1f} us {row['error_20s_m'] * 1e3:>7.2f} mm")
+    us = 1e6
+    for label, key in (
+        ("(g) N=4096, one thread: one RK4 substep", "substep_s_per_rover"),
+        ("    the fixed per-rover work of a step", "fixed_s_per_rover"),
+        ("    threaded kernel, 4 substeps", "parallel_s_per_rover"),
+        ("    resets, per rover step", "reset_s_per_rover_step"),
+    ):
+        print(f"{label:<46} {parts[key] * us:>8.2f} us/rover")
+    print(
+        f"    ({parts['resets_per_step']:.0f} resets per step of 4096 under random actions, "
+        f"{parts['reset_s'] * us:.0f} us each)"
+    )
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    print(
+        f"    1e6 steps/s on {cores} cores leaves {cores} core-us per rover step; "
+        f"4 substeps alone take {4 * parts['substep_s_per_rover'] * us:.2f}"
+    )
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(
@@ -268,6 +352,7 @@ def main(argv=None) -> int:
                     "steady_state_solve_median_s": solve,
                     "sb3_vec_steps_per_s": sb3,
                     "substep_sweep": sweep,
+                    "vector_breakdown": parts,
                     "python": platform.python_version(),
                     "numpy": np.__version__,
                     "numba": _numba_version(),

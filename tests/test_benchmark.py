@@ -102,6 +102,10 @@ def test_throughput_measurements_are_positive_and_the_default_substep_is_accurat
     # the README's claim behind the default of 4 substeps: a 20 s drive within 1 cm of the
     # 80-substep solution (the same bound as the environment tests' halving test)
     assert sweep[4]["error_20s_m"] < 0.01 and sweep[4]["step_s"] > 0.0
+    parts = throughput.vector_breakdown(repeats=1, n=64, counts=(3, 8))
+    # 8 substeps take longer than 3 (the fit's slope), and random actions end some episodes
+    assert parts["substep_s_per_rover"] > 0.0 and parts["resets_per_step"] > 0.0
+    assert parts["reset_s"] > 0.0 and parts["parallel_s_per_rover"] > 0.0
 
 
 def test_tuning_overrides_merge_into_the_yaml_entry():
