@@ -10,10 +10,12 @@ configuration) by completion rate, then RMS cross-track error; the held-out path
 file by hand, with the command that chose them.
 
 Prints a Markdown table and writes ``<out>/tuning.csv``; each run keeps its folder under
-``<out>/<candidate>``, and a candidate already evaluated with the same hyperparameters is
-reused, so an interrupted tuning continues where it stopped. ``--candidates a,b`` runs a
-subset, ``--timesteps`` overrides every candidate's budget (for quick looks; the reported
-tuning uses the candidates' own budgets).
+``<out>/<candidate>`` (``<out>/<candidate>_s<seed>`` for seeds other than 0), and a run
+already evaluated with the same hyperparameters is reused, so an interrupted tuning continues
+where it stopped. ``--seeds 0,1,2`` trains every candidate with each seed and ranks them on
+the means over the seeds (the table also gives the spread: the lowest and highest RMS
+error); ``--candidates a,b`` runs a subset, ``--timesteps`` overrides every candidate's
+budget (for quick looks; the reported tuning uses the candidates' own budgets).
 """
 
 from __future__ import annotations
@@ -143,13 +145,50 @@ def _result(name: str, overrides: dict, params: dict, run_dir: Path, seconds) ->
     }
 
 
+def _run(args, out: Path, name: str, params: dict, overrides: dict, seed: int) -> dict:
+    """Train and evaluate one candidate with one seed (or reuse the evaluated run)."""
+    run_dir = out / (name if seed == 0 else f"{name}_s{seed}")
+    hp_file = out / f"{name}.yml"
+    text = yaml.safe_dump({args.env: params}, sort_keys=False)
+    if (run_dir / "eval.csv").is_file() and hp_file.is_file() and hp_file.read_text() == text:
+        print(f"[{name} seed {seed}] reusing {run_dir} (same hyperparameters, already evaluated)")
+        return {**_result(name, overrides, params, run_dir, None), "seeds": str(seed)}
+    hp_file.write_text(text)
+    cmd = [
+        sys.executable, str(ROOT / "train.py"), "--env", args.env, "--algo", args.algo,
+        "--seed", str(seed), "--hyperparams", str(hp_file), "--output", str(run_dir),
+    ]  # fmt: skip
+    print(f"[{name} seed {seed}] {' '.join(cmd)}", flush=True)
+    start = time.perf_counter()
+    subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+    seconds = time.perf_counter() - start
+    (run_dir / "wall_seconds.txt").write_text(f"{seconds:.0f}\n")
+    return {**_result(name, overrides, params, run_dir, seconds), "seeds": str(seed)}
+
+
+def _combine(runs: list[dict]) -> dict:
+    """One row for a candidate over several seeds: the means, and the RMS errors' range."""
+    row = {k: runs[0][k] for k in ("candidate", "overrides", "timesteps")}
+    row["seeds"] = " ".join(r["seeds"] for r in runs)
+    walls = [r["wall_s"] for r in runs if r["wall_s"] != "?"]
+    row["wall_s"] = round(sum(walls) / len(walls)) if walls else "?"
+    for key in runs[0]:
+        if isinstance(runs[0][key], float):
+            row[key] = sum(r[key] for r in runs) / len(runs)
+    for key in ("train_rms_e", "heldout_rms_e"):
+        row[f"{key}_min"] = min(r[key] for r in runs)
+        row[f"{key}_max"] = max(r[key] for r in runs)
+    return row
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.tune", description=__doc__)
     parser.add_argument("--env", default="SlipSteerRover-v0")
     parser.add_argument("--algo", default="ppo", choices=sorted(CANDIDATES))
     parser.add_argument("--candidates", default=None, help="comma-separated subset")
     parser.add_argument("--timesteps", type=int, default=None)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=None, help="one seed (default 0)")
+    parser.add_argument("--seeds", default=None, help="comma-separated seeds, e.g. 0,1,2")
     parser.add_argument("--out", default=None, help="default runs/tune/<env>_<algo>")
     args = parser.parse_args(argv)
     table = CANDIDATES[args.algo]
@@ -157,6 +196,12 @@ def main(argv=None) -> int:
     unknown = [n for n in names if n not in table]
     if unknown:
         parser.error(f"unknown candidates {unknown}; known: {list(table)}")
+    if args.seed is not None and args.seeds is not None:
+        parser.error("give --seed or --seeds, not both")
+    try:
+        seeds = [args.seed or 0] if args.seeds is None else [int(x) for x in args.seeds.split(",")]
+    except ValueError:
+        parser.error(f"--seeds must be comma-separated integers, got {args.seeds!r}")
     out = Path(args.out or ROOT / "runs" / "tune" / f"{args.env}_{args.algo}")
     out.mkdir(parents=True, exist_ok=True)
     base = tuning_base(args.algo, args.env)
@@ -165,30 +210,15 @@ def main(argv=None) -> int:
         params = candidate_params(base, table[name])
         if args.timesteps is not None:
             params["n_timesteps"] = args.timesteps
-        run_dir = out / name
-        hp_file = out / f"{name}.yml"
-        text = yaml.safe_dump({args.env: params}, sort_keys=False)
-        if (run_dir / "eval.csv").is_file() and hp_file.is_file() and hp_file.read_text() == text:
-            print(f"[{name}] reusing {run_dir} (same hyperparameters, already evaluated)")
-            results.append(_result(name, table[name], params, run_dir, None))
-            continue
-        hp_file.write_text(text)
-        cmd = [
-            sys.executable, str(ROOT / "train.py"), "--env", args.env, "--algo", args.algo,
-            "--seed", str(args.seed), "--hyperparams", str(hp_file), "--output", str(run_dir),
-        ]  # fmt: skip
-        print(f"[{name}] {' '.join(cmd)}", flush=True)
-        start = time.perf_counter()
-        subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
-        seconds = time.perf_counter() - start
-        (run_dir / "wall_seconds.txt").write_text(f"{seconds:.0f}\n")
-        results.append(_result(name, table[name], params, run_dir, seconds))
+        runs = [_run(args, out, name, params, table[name], seed) for seed in seeds]
+        results.append(_combine(runs) if len(runs) > 1 else runs[0])
     results.sort(key=lambda r: (-r["train_completed"], r["train_rms_e"]))
-    with open(out / "tuning.csv", "w", newline="") as fh:
+    with open(out / ("tuning.csv" if seeds == [0] else f"tuning_s{'-'.join(map(str, seeds))}.csv"),
+              "w", newline="") as fh:  # fmt: skip
         writer = csv.DictWriter(fh, fieldnames=list(results[0]))
         writer.writeheader()
         writer.writerows(results)
-    print(f"\n{args.env} {args.algo}, seed {args.seed}, ranked on the training paths:")
+    print(f"\n{args.env} {args.algo}, seeds {seeds}, ranked on the training paths:")
     print("| " + " | ".join(results[0]) + " |")
     print("|" + "---|" * len(results[0]))
     for r in results:

@@ -124,3 +124,20 @@ def test_tuning_overrides_merge_into_the_yaml_entry():
     assert wide["policy_kwargs"]["activation_fn"] == base["policy_kwargs"]["activation_fn"]
     assert wide["env_kwargs"]["reward_weights"] == {"cross_track": 4.0}
     assert base["n_timesteps"] == 1_000_000  # the base entry is not modified
+
+
+def test_tuning_over_several_seeds_ranks_on_means_and_reports_the_range():
+    from benchmarks.tune import _combine
+
+    runs = [
+        {"candidate": "c", "overrides": "{}", "timesteps": 10, "wall_s": 4, "train_completed": 1.0,
+         "train_rms_e": 0.04, "heldout_completed": 0.9, "heldout_rms_e": 0.05, "seeds": "0"},
+        {"candidate": "c", "overrides": "{}", "timesteps": 10, "wall_s": 6, "train_completed": 0.8,
+         "train_rms_e": 0.06, "heldout_completed": 1.0, "heldout_rms_e": 0.03, "seeds": "1"},
+    ]  # fmt: skip
+    row = _combine(runs)
+    assert row["seeds"] == "0 1" and row["wall_s"] == 5
+    assert row["train_completed"] == pytest.approx(0.9) and row["train_rms_e"] == pytest.approx(
+        0.05
+    )
+    assert (row["heldout_rms_e_min"], row["heldout_rms_e_max"]) == (0.03, 0.05)
