@@ -6,6 +6,7 @@ from pathlib import Path
 
 import gymnasium as gym
 import pytest
+import yaml
 
 import rover_gym  # noqa: F401
 from agents import make_controller
@@ -141,3 +142,16 @@ def test_tuning_over_several_seeds_ranks_on_means_and_reports_the_range():
         0.05
     )
     assert (row["heldout_rms_e_min"], row["heldout_rms_e_max"]) == (0.03, 0.05)
+
+
+def test_speed_observing_agents_are_recognised_from_their_run_config(tmp_path):
+    # an agent trained with target_speed_range observes the target speed: the benchmark gives
+    # it the scenario's env with a range of one speed (the same episodes, test_envs)
+    from benchmarks.steering import _agent_reads_target_speed
+
+    for kwargs, expected in (({"target_speed_range": [0.2, 2.5]}, True), ({}, False)):
+        run = tmp_path / str(expected)
+        run.mkdir()
+        (run / "config.yml").write_text(yaml.safe_dump({"env": "SlipSteerRover-v0",
+                                                        "env_kwargs": kwargs}))  # fmt: skip
+        assert _agent_reads_target_speed(str(run / "model.zip")) is expected
