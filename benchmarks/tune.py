@@ -138,7 +138,7 @@ def _result(name: str, overrides: dict, params: dict, run_dir: Path, seconds) ->
     train, held = rows["training paths"], rows["held-out paths"]
     return {
         "candidate": name,
-        "overrides": yaml.safe_dump(overrides, default_flow_style=True).strip(),
+        "overrides": yaml.safe_dump(overrides, default_flow_style=True, width=1000).strip(),
         "timesteps": params["n_timesteps"],
         "wall_s": "?" if seconds is None else round(seconds),
         "train_completed": float(train["completed"]),
