@@ -234,7 +234,10 @@ def train(args, env_kwargs: dict) -> int:
             "device": args.device,
         }
         (out / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
-        (out / "versions.json").write_text(json.dumps(sb3_agents.package_versions(), indent=2))
+        # torch's thread count too: its reductions split by thread, so the trained weights
+        # depend on it in the last bits (seeded runs are identical at the same count)
+        versions = {**sb3_agents.package_versions(), "torch_threads": torch.get_num_threads()}
+        (out / "versions.json").write_text(json.dumps(versions, indent=2))
     with open(out / "command.txt", "a") as fh:
         fh.write(shlex.join([sys.executable, *sys.argv]) + "\n")
     n_envs = int(params.get("n_envs", 8))

@@ -1,5 +1,6 @@
 """train.py and the SB3 agents: smoke runs, save/load, resume, determinism, Ctrl-C, CLI."""
 
+import json
 import signal
 import subprocess
 import sys
@@ -99,6 +100,8 @@ def test_smoke_every_algorithm_on_every_id_saves_and_loads(tmp_path, algo):
             "versions.json",
         ):
             assert (out / name).is_file(), name
+        versions = json.loads((out / "versions.json").read_text())
+        assert versions["torch_threads"] >= 1 and "stable_baselines3" in versions
         agent = sb3_agents.load_agent(out / "model.zip")
         env = gym.make(env_id)
         obs, _ = env.reset(seed=0)

@@ -37,14 +37,18 @@ SlipSteerRover-v0:
   env_kwargs:
     reward_weights: {cross_track: 4.0}
 SlipSteerRoverSlope-v0:
-  # tuned: tight_3M (3M steps, cross-track reward weight 4). Training-path RMS e: tight_3M
-  # 0.054 m, wide_3M 0.119; held-out 0.042 m (steady-state feedforward 0.047, PID 0.31).
+  # tuned: tight_speeds_6M (6M steps, cross-track reward weight 4, a random target speed of
+  # 0.2-2.5 m/s per episode in the observation), env of commit de211ad. Training-path RMS e
+  # (random speeds): tight_speeds_6M 0.041 m, tight_speeds_3M 0.081, wide_tight_speeds_3M
+  # 0.235; held-out 0.035 m, 80% completed (steady-state feedforward 0.162 m, 60%; PID
+  # 0.321 m, 70%). Before the speed range (1 m/s only): tight_3M 0.054 m, wide_3M 0.119.
   <<: *ppo_base
-  n_timesteps: 3000000
+  n_timesteps: 6000000
   env_kwargs:
     slope_deg_range: [0.0, 15.0]
     randomize: {mass: 0.2}
     reward_weights: {cross_track: 4.0}
+    target_speed_range: [0.2, 2.5]
 ConventionalSteerRover-v0:
   # tuned: wide_3M (3M steps, 128x128 MLP). Training-path RMS e: wide_3M 0.063 m,
   # wide_smooth_3M (control-rate weight 1) 0.123; held-out 0.075 m at 16.4 J/m drive and
