@@ -1,6 +1,14 @@
-# TD3 hyperparameters keyed by env id (rl-baselines3-zoo style). Not tuned beyond the
-# zoo's defaults for small continuous-control tasks; PPO is the project's reference agent.
-SlipSteerRover-v0: &td3_default
+# TD3 hyperparameters keyed by env id (rl-baselines3-zoo style).
+#
+# Tuning (the same method as ppo.yml: `python -m benchmarks.tune --env ID --algo td3`, seed 0,
+# ranked on the training paths by completion, then RMS cross-track error; held-out paths only
+# reported), so far on SlipSteerRover-v0 only, 300k steps per candidate on one core each
+# (2026-12-15, env of commit de211ad): tight_obsnorm_300k (cross-track weight 4, VecNormalize
+# on the observations only) completed 100% of the training paths at 0.151 m RMS e;
+# tight_300k 100% at 0.159 m; base_300k (the zoo's defaults below with reward normalisation)
+# 100% at 0.273 m. Held out: tight_obsnorm_300k 100% at 0.145 m (PPO's tuned entry: 0.051 m).
+# The other ids use the same values with their task settings: not tuned per id yet.
+_base: &td3_base  # the untuned starting point of the tuning: the zoo's defaults
   n_envs: 4
   n_timesteps: 300000
   policy: MlpPolicy
@@ -17,11 +25,18 @@ SlipSteerRover-v0: &td3_default
   policy_kwargs:
     net_arch: [256, 256]
   env_kwargs: {}
+SlipSteerRover-v0: &td3_default
+  # tuned: tight_obsnorm_300k
+  <<: *td3_base
+  normalize: {norm_obs: true, norm_reward: false}
+  env_kwargs:
+    reward_weights: {cross_track: 4.0}
 SlipSteerRoverSlope-v0:
   <<: *td3_default
   env_kwargs:
     slope_deg_range: [0.0, 15.0]
     randomize: {mass: 0.2}
+    reward_weights: {cross_track: 4.0}
 ConventionalSteerRover-v0:
   <<: *td3_default
 ConventionalSteerRoverSlope-v0:
@@ -29,3 +44,4 @@ ConventionalSteerRoverSlope-v0:
   env_kwargs:
     slope_deg_range: [0.0, 15.0]
     randomize: {mass: 0.2}
+    reward_weights: {cross_track: 4.0}
