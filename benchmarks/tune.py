@@ -32,6 +32,18 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 
+# off-policy candidates: the replay buffer holds raw rewards that VecNormalize rescales at
+# sampling time with its running statistics; "obsnorm" keeps the observation scaling only
+_OFF_POLICY = {
+    "base_300k": {"n_timesteps": 300_000},
+    "tight_300k": {"n_timesteps": 300_000, "reward_weights": {"cross_track": 4.0}},
+    "tight_obsnorm_300k": {
+        "n_timesteps": 300_000,
+        "reward_weights": {"cross_track": 4.0},
+        "normalize": {"norm_obs": True, "norm_reward": False},
+    },
+}
+
 # overrides of the YAML entry; "reward_weights" goes into env_kwargs
 CANDIDATES = {
     "ppo": {
@@ -69,26 +81,9 @@ CANDIDATES = {
             "env_kwargs": {"target_speed_range": [0.2, 2.5]},
         },
     },
-    # off-policy: the replay buffer holds raw rewards that VecNormalize rescales at sampling
-    # time with its running statistics; "obsnorm" keeps the observation scaling only
-    "sac": {
-        "base_300k": {"n_timesteps": 300_000},
-        "tight_300k": {"n_timesteps": 300_000, "reward_weights": {"cross_track": 4.0}},
-        "tight_obsnorm_300k": {
-            "n_timesteps": 300_000,
-            "reward_weights": {"cross_track": 4.0},
-            "normalize": {"norm_obs": True, "norm_reward": False},
-        },
-    },
-    "td3": {
-        "base_300k": {"n_timesteps": 300_000},
-        "tight_300k": {"n_timesteps": 300_000, "reward_weights": {"cross_track": 4.0}},
-        "tight_obsnorm_300k": {
-            "n_timesteps": 300_000,
-            "reward_weights": {"cross_track": 4.0},
-            "normalize": {"norm_obs": True, "norm_reward": False},
-        },
-    },
+    # SAC and TD3 share their candidates (below)
+    "sac": _OFF_POLICY,
+    "td3": _OFF_POLICY,
 }
 
 
