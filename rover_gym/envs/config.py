@@ -168,17 +168,15 @@ class EnvConfig:
             raise ValueError("max_steer_angle must be below 80 degrees")
         if not (math.isfinite(self.slope_deg) and abs(self.slope_deg) < 45.0):
             raise ValueError(f"slope_deg must lie in (-45, 45) degrees, got {self.slope_deg}")
-        if self.slope_deg_range is not None:
-            lo, hi = self.slope_deg_range if len(self.slope_deg_range) == 2 else (0.0, -1.0)
-            if not (-45.0 < lo <= hi < 45.0):
-                raise ValueError("slope_deg_range must be (low, high) within (-45, 45) degrees")
-        if self.target_speed_range is not None:
-            lo, hi = self.target_speed_range if len(self.target_speed_range) == 2 else (0, -1)
-            if not (0.0 < lo <= hi and math.isfinite(hi)):
-                raise ValueError(
-                    "target_speed_range must be (low, high) with 0 < low <= high (m/s), "
-                    f"got {self.target_speed_range}"
-                )
+        slopes, speeds = self.slope_deg_range, self.target_speed_range
+        if slopes is not None and not (len(slopes) == 2 and -45.0 < slopes[0] <= slopes[1] < 45.0):
+            raise ValueError("slope_deg_range must be (low, high) within (-45, 45) degrees")
+        if speeds is not None and not (
+            len(speeds) == 2 and 0.0 < speeds[0] <= speeds[1] and math.isfinite(speeds[1])
+        ):
+            raise ValueError(
+                f"target_speed_range must be (low, high) with 0 < low <= high (m/s), got {speeds}"
+            )
         if not all(math.isfinite(d) and d >= 0.0 for d in self.lookahead) or not self.lookahead:
             raise ValueError("lookahead must be non-negative distances (m)")
         if len(self.initial_offset) != 3 or not all(d >= 0 for d in self.initial_offset):
