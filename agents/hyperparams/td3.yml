@@ -7,7 +7,8 @@
 # on the observations only) completed 100% of the training paths at 0.151 m RMS e;
 # tight_300k 100% at 0.159 m; base_300k (the zoo's defaults below with reward normalisation)
 # 100% at 0.273 m. Held out: tight_obsnorm_300k 100% at 0.145 m (PPO's tuned entry: 0.051 m).
-# The other ids use the same values with their task settings: not tuned per id yet.
+# The other ids use the same values with their task settings: not tuned per id yet (one
+# run each of these entries is in the README).
 _base: &td3_base  # the untuned starting point of the tuning: the zoo's defaults
   n_envs: 4
   n_timesteps: 300000
