@@ -190,7 +190,7 @@ class RoverEnv(ActionScales, gym.Env):
             "success": False,
             "sim_unstable": False,
             "slope": float(self.core.slope[0]),
-            "target_speed": float(self.core.target_speed[0]),
+            "target_speed": self.target_speed,
             "path_length": float(self.core.paths.length[0]),
         }
         if self.render_mode == "human":
