@@ -179,24 +179,22 @@ def run_benchmark(grid, model_path=None, progress=print, record: bool = True):
     return rows, traces
 
 
-def _agent_reads_target_speed(model_path: str) -> bool:
-    """Whether the model was trained with ``target_speed_range`` (the speed observed)."""
+def _run_config(model_path: str) -> dict:
+    """The ``config.yml`` train.py wrote beside the model ({} when there is none)."""
     import yaml
 
     config = Path(model_path).parent / "config.yml"
-    if config.is_file():
-        env_kwargs = yaml.safe_load(config.read_text()).get("env_kwargs") or {}
-        return env_kwargs.get("target_speed_range") is not None
-    return False
+    return (yaml.safe_load(config.read_text()) or {}) if config.is_file() else {}
+
+
+def _agent_reads_target_speed(model_path: str) -> bool:
+    """Whether the model was trained with ``target_speed_range`` (the speed observed)."""
+    env_kwargs = _run_config(model_path).get("env_kwargs") or {}
+    return env_kwargs.get("target_speed_range") is not None
 
 
 def _agent_is_slip(model_path: str) -> bool:
-    import yaml
-
-    config = Path(model_path).parent / "config.yml"
-    if config.is_file():
-        return yaml.safe_load(config.read_text()).get("env", "Slip").startswith("Slip")
-    return True
+    return _run_config(model_path).get("env", "Slip").startswith("Slip")
 
 
 def kinematic_prediction(
