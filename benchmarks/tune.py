@@ -74,6 +74,11 @@ CANDIDATES = {
             "reward_weights": {"cross_track": 4.0},
             "env_kwargs": {"target_speed_range": [0.2, 2.5]},
         },
+        "tight_speeds_12M": {
+            "n_timesteps": 12_000_000,
+            "reward_weights": {"cross_track": 4.0},
+            "env_kwargs": {"target_speed_range": [0.2, 2.5]},
+        },
         "wide_tight_speeds_3M": {
             "n_timesteps": 3_000_000,
             "policy_kwargs": {"net_arch": [128, 128]},
