@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shlex
 import sys
 import time
@@ -192,15 +191,6 @@ def _record_video(env_id, env_kwargs, agent, folder: Path, seed: int) -> None:
     print(f"  video written to {folder}", flush=True)
 
 
-def _available_cores() -> int:
-    """The cores this process may run on (its affinity mask: ``taskset`` or a container's
-    cpuset can give it fewer than the machine has)."""
-    try:
-        return max(len(os.sched_getaffinity(0)), 1)
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
-
-
 def train(args, env_kwargs: dict) -> int:
     import torch
     import yaml
@@ -208,7 +198,7 @@ def train(args, env_kwargs: dict) -> int:
 
     from agents import sb3_agents
 
-    torch.set_num_threads(_available_cores())
+    torch.set_num_threads(sb3_agents.available_cores())
     resume = Path(args.resume) if args.resume else None
     if resume is not None:
         config = yaml.safe_load((resume / "config.yml").read_text())

@@ -29,6 +29,7 @@ __all__ = [
     "save_run",
     "load_agent",
     "package_versions",
+    "available_cores",
 ]
 
 HYPERPARAMS_DIR = Path(__file__).parent / "hyperparams"
@@ -262,6 +263,16 @@ def load_agent(path: str | os.PathLike, algo: str | None = None, device: str = "
         vecnormalize.training = False
         vecnormalize.norm_reward = False
     return NormalizedPolicy(model, vecnormalize, name=f"{algo}:{path.parent.name}")
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its affinity mask: ``taskset`` or a container's
+    cpuset can give it fewer than the machine has); ``train.py`` gives torch that many
+    threads."""
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
 
 
 def package_versions() -> dict:

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import platform
 import statistics
 import time
@@ -337,7 +336,9 @@ def main(argv=None) -> int:
         f"    ({parts['resets_per_step']:.0f} resets per step of 4096 under random actions, "
         f"{parts['reset_s'] * us:.0f} us each)"
     )
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    from agents.sb3_agents import available_cores
+
+    cores = available_cores()
     print(
         f"    1e6 steps/s on {cores} cores leaves {cores} core-us per rover step; "
         f"4 substeps alone take {4 * parts['substep_s_per_rover'] * us:.2f}"

@@ -1,6 +1,7 @@
 """train.py and the SB3 agents: smoke runs, save/load, resume, determinism, Ctrl-C, CLI."""
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -297,3 +298,17 @@ def test_normalize_entry_true_false_or_a_zoo_style_mapping(tmp_path):
         sb3_agents.load_hyperparams("sac", "SlipSteerRover-v0", hp)
     proc = _train("--algo", "sac", "--hyperparams", str(hp), check=False, timeout=120)
     assert proc.returncode == 2 and proc.stderr.strip().startswith("train.py: error:")
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="affinity masks are Linux's")
+def test_available_cores_follows_the_affinity_mask():
+    # a child pinned to one core (as `taskset -c 0` pins it) must see one core, whatever the
+    # machine has: train.py gives torch that many threads
+    code = (
+        "import os; os.sched_setaffinity(0, {min(os.sched_getaffinity(0))}); "
+        "from agents.sb3_agents import available_cores; print(available_cores())"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True
+    )
+    assert out.stdout.strip() == "1"
