@@ -2,6 +2,7 @@
 
 import json
 import os
+import pickle
 import signal
 import subprocess
 import sys
@@ -152,10 +153,19 @@ def test_resume_continues_the_step_counter_and_schedule(tmp_path):
     _train("--timesteps", "256", "--hyperparams", str(hp), "--output", str(out), "--no-eval")
     first = sb3_agents.load_agent(out / "checkpoint.zip").model
     assert first.num_timesteps == 256
+    with open(out / "checkpoint_vecnormalize.pkl", "rb") as fh:
+        count_before = pickle.load(fh).obs_rms.count
     proc = _train("--resume", str(out), "--timesteps", "512", "--no-eval")
     assert "resuming" in proc.stdout
     model = sb3_agents.load_agent(out / "model.zip").model
     assert model.num_timesteps == 512
+    # the VecNormalize statistics were restored, not restarted: every one of the 256 new
+    # observations adds one to the count the checkpoint saved (a fresh VecNormalize would
+    # end near 256, below count_before + 256)
+    with open(out / "model_vecnormalize.pkl", "rb") as fh:
+        count_after = pickle.load(fh).obs_rms.count
+    assert count_before > 256
+    assert count_after >= count_before + 256
     # the linear schedule ran to its end over the whole 512 steps, not restarted
     assert model._current_progress_remaining == pytest.approx(1 - 448 / 512, abs=0.2)
     assert model._current_progress_remaining < 0.5
