@@ -28,16 +28,15 @@ import sys
 import time
 from pathlib import Path
 
+from rover_gym._cli import ArgumentParser
+
 EVAL_SEED = 10_000  # held-out paths: seeds never used by a training env
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, exit status 2
-        self.exit(2, f"train.py: error: {message}\n")
-
-
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="train.py", description="Train and evaluate SB3 agents on rover_gym envs.")
+    p = ArgumentParser(
+        prog="train.py", description="Train and evaluate SB3 agents on rover_gym envs."
+    )
     p.add_argument("--env", default="SlipSteerRover-v0", help="env id (default SlipSteerRover-v0)")
     p.add_argument("--algo", default="ppo", choices=["ppo", "sac", "td3"])
     p.add_argument("--timesteps", type=int, default=None, help="total env steps (default: yml)")

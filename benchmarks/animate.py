@@ -7,10 +7,11 @@ the traverse-and-turn path of a 10 degree slope, once per steering mode, into
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
+
+from rover_gym._cli import ArgumentParser
 
 
 def record(env_id: str, path: Path, every: int = 3, size=(320, 320), seed: int = 0) -> int:
@@ -42,7 +43,7 @@ def record(env_id: str, path: Path, every: int = 3, size=(320, 320), seed: int =
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.animate", description=__doc__)
+    parser = ArgumentParser(prog="python -m benchmarks.animate", description=__doc__)
     parser.add_argument("--out", default="docs")
     args = parser.parse_args(argv)
     for env_id, name in (

@@ -10,7 +10,6 @@ Measures, median over repeats in one process:
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import platform
@@ -20,6 +19,7 @@ import time
 import numpy as np
 
 from rover_gym import dynamics, steady_state, steering
+from rover_gym._cli import ArgumentParser
 from rover_gym.vehicles import LRV, MER
 
 TARGETS_US = {
@@ -100,7 +100,7 @@ def measure(repeats: int = 7) -> dict:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.physics", description=__doc__)
+    parser = ArgumentParser(prog="python -m benchmarks.physics", description=__doc__)
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--json", default=None, help="also write the results to this file")
     args = parser.parse_args(argv)

@@ -21,7 +21,6 @@ in ``--out`` (default ``benchmarks/results``). ``--quick`` runs a subset in unde
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 import time
@@ -29,6 +28,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from rover_gym._cli import ArgumentParser
 
 __all__ = ["Scenario", "SCENARIOS", "scenarios", "run_benchmark", "kinematic_prediction", "main"]
 
@@ -416,13 +417,8 @@ def _read_csv(path: Path) -> list[dict]:
     return rows
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
 def main(argv=None) -> int:
-    parser = _Parser(prog="rover-bench", description=__doc__.split("\n")[0])
+    parser = ArgumentParser(prog="rover-bench", description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="a subset in under two minutes")
     parser.add_argument(
         "--model",

@@ -27,13 +27,14 @@ shorter runs. The last column says whether the Performance issue's target is met
 
 from __future__ import annotations
 
-import argparse
 import json
 import platform
 import statistics
 import time
 
 import numpy as np
+
+from rover_gym._cli import ArgumentParser
 
 
 def _median(fn, number: int, repeats: int) -> float:
@@ -280,7 +281,7 @@ def _numba_version() -> str | None:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.throughput", description=__doc__)
+    parser = ArgumentParser(prog="python -m benchmarks.throughput", description=__doc__)
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)

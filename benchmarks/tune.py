@@ -20,7 +20,6 @@ budget (for quick looks; the reported tuning uses the candidates' own budgets).
 
 from __future__ import annotations
 
-import argparse
 import copy
 import csv
 import subprocess
@@ -29,6 +28,8 @@ import time
 from pathlib import Path
 
 import yaml
+
+from rover_gym._cli import ArgumentParser
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -187,7 +188,7 @@ def _combine(runs: list[dict]) -> dict:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.tune", description=__doc__)
+    parser = ArgumentParser(prog="python -m benchmarks.tune", description=__doc__)
     parser.add_argument("--env", default="SlipSteerRover-v0")
     parser.add_argument("--algo", default="ppo", choices=sorted(CANDIDATES))
     parser.add_argument("--candidates", default=None, help="comma-separated subset")

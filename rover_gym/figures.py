@@ -8,7 +8,6 @@ there, never by the physics modules). The tests check the stated trends on the s
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from dataclasses import dataclass, field
@@ -17,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from . import steady_state, steering, tires
+from ._cli import ArgumentParser
 from .linear import linear_model
 from .vehicles import LRV, MER
 
@@ -504,13 +504,8 @@ def plot(fig: Figure, path: str | Path) -> Path:
     return path
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
 def main(argv=None) -> int:
-    parser = _Parser(prog="rover-figures", description="Regenerate Genta (2010) Figs. 3-21.")
+    parser = ArgumentParser(prog="rover-figures", description="Regenerate Genta (2010) Figs. 3-21.")
     parser.add_argument("--out", default="docs/figures", help="output folder (docs/figures)")
     parser.add_argument("--only", default=None, help="comma-separated figure numbers, e.g. 5,9")
     args = parser.parse_args(argv)

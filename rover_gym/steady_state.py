@@ -25,7 +25,6 @@ heading frozen). A solver that does not converge says so (``converged=False``, a
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -35,6 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import tires
+from ._cli import ArgumentParser
 from .kinematics import kinematic_steady_state
 from .linear import LinearModel, linear_model
 from .steering import min_radius_angle, min_radius_steer, slip_drive_forces
@@ -1034,7 +1034,7 @@ def _print_single(res: SteadyState) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``rover-steady``: print a steady state or a sweep over speeds."""
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog="rover-steady",
         description="Steady-state turning of a multi-wheel rover (Genta 2010).",
     )

@@ -1,0 +1,60 @@
+"""Every command-line tool rejects bad arguments with exit status 2 and a one-line message,
+before writing anything (RELIABILITY item 20)."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+TOOLS = [
+    ["train.py"],
+    ["-m", "benchmarks.steering"],
+    ["-m", "benchmarks.throughput"],
+    ["-m", "benchmarks.physics"],
+    ["-m", "benchmarks.tune"],
+    ["-m", "benchmarks.animate"],
+    ["-m", "rover_gym.figures"],
+    ["-m", "rover_gym.steady_state"],
+]
+
+
+def _run(tool, *args, cwd=ROOT):
+    return subprocess.run(
+        [sys.executable, *tool, *args], cwd=cwd, capture_output=True, text=True, timeout=120
+    )
+
+
+@pytest.mark.parametrize("tool", TOOLS, ids=lambda t: t[-1])
+def test_unknown_option_exits_2_with_one_line(tool, tmp_path):
+    # run from an empty folder (train.py by its path), so a partial output would show there
+    path = [str(ROOT / tool[0])] if tool[0].endswith(".py") else tool
+    out = subprocess.run(
+        [sys.executable, *path, "--no-such-option"],
+        cwd=tmp_path,
+        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"},
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 2, out.stderr
+    assert out.stderr.count("\n") == 1 and "error: unrecognized arguments" in out.stderr
+    assert out.stdout == ""
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--candidates", "no_such_candidate"],
+        ["--seeds", "0,x"],
+        ["--seed", "1", "--seeds", "0,1"],
+        ["--algo", "a2c"],
+    ],
+)
+def test_tune_bad_values_exit_2_with_one_line(args):
+    out = _run(["-m", "benchmarks.tune"], *args)
+    assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
+    assert out.stderr.startswith("python -m benchmarks.tune: error:")
