@@ -80,6 +80,11 @@ CANDIDATES = {
             "reward_weights": {"cross_track": 4.0},
             "env_kwargs": {"target_speed_range": [0.2, 2.5]},
         },
+        "tighter_speeds_6M": {
+            "n_timesteps": 6_000_000,
+            "reward_weights": {"cross_track": 8.0},
+            "env_kwargs": {"target_speed_range": [0.2, 2.5]},
+        },
         "wide_tight_speeds_3M": {
             "n_timesteps": 3_000_000,
             "policy_kwargs": {"net_arch": [128, 128]},
