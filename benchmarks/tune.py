@@ -9,10 +9,13 @@ configuration) by completion rate, then RMS cross-track error; the held-out path
 10000) are only reported, so the choice never sees them. The winner's values go into the YAML
 file by hand, with the command that chose them.
 
-Prints a Markdown table and writes ``<out>/tuning.csv``; each run keeps its folder under
-``<out>/<candidate>`` (``<out>/<candidate>_s<seed>`` for seeds other than 0), and a run
-already evaluated with the same hyperparameters is reused, so an interrupted tuning continues
-where it stopped. ``--seeds 0,1,2`` trains every candidate with each seed and ranks them on
+Prints a Markdown table and writes ``<out>/tuning.csv`` (rows of candidates that an
+earlier call ran and this one did not are kept, so tuning a subset adds to the table); each
+run keeps its folder under ``<out>/<candidate>`` (``<out>/<candidate>_s<seed>`` for seeds
+other than 0), and a run already evaluated with the same hyperparameters (compared as
+data, whatever the order of the keys in its file) is reused, so an interrupted tuning
+continues where it stopped. The code version is not compared: after a change of the env,
+move the old runs aside. ``--seeds 0,1,2`` trains every candidate with each seed and ranks them on
 the means over the seeds (the table also gives the spread: the lowest and highest RMS
 error); ``--candidates a,b`` runs a subset, ``--timesteps`` overrides every candidate's
 budget (for quick looks; the reported tuning uses the candidates' own budgets).
@@ -156,12 +159,42 @@ def _result(name: str, overrides: dict, params: dict, run_dir: Path, seconds) ->
     }
 
 
+_METRICS = {
+    "train_completed", "train_rms_e", "heldout_completed", "heldout_rms_e",
+    "heldout_drive_J_per_m", "heldout_sliding_J_per_m",
+    "train_rms_e_min", "train_rms_e_max", "heldout_rms_e_min", "heldout_rms_e_max",
+}  # fmt: skip
+
+
+def _same_params(hp_file: Path, entry: dict) -> bool:
+    """Whether ``hp_file`` holds the hyperparameters ``entry`` (compared as data: the order
+    of the keys in the file does not matter)."""
+    return hp_file.is_file() and yaml.safe_load(hp_file.read_text()) == entry
+
+
+def _merge(table: Path, results: list[dict]) -> list[dict]:
+    """``results`` with the rows of ``table`` (an earlier run's CSV) of the candidates not in
+    them, so that tuning a subset adds to the table instead of replacing it."""
+    names = {r["candidate"] for r in results}
+    kept = []
+    if table.is_file():
+        with open(table) as fh:
+            for row in csv.DictReader(fh):
+                if row["candidate"] in names:
+                    continue
+                # the metrics back to numbers (the other columns print as they were read)
+                kept.append({k: float(v) if k in _METRICS and v else v for k, v in row.items()})
+    rows = kept + results
+    rows.sort(key=lambda r: (-r["train_completed"], r["train_rms_e"]))
+    return rows
+
+
 def _run(args, out: Path, name: str, params: dict, overrides: dict, seed: int) -> dict:
     """Train and evaluate one candidate with one seed (or reuse the evaluated run)."""
     run_dir = out / (name if seed == 0 else f"{name}_s{seed}")
     hp_file = out / f"{name}.yml"
     text = yaml.safe_dump({args.env: params}, sort_keys=False)
-    if (run_dir / "eval.csv").is_file() and hp_file.is_file() and hp_file.read_text() == text:
+    if _same_params(hp_file, {args.env: params}) and (run_dir / "eval.csv").is_file():
         print(f"[{name} seed {seed}] reusing {run_dir} (same hyperparameters, already evaluated)")
         return {**_result(name, overrides, params, run_dir, None), "seeds": str(seed)}
     hp_file.write_text(text)
@@ -223,20 +256,20 @@ def main(argv=None) -> int:
             params["n_timesteps"] = args.timesteps
         runs = [_run(args, out, name, params, table[name], seed) for seed in seeds]
         results.append(_combine(runs) if len(runs) > 1 else runs[0])
-    results.sort(key=lambda r: (-r["train_completed"], r["train_rms_e"]))
-    with open(out / ("tuning.csv" if seeds == [0] else f"tuning_s{'-'.join(map(str, seeds))}.csv"),
-              "w", newline="") as fh:  # fmt: skip
-        writer = csv.DictWriter(fh, fieldnames=list(results[0]))
+    table = out / ("tuning.csv" if seeds == [0] else f"tuning_s{'-'.join(map(str, seeds))}.csv")
+    results = _merge(table, results)
+    columns = list(dict.fromkeys(key for r in results for key in r))  # rows of older runs
+    with open(table, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=columns, restval="")
         writer.writeheader()
         writer.writerows(results)
-    print(f"\n{args.env} {args.algo}, seeds {seeds}, ranked on the training paths:")
-    print("| " + " | ".join(results[0]) + " |")
-    print("|" + "---|" * len(results[0]))
+    print(f"\n{args.env} {args.algo}, seeds {seeds}, ranked on the training paths ({table}):")
+    print("| " + " | ".join(columns) + " |")
+    print("|" + "---|" * len(columns))
     for r in results:
+        cells = (r.get(k, "") for k in columns)
         print(
-            "| "
-            + " | ".join(f"{v:.4g}" if isinstance(v, float) else str(v) for v in r.values())
-            + " |"
+            "| " + " | ".join(f"{v:.4g}" if isinstance(v, float) else str(v) for v in cells) + " |"
         )
     return 0
 

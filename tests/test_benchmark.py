@@ -144,6 +144,43 @@ def test_tuning_over_several_seeds_ranks_on_means_and_reports_the_range():
     assert (row["heldout_rms_e_min"], row["heldout_rms_e_max"]) == (0.03, 0.05)
 
 
+def test_tuning_reuses_evaluated_runs_and_adds_subsets_to_the_table(tmp_path, capsys, monkeypatch):
+    # two candidates "trained" by hand (an eval.csv each, no training): the hyperparameter
+    # files are written with their keys sorted, so reuse must compare them as data; tuning
+    # one candidate, then the other, must leave both in tuning.csv, ranked by training RMS
+    import csv
+
+    import yaml
+
+    from benchmarks import tune
+
+    def no_training(*args, **kwargs):
+        raise AssertionError(f"tune trained instead of reusing: {args}")
+
+    monkeypatch.setattr(tune.subprocess, "run", no_training)
+    env = "SlipSteerRover-v0"
+    base = tune.tuning_base("ppo", env)
+    rms = {"base_1M": 0.2, "tight_3M": 0.1}
+    for name, e in rms.items():
+        params = tune.candidate_params(base, tune.CANDIDATES["ppo"][name])
+        (tmp_path / f"{name}.yml").write_text(yaml.safe_dump({env: params}, sort_keys=True))
+        (tmp_path / name).mkdir()
+        with open(tmp_path / name / "eval.csv", "w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(["group", "policy", "completed", "rms_cross_track",
+                             "drive_energy_per_m", "sliding_energy_per_m"])  # fmt: skip
+            for group in ("training paths", "held-out paths"):
+                writer.writerow([group, "agent", 1.0, e, 20.0, 5.0])
+    for name in rms:
+        assert tune.main(["--env", env, "--candidates", name, "--out", str(tmp_path)]) == 0
+        assert f"[{name} seed 0] reusing" in capsys.readouterr().out
+    with open(tmp_path / "tuning.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["candidate"] for r in rows] == ["tight_3M", "base_1M"]
+    assert [float(r["train_rms_e"]) for r in rows] == [0.1, 0.2]
+    assert not tune._same_params(tmp_path / "tight_3M.yml", {env: base})  # other values
+
+
 def test_speed_observing_agents_are_recognised_from_their_run_config(tmp_path):
     # an agent trained with target_speed_range observes the target speed: the benchmark gives
     # it the scenario's env with a range of one speed (the same episodes, test_envs)
