@@ -2,13 +2,18 @@
 #
 # Tuning (the same method as ppo.yml: `python -m benchmarks.tune --env ID --algo td3`, seed 0,
 # ranked on the training paths by completion, then RMS cross-track error; held-out paths only
-# reported), so far on SlipSteerRover-v0 only, 300k steps per candidate on one core each
-# (2026-12-15, env of commit de211ad): tight_obsnorm_300k (cross-track weight 4, VecNormalize
-# on the observations only) completed 100% of the training paths at 0.151 m RMS e;
-# tight_300k 100% at 0.159 m; base_300k (the zoo's defaults below with reward normalisation)
-# 100% at 0.273 m. Held out: tight_obsnorm_300k 100% at 0.145 m (PPO's tuned entry: 0.051 m).
-# The other ids use the same values with their task settings: not tuned per id yet (one
-# run each of these entries is in the README).
+# reported), 300k steps per candidate on one core each (2026-12-15, env of commit de211ad),
+# training / held-out RMS e (completed share):
+#   SlipSteerRover-v0: tight_obsnorm_300k (cross-track weight 4, VecNormalize on the
+#     observations only) 0.151 (100%) / 0.145 (100%); tight_300k 0.159 (100%) / 0.164 (100%);
+#     base_300k (the zoo's defaults below, with reward normalisation) 0.273 (100%) / 0.243.
+#   ConventionalSteerRover-v0: base_300k 0.192 (100%) / 0.180 (100%); tight_obsnorm_300k
+#     0.220 (100%) / 0.221 (100%): the untuned defaults win here.
+#   SlipSteerRoverSlope-v0: tight_obsnorm_300k 0.229 (100%) / 0.184 (100%); base_300k
+#     0.308 (100%) / 0.390 (80%).
+#   ConventionalSteerRoverSlope-v0: tight_obsnorm_300k 0.217 (100%) / 0.200 (100%);
+#     base_300k 0.414 (100%) / 0.398 (90%).
+# (tight_300k only on the first id.)
 _base: &td3_base  # the untuned starting point of the tuning: the zoo's defaults
   n_envs: 4
   n_timesteps: 300000
@@ -39,7 +44,8 @@ SlipSteerRoverSlope-v0:
     randomize: {mass: 0.2}
     reward_weights: {cross_track: 4.0}
 ConventionalSteerRover-v0:
-  <<: *td3_default
+  # tuned: base_300k (the zoo's defaults)
+  <<: *td3_base
 ConventionalSteerRoverSlope-v0:
   <<: *td3_default
   env_kwargs:
