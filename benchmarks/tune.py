@@ -48,6 +48,18 @@ _OFF_POLICY = {
     },
 }
 
+
+def _speeds(n_timesteps: int, cross_track: float = 4.0, **more) -> dict:
+    """A candidate with a random target speed per episode over the benchmark's speeds (0.2
+    to 2.5 m/s, observed by the policy), a cross-track weight and ``more`` overrides."""
+    return {
+        "n_timesteps": n_timesteps,
+        **more,
+        "reward_weights": {"cross_track": cross_track},
+        "env_kwargs": {"target_speed_range": [0.2, 2.5]},
+    }
+
+
 # overrides of the YAML entry; "reward_weights" goes into env_kwargs
 CANDIDATES = {
     "ppo": {
@@ -68,32 +80,11 @@ CANDIDATES = {
         },
         "wide_6M": {"n_timesteps": 6_000_000, "policy_kwargs": {"net_arch": [128, 128]}},
         # a per-episode target speed over the benchmark's speeds, observed by the policy
-        "tight_speeds_3M": {
-            "n_timesteps": 3_000_000,
-            "reward_weights": {"cross_track": 4.0},
-            "env_kwargs": {"target_speed_range": [0.2, 2.5]},
-        },
-        "tight_speeds_6M": {
-            "n_timesteps": 6_000_000,
-            "reward_weights": {"cross_track": 4.0},
-            "env_kwargs": {"target_speed_range": [0.2, 2.5]},
-        },
-        "tight_speeds_12M": {
-            "n_timesteps": 12_000_000,
-            "reward_weights": {"cross_track": 4.0},
-            "env_kwargs": {"target_speed_range": [0.2, 2.5]},
-        },
-        "tighter_speeds_6M": {
-            "n_timesteps": 6_000_000,
-            "reward_weights": {"cross_track": 8.0},
-            "env_kwargs": {"target_speed_range": [0.2, 2.5]},
-        },
-        "wide_tight_speeds_3M": {
-            "n_timesteps": 3_000_000,
-            "policy_kwargs": {"net_arch": [128, 128]},
-            "reward_weights": {"cross_track": 4.0},
-            "env_kwargs": {"target_speed_range": [0.2, 2.5]},
-        },
+        "tight_speeds_3M": _speeds(3_000_000),
+        "tight_speeds_6M": _speeds(6_000_000),
+        "tight_speeds_12M": _speeds(12_000_000),
+        "tighter_speeds_6M": _speeds(6_000_000, cross_track=8.0),
+        "wide_tight_speeds_3M": _speeds(3_000_000, policy_kwargs={"net_arch": [128, 128]}),
     },
     # SAC and TD3 share their candidates (below)
     "sac": _OFF_POLICY,
