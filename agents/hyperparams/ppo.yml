@@ -39,9 +39,10 @@ SlipSteerRover-v0:
 SlipSteerRoverSlope-v0:
   # tuned: tight_speeds_6M (6M steps, cross-track reward weight 4, a random target speed of
   # 0.2-2.5 m/s per episode in the observation), env of commit de211ad. Training-path RMS e
-  # (random speeds): tight_speeds_6M 0.041 m, tight_speeds_3M 0.081, wide_tight_speeds_3M
-  # 0.235; held-out 0.035 m, 80% completed (steady-state feedforward 0.162 m, 60%; PID
-  # 0.321 m, 70%). Before the speed range (1 m/s only): tight_3M 0.054 m, wide_3M 0.119.
+  # (random speeds): tight_speeds_6M 0.041 m, tighter_speeds_6M (weight 8) 0.046,
+  # tight_speeds_3M 0.081, tight_speeds_12M 0.090, wide_tight_speeds_3M 0.235; held-out
+  # 0.035 m, 80% completed (steady-state feedforward 0.162 m, 60%; PID 0.321 m, 70%).
+  # Before the speed range (1 m/s only): tight_3M 0.054 m, wide_3M 0.119.
   <<: *ppo_base
   n_timesteps: 6000000
   env_kwargs:
