@@ -21,24 +21,19 @@ TOOLS = [
 ]
 
 
-def _run(tool, *args, cwd=ROOT):
+def _run(tool, *args, cwd=ROOT, env=None):
     return subprocess.run(
-        [sys.executable, *tool, *args], cwd=cwd, capture_output=True, text=True, timeout=120
-    )
+        [sys.executable, *tool, *args], cwd=cwd, env=env, capture_output=True, text=True,
+        timeout=120,
+    )  # fmt: skip
 
 
 @pytest.mark.parametrize("tool", TOOLS, ids=lambda t: t[-1])
 def test_unknown_option_exits_2_with_one_line(tool, tmp_path):
     # run from an empty folder (train.py by its path), so a partial output would show there
     path = [str(ROOT / tool[0])] if tool[0].endswith(".py") else tool
-    out = subprocess.run(
-        [sys.executable, *path, "--no-such-option"],
-        cwd=tmp_path,
-        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"},
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    env = {"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}
+    out = _run(path, "--no-such-option", cwd=tmp_path, env=env)
     assert out.returncode == 2, out.stderr
     assert out.stderr.count("\n") == 1 and "error: unrecognized arguments" in out.stderr
     assert out.stdout == ""
