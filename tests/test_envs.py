@@ -384,8 +384,7 @@ def test_step_size_convergence_against_solve_ivp():
     env = _flat(rolling_resistance=0.0)
     env.reset(seed=0, options={"initial_state": [0, 0, 0, 1.0, 0.05, 0.3]})
     core = env.core
-    steer, command = core._commands(np.array([[0.2, 0.3]]))
-    u = (np.asarray(steer), (1.0, 0.0), command, core.params._flat_loads.copy(), np.zeros(1))
+    u = core.period_inputs(np.array([[0.2, 0.3]]))
     y0 = core.y.copy()
     ref = solve_ivp(
         lambda t, y: core._rhs(y[None], u)[0],

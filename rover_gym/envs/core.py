@@ -714,14 +714,22 @@ class RoverCore:
         out[:, -1] = -np.add.reduce(fy * vt + mz * rates[:, 2:3], axis=1)
         return out
 
-    def integrate(self, action: np.ndarray) -> dict:
-        """Advance every rover one control period under ``action`` (N, A), already checked."""
+    def period_inputs(self, action: np.ndarray) -> tuple:
+        """The inputs held over one control period under ``action`` (N, A), already checked:
+        ``u = (steer, (cos, sin), command, fz, weight_down)`` for :meth:`_rhs`, with the
+        steering angles (eq. 6) or wheel forces (eq. 44) of :meth:`_commands` (which also
+        advances the steering rate limit) and the normal loads on the slope."""
         steer, command = self._commands(action)
         steer = np.asarray(steer)
         cs = (1.0, 0.0) if steer.ndim == 0 else (np.cos(steer), np.sin(steer))
         fz = self.params._flat_loads * np.cos(self.slope)[:, None]
         weight_down = self.params.weight * np.sin(self.slope)
-        u = (steer, cs, command, fz, weight_down)
+        return steer, cs, command, fz, weight_down
+
+    def integrate(self, action: np.ndarray) -> dict:
+        """Advance every rover one control period under ``action`` (N, A), already checked."""
+        u = self.period_inputs(action)
+        steer, _, _, fz, _ = u
         y0 = self.y.copy()
         y = y0
         h = self.cfg.substep
