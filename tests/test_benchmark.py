@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 import gymnasium as gym
+import numpy as np
 import pytest
 import yaml
 
@@ -107,6 +108,34 @@ def test_throughput_measurements_are_positive_and_the_default_substep_is_accurat
     # 8 substeps take longer than 3 (the fit's slope), and random actions end some episodes
     assert parts["substep_s_per_rover"] > 0.0 and parts["resets_per_step"] > 0.0
     assert parts["reset_s"] > 0.0 and parts["parallel_s_per_rover"] > 0.0
+
+
+def test_the_integrator_benchmark_drives_the_environment_s_own_integration():
+    # benchmarks.integrators integrates the core's right-hand side with its own loop: with
+    # RK4 at the default 4 substeps that loop must give the environment's own trajectory
+    from benchmarks import integrators, throughput
+
+    actions = throughput.drive_actions()[:50]
+    env = integrators._numpy_env()
+    env.reset(seed=0, options={"initial_state": [0, 0, 0, 0.5, 0, 0]})
+    for action in actions:
+        env.step(action)
+    np.testing.assert_allclose(
+        integrators.drive("rk4", 4, actions), env.core.y[0], rtol=1e-12, atol=1e-12
+    )
+
+
+def test_stiffness_at_straight_running_is_at_least_the_lag_relaxation_rate():
+    # limit case: in straight running without drive, each wheel's slip relaxes alone at
+    # rate |v_l| / sigma (MODEL.md: sigma ds/dt = v_t - |v_l| s), so the Jacobian has
+    # eigenvalues near -u / sigma and its largest modulus is at least that
+    from benchmarks import integrators
+
+    (row,) = integrators.stiffness(speeds=(2.0,), differentials=(0.0,))
+    sigma = integrators._numpy_env().cfg.relaxation_length
+    assert row["max_abs_lambda"] >= 0.99 * row["speed"] / sigma
+    assert row["slowest_real_part"] <= 1e-6  # no growing mode in straight running
+    assert row["h_lambda"][1] == pytest.approx(4 * row["h_lambda"][4])
 
 
 def test_tuning_overrides_merge_into_the_yaml_entry():

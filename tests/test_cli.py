@@ -13,6 +13,7 @@ TOOLS = [
     ["train.py"],
     ["-m", "benchmarks.steering"],
     ["-m", "benchmarks.throughput"],
+    ["-m", "benchmarks.integrators"],
     ["-m", "benchmarks.physics"],
     ["-m", "benchmarks.tune"],
     ["-m", "benchmarks.animate"],
