@@ -19,7 +19,8 @@ the machine's speed affects every env alike):
     drive against 80 substeps (how the default of 4 was chosen);
 (g) where the time of (b) goes at N=4096: the kernel's cost per RK4 substep and its fixed
     per-rover work (one thread, fitted over 3 to 8 substeps), the threaded kernel, and the
-    resets, beside the budget that 1e6 steps/s leaves.
+    resets, beside the budget that 1e6 steps/s leaves (``benchmarks.integrators`` says why
+    the substeps cannot be fewer).
 
 Prints a table and writes JSON (``--json PATH``). ``--quick`` uses fewer repeats and
 shorter runs. The last column says whether the Performance issue's target is met.
@@ -138,6 +139,15 @@ def ppo_fps(timesteps: int) -> dict:
     return out
 
 
+def drive_actions() -> np.ndarray:
+    """The 20 s accuracy drive's 200 actions: drive 0.3, a smooth random differential (the
+    environment tests' halving case); also driven by ``benchmarks.integrators``."""
+    rng = np.random.default_rng(0)
+    steering = np.clip(np.cumsum(rng.normal(scale=0.05, size=(200, 2)), 0), -1, 1)
+    steering[:, 0] = 0.3
+    return steering.astype(np.float32)
+
+
 def substep_sweep(repeats: int, number: int, counts=(3, 4, 5, 8, 10)) -> dict:
     """Single-env step time (random actions) and the accuracy of a 20 s drive (a smooth
     random steering sequence at 0.3 drive, the environment tests' halving case) for each
@@ -146,10 +156,7 @@ def substep_sweep(repeats: int, number: int, counts=(3, 4, 5, 8, 10)) -> dict:
 
     import rover_gym  # noqa: F401
 
-    rng = np.random.default_rng(0)
-    steering = np.clip(np.cumsum(rng.normal(scale=0.05, size=(200, 2)), 0), -1, 1)
-    steering[:, 0] = 0.3
-    steering = steering.astype(np.float32)
+    steering = drive_actions()
 
     def end_position(substeps):
         env = gym.make(
@@ -340,9 +347,11 @@ def main(argv=None) -> int:
     from agents.sb3_agents import available_cores
 
     cores = available_cores()
+    besides = parts["fixed_s_per_rover"] + parts["reset_s_per_rover_step"]
     print(
         f"    1e6 steps/s on {cores} cores leaves {cores} core-us per rover step; "
-        f"4 substeps alone take {4 * parts['substep_s_per_rover'] * us:.2f}"
+        f"4 substeps alone take {4 * parts['substep_s_per_rover'] * us:.2f},\n"
+        f"    the work besides the substeps (fixed work and resets) {besides * us:.2f}"
     )
     if args.json:
         with open(args.json, "w") as fh:
