@@ -21,12 +21,10 @@ Prints a table; ``--json PATH`` writes the numbers.
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 
 from rover_gym import integrators
-from rover_gym._cli import ArgumentParser
+from rover_gym._cli import ArgumentParser, write_json
 
 RK4_REAL_BOUND = 2.785  # RK4's stability interval on the negative real axis: [-2.785, 0]
 METHODS = {
@@ -127,6 +125,7 @@ def main(argv=None) -> int:
     parser = ArgumentParser(prog="python -m benchmarks.integrators", description=__doc__)
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
+    parser.check_output_file("--json", args.json)
     stiff = stiffness()
     print("(a) stiffness: largest |lambda| of d(rhs)/d[u, v, r, s], and h |lambda| per substeps")
     print(f"{'speed':>7} {'dF_x act':>8} {'r':>7} {'max|lam|':>9}   h|lam| at 1, 2, 3, 4 substeps")
@@ -145,8 +144,7 @@ def main(argv=None) -> int:
         error_mm = row["error_20s_m"] * 1e3
         print(f"    {name:<10} {row['evaluations']:>3} evaluations {error_mm:>8.2f} mm")
     if args.json:
-        with open(args.json, "w") as fh:
-            json.dump({"stiffness": stiff, "accuracy": acc}, fh, indent=2)
+        write_json(args.json, {"stiffness": stiff, "accuracy": acc})
     return 0
 
 

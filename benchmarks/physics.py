@@ -10,7 +10,6 @@ Measures, median over repeats in one process:
 
 from __future__ import annotations
 
-import json
 import math
 import platform
 import statistics
@@ -19,7 +18,7 @@ import time
 import numpy as np
 
 from rover_gym import dynamics, steady_state, steering
-from rover_gym._cli import ArgumentParser
+from rover_gym._cli import ArgumentParser, write_json
 from rover_gym.vehicles import LRV, MER
 
 TARGETS_US = {
@@ -104,6 +103,7 @@ def main(argv=None) -> int:
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--json", default=None, help="also write the results to this file")
     args = parser.parse_args(argv)
+    parser.check_output_file("--json", args.json)
     if args.repeats < 1:
         parser.error("--repeats must be >= 1")
     result = measure(args.repeats)
@@ -116,8 +116,7 @@ def main(argv=None) -> int:
         f"{result['sweep_points_without_steady_state']}"
     )
     if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(result, fh, indent=2)
+        write_json(args.json, result)
     return 0
 
 

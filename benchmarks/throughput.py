@@ -28,14 +28,13 @@ shorter runs. The last column says whether the Performance issue's target is met
 
 from __future__ import annotations
 
-import json
 import platform
 import statistics
 import time
 
 import numpy as np
 
-from rover_gym._cli import ArgumentParser
+from rover_gym._cli import ArgumentParser, write_json
 
 
 def _median(fn, number: int, repeats: int) -> float:
@@ -292,6 +291,7 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
+    parser.check_output_file("--json", args.json)
     repeats = 3 if args.quick else 7
     sizes = (1, 64, 1024, 4096)
     single = single_step_times(repeats, 200 if args.quick else 1000)
@@ -354,24 +354,22 @@ def main(argv=None) -> int:
         f"    the work besides the substeps (fixed work and resets) {besides * us:.2f}"
     )
     if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(
-                {
-                    "single_step_s": single,
-                    "vector_steps_per_s": vector,
-                    "ppo_fps": ppo,
-                    "steady_state_solve_median_s": solve,
-                    "sb3_vec_steps_per_s": sb3,
-                    "substep_sweep": sweep,
-                    "vector_breakdown": parts,
-                    "python": platform.python_version(),
-                    "numpy": np.__version__,
-                    "numba": _numba_version(),
-                    "quick": args.quick,
-                },
-                fh,
-                indent=2,
-            )
+        write_json(
+            args.json,
+            {
+                "single_step_s": single,
+                "vector_steps_per_s": vector,
+                "ppo_fps": ppo,
+                "steady_state_solve_median_s": solve,
+                "sb3_vec_steps_per_s": sb3,
+                "substep_sweep": sweep,
+                "vector_breakdown": parts,
+                "python": platform.python_version(),
+                "numpy": np.__version__,
+                "numba": _numba_version(),
+                "quick": args.quick,
+            },
+        )
     return 0
 
 

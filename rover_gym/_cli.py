@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import tempfile
+from pathlib import Path
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -11,3 +15,35 @@ class ArgumentParser(argparse.ArgumentParser):
 
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+    def check_output_file(self, option: str, path: str | None) -> None:
+        """Reject (exit 2, one line) an output file that could not be written at the end:
+        a folder that does not exist or is not writable, or a path that is a folder. Called
+        right after parsing, before any measurement runs."""
+        if path is None:
+            return
+        target = Path(path)
+        folder = target.parent
+        if target.is_dir():
+            self.error(f"{option} {path}: is a folder, not a file")
+        if not folder.is_dir():
+            self.error(f"{option} {path}: folder {folder} does not exist")
+        if not os.access(folder, os.W_OK):
+            self.error(f"{option} {path}: folder {folder} is not writable")
+
+
+def write_json(path: str, data) -> None:
+    """Write ``data`` as indented JSON to ``path`` atomically: serialised in full first, then
+    written to a temporary file beside it and renamed over it, so a failure never leaves a
+    partial file (RELIABILITY item 20)."""
+    text = json.dumps(data, indent=2)
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text + "\n")
+        os.chmod(tmp, 0o644)  # mkstemp makes files private
+        os.replace(tmp, target)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
