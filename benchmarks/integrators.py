@@ -55,6 +55,7 @@ def drive(method: str, substeps: int, actions: np.ndarray) -> np.ndarray:
     (:meth:`~rover_gym.envs.core.RoverCore.period_inputs`)."""
     stepper = METHODS[method][0]
     core = _numpy_env().core
+    core.seed(0, 0)  # the state is given; the seed fixes whatever else a reset draws
     core.reset_row(0, {"initial_state": [0.0, 0.0, 0.0, 0.5, 0.0, 0.0]})
     y = core.y.copy()
     h = core.cfg.control_dt / substeps
@@ -92,6 +93,7 @@ def stiffness(speeds=(0.3, 1.0, 2.0, 3.0), differentials=(0.0, 0.5)) -> list[dic
     for speed in speeds:
         for differential in differentials:
             core = _numpy_env().core
+            core.seed(0, 0)
             core.reset_row(0, {"initial_state": [0.0, 0.0, 0.0, speed, 0.0, 0.0]})
             action = np.array([[0.0, differential]])
             for _ in range(10):  # 1 s: the slips settle, the turn starts

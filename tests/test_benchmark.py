@@ -126,15 +126,17 @@ def test_the_integrator_benchmark_drives_the_environment_s_own_integration():
 
 
 def test_stiffness_at_straight_running_is_at_least_the_lag_relaxation_rate():
-    # limit case: in straight running without drive, each wheel's slip relaxes alone at
-    # rate |v_l| / sigma (MODEL.md: sigma ds/dt = v_t - |v_l| s), so the Jacobian has
-    # eigenvalues near -u / sigma and its largest modulus is at least that
+    # exact eigenvalue: in straight running without drive (r = 0, so |v_l| = u at every
+    # wheel), opposite slip changes at the two wheels of an axle cancel in the body's forces
+    # and moment, so that pair relaxes alone as sigma ds/dt = -u s (MODEL.md): -u / sigma is
+    # an eigenvalue, and the largest modulus is at least u / sigma (finite differences: 1%)
     from benchmarks import integrators
 
     (row,) = integrators.stiffness(speeds=(2.0,), differentials=(0.0,))
     sigma = integrators._numpy_env().cfg.relaxation_length
     assert row["max_abs_lambda"] >= 0.99 * row["speed"] / sigma
-    assert row["slowest_real_part"] <= 1e-6  # no growing mode in straight running
+    # with zero drive the tires only dissipate (RELIABILITY 12): no growing mode
+    assert row["slowest_real_part"] <= 1e-6
     assert row["h_lambda"][1] == pytest.approx(4 * row["h_lambda"][4])
 
 
