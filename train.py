@@ -325,7 +325,7 @@ class _SaveStatsOnBest:
     def callback(self):
         from stable_baselines3.common.callbacks import BaseCallback
 
-        from agents.sb3_agents import _atomic_write
+        from rover_gym._io import atomic_write
 
         folder = self.folder
 
@@ -333,7 +333,7 @@ class _SaveStatsOnBest:
             def _on_step(self) -> bool:
                 env = self.model.get_env()
                 if hasattr(env, "obs_rms"):
-                    _atomic_write(folder / "best_model_vecnormalize.pkl", lambda p: env.save(p))
+                    atomic_write(folder / "best_model_vecnormalize.pkl", lambda p: env.save(p))
                 return True
 
         return _Best()

@@ -22,6 +22,8 @@ import math
 
 import numpy as np
 
+from rover_gym._io import atomic_write
+
 __all__ = [
     "METRICS",
     "TABLE_METRICS",
@@ -145,19 +147,18 @@ def summarise(episodes: list[dict]) -> dict:
     return out
 
 
-def write_csv(path, rows: list[dict]) -> None:
-    """Write ``rows`` (dicts with the same keys) as CSV: to a temporary file, then renamed."""
+def write_csv(path, rows: list[dict], columns: list[str] | None = None) -> None:
+    """Write ``rows`` (dicts) as CSV, atomically: the columns ``columns`` (default the keys
+    of the first row), a key missing from a row left empty."""
     import csv
-    from pathlib import Path
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with open(tmp, "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-    tmp.replace(path)
+    def write(tmp):
+        with open(tmp, "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=columns or list(rows[0]), restval="")
+            writer.writeheader()
+            writer.writerows(rows)
+
+    atomic_write(path, write)
 
 
 def markdown_table(rows: list[dict], columns: list[str], headers: list[str] | None = None) -> str:

@@ -12,11 +12,12 @@ from __future__ import annotations
 import json
 import os
 import platform
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import yaml
+
+from rover_gym._io import atomic_write
 
 __all__ = [
     "ALGOS",
@@ -179,33 +180,17 @@ def make_model(
     )
 
 
-def _atomic_write(target: Path, write) -> None:
-    """Write through ``write(path)`` to a temporary file, then rename over ``target``."""
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(tmp)
-        written = tmp + ".zip" if os.path.exists(tmp + ".zip") else tmp  # SB3 may add .zip
-        os.chmod(written, 0o644)  # mkstemp makes files private
-        os.replace(written, target)
-    finally:
-        for leftover in (tmp, tmp + ".zip"):
-            if os.path.exists(leftover):
-                os.remove(leftover)
-
-
 def save_model_and_stats(model, folder: Path, stem: str = "model") -> None:
     """Save ``model.zip`` and (if any) ``vecnormalize.pkl`` atomically into ``folder``."""
     from stable_baselines3.common.vec_env import VecNormalize
 
     folder = Path(folder)
-    _atomic_write(folder / f"{stem}.zip", lambda p: model.save(p))
+    atomic_write(folder / f"{stem}.zip", lambda p: model.save(p))
     env = model.get_env()
     if isinstance(env, VecNormalize):
-        _atomic_write(folder / f"{stem}_vecnormalize.pkl", lambda p: env.save(p))
+        atomic_write(folder / f"{stem}_vecnormalize.pkl", lambda p: env.save(p))
     meta = {"num_timesteps": int(model.num_timesteps)}
-    _atomic_write(folder / f"{stem}_meta.json", lambda p: Path(p).write_text(json.dumps(meta)))
+    atomic_write(folder / f"{stem}_meta.json", lambda p: Path(p).write_text(json.dumps(meta)))
 
 
 class AtomicCheckpoint:

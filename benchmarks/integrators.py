@@ -24,7 +24,8 @@ from __future__ import annotations
 import numpy as np
 
 from rover_gym import integrators
-from rover_gym._cli import ArgumentParser, write_json
+from rover_gym._cli import ArgumentParser
+from rover_gym._io import write_json
 
 RK4_REAL_BOUND = 2.785  # RK4's stability interval on the negative real axis: [-2.785, 0]
 METHODS = {

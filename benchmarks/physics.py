@@ -18,7 +18,8 @@ import time
 import numpy as np
 
 from rover_gym import dynamics, steady_state, steering
-from rover_gym._cli import ArgumentParser, write_json
+from rover_gym._cli import ArgumentParser
+from rover_gym._io import write_json
 from rover_gym.vehicles import LRV, MER
 
 TARGETS_US = {

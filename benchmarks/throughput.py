@@ -34,7 +34,8 @@ import time
 
 import numpy as np
 
-from rover_gym._cli import ArgumentParser, write_json
+from rover_gym._cli import ArgumentParser
+from rover_gym._io import write_json
 
 
 def _median(fn, number: int, repeats: int) -> float:

@@ -32,6 +32,7 @@ from pathlib import Path
 
 import yaml
 
+from agents.evaluation import write_csv
 from rover_gym._cli import ArgumentParser
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -250,10 +251,7 @@ def main(argv=None) -> int:
     table = out / ("tuning.csv" if seeds == [0] else f"tuning_s{'-'.join(map(str, seeds))}.csv")
     results = _merge(table, results)
     columns = list(dict.fromkeys(key for r in results for key in r))  # rows of older runs
-    with open(table, "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=columns, restval="")
-        writer.writeheader()
-        writer.writerows(results)
+    write_csv(table, results, columns)
     print(f"\n{args.env} {args.algo}, seeds {seeds}, ranked on the training paths ({table}):")
     print("| " + " | ".join(columns) + " |")
     print("|" + "---|" * len(columns))

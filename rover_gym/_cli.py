@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import tempfile
 from pathlib import Path
 
 
@@ -30,20 +28,3 @@ class ArgumentParser(argparse.ArgumentParser):
             self.error(f"{option} {path}: folder {folder} does not exist")
         if not os.access(folder, os.W_OK):
             self.error(f"{option} {path}: folder {folder} is not writable")
-
-
-def write_json(path: str, data) -> None:
-    """Write ``data`` as indented JSON to ``path`` atomically: serialised in full first, then
-    written to a temporary file beside it and renamed over it, so a failure never leaves a
-    partial file (RELIABILITY item 20)."""
-    text = json.dumps(data, indent=2)
-    target = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text + "\n")
-        os.chmod(tmp, 0o644)  # mkstemp makes files private
-        os.replace(tmp, target)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)

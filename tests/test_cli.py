@@ -1,7 +1,6 @@
 """Every command-line tool rejects bad arguments with exit status 2 and a one-line message,
 before writing anything (RELIABILITY item 20)."""
 
-import json
 import subprocess
 import sys
 from pathlib import Path
@@ -70,16 +69,3 @@ def test_json_output_that_cannot_be_written_is_rejected_before_measuring(tool, w
     assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
     assert out.stderr.startswith(f"python -m {tool}: error: --json")
     assert out.stdout == "" and list(tmp_path.iterdir()) == []
-
-
-def test_write_json_never_leaves_a_partial_file(tmp_path):
-    from rover_gym._cli import write_json
-
-    target = tmp_path / "out.json"
-    write_json(str(target), {"a": [1.0, 2.5]})
-    assert json.loads(target.read_text()) == {"a": [1.0, 2.5]}
-    with pytest.raises(TypeError):  # not serialisable half-way through: the old file stays
-        write_json(str(target), {"a": 1.0, "b": object()})
-    assert json.loads(target.read_text()) == {"a": [1.0, 2.5]}
-    assert [p.name for p in tmp_path.iterdir()] == ["out.json"]  # no temporary left
-    assert target.stat().st_mode & 0o777 == 0o644

@@ -1,0 +1,42 @@
+"""Atomic writes of the project's outputs (RELIABILITY items 17 and 20)."""
+
+import csv
+import json
+
+import pytest
+
+from agents.evaluation import write_csv
+from rover_gym._io import atomic_write, write_json
+
+
+def test_write_json_never_leaves_a_partial_file(tmp_path):
+    target = tmp_path / "out.json"
+    write_json(target, {"a": [1.0, 2.5]})
+    assert json.loads(target.read_text()) == {"a": [1.0, 2.5]}
+    with pytest.raises(TypeError):  # not serialisable half-way through: the old file stays
+        write_json(target, {"a": 1.0, "b": object()})
+    assert json.loads(target.read_text()) == {"a": [1.0, 2.5]}
+    assert [p.name for p in tmp_path.iterdir()] == ["out.json"]  # no temporary left
+    assert target.stat().st_mode & 0o777 == 0o644
+
+
+def test_a_write_that_fails_midway_keeps_the_old_file(tmp_path):
+    target = tmp_path / "sub" / "table.csv"
+    write_csv(target, [{"a": 1, "b": 2}])  # makes the folder
+
+    def half_then_fail(tmp):
+        with open(tmp, "w") as fh:
+            fh.write("a,b\n9,")
+        raise OSError("disk full")
+
+    with pytest.raises(OSError, match="disk full"):
+        atomic_write(target, half_then_fail)
+    assert target.read_text().splitlines() == ["a,b", "1,2"]
+    assert [p.name for p in target.parent.iterdir()] == ["table.csv"]
+
+
+def test_write_csv_takes_columns_and_leaves_missing_keys_empty(tmp_path):
+    target = tmp_path / "t.csv"
+    write_csv(target, [{"a": 1}, {"a": 2, "b": "x"}], columns=["a", "b"])
+    with open(target, newline="") as fh:
+        assert list(csv.DictReader(fh)) == [{"a": "1", "b": ""}, {"a": "2", "b": "x"}]
