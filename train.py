@@ -28,7 +28,7 @@ import sys
 import time
 from pathlib import Path
 
-from rover_gym._cli import ArgumentParser
+from rover_gym._cli import ArgumentParser, make_output_folder
 
 EVAL_SEED = 10_000  # held-out paths: seeds never used by a training env
 
@@ -61,6 +61,19 @@ def build_parser() -> argparse.ArgumentParser:
 def _fail(message: str) -> None:
     sys.stderr.write(f"train.py: error: {message}\n")
     raise SystemExit(2)
+
+
+def _run_folder(args) -> Path:
+    """The folder this call writes to: the --resume folder, --output, the model's folder
+    for --eval-only, else runs/<env>_<algo>_s<seed>."""
+    if args.resume:
+        return Path(args.resume)
+    if args.output:
+        return Path(args.output)
+    if args.eval_only:
+        model = Path(args.model)
+        return model.parent if model.is_file() else model
+    return Path(f"runs/{args.env}_{args.algo}_s{args.seed}")
 
 
 def _validate(args) -> dict:
@@ -118,6 +131,8 @@ def _validate(args) -> dict:
             EnvConfig.build(steering, **{**gym.spec(args.env).kwargs, **env_kwargs})
         except (TypeError, ValueError) as exc:
             _fail(f"--env-kwargs: {exc}")
+    # last: made only once every other argument is good, and before any work
+    make_output_folder("--output", _run_folder(args), _fail)
     return env_kwargs
 
 
@@ -211,8 +226,7 @@ def train(args, env_kwargs: dict) -> int:
         if args.n_envs is not None:
             params["n_envs"] = args.n_envs
         total = int(args.timesteps or params.get("n_timesteps", 1_000_000))
-        out = Path(args.output or f"runs/{args.env}_{args.algo}_s{args.seed}")
-        out.mkdir(parents=True, exist_ok=True)
+        out = _run_folder(args)
         config = {
             "env": args.env,
             "algo": args.algo,
@@ -357,7 +371,7 @@ def main(argv=None) -> int:
             import yaml
 
             env_kwargs = yaml.safe_load(config.read_text()).get("env_kwargs", {})
-        out = Path(args.output) if args.output else model_dir
+        out = _run_folder(args)
         evaluate(args.env, env_kwargs, agent, args.seed, args.eval_episodes, out, args.video)
         return 0
     try:

@@ -46,12 +46,13 @@ def main(argv=None) -> int:
     parser = ArgumentParser(prog="python -m benchmarks.animate", description=__doc__)
     parser.add_argument("--out", default="docs")
     args = parser.parse_args(argv)
+    out = parser.make_output_folder("--out", args.out)
     for env_id, name in (
         ("SlipSteerRover-v0", "slip_slope.gif"),
         ("ConventionalSteerRover-v0", "conventional_slope.gif"),
     ):
-        n = record(env_id, Path(args.out) / name)
-        print(f"{Path(args.out) / name}: {n} frames")
+        n = record(env_id, out / name)
+        print(f"{out / name}: {n} frames")
     return 0
 
 

@@ -459,7 +459,7 @@ def main(argv=None) -> int:
     vehicles = tuple(v for v in args.vehicles.split(",") if v)
     if not vehicles or set(vehicles) - {"mer", "lrv"}:
         parser.error("--vehicles must be among mer, lrv")
-    out = Path(args.out)
+    out = parser.make_output_folder("--out", args.out)
     grid = scenarios(args.quick, names, vehicles)
 
     def progress(msg):

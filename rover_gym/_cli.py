@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import argparse
-import os
+import tempfile
 from pathlib import Path
 
 
@@ -16,15 +16,45 @@ class ArgumentParser(argparse.ArgumentParser):
 
     def check_output_file(self, option: str, path: str | None) -> None:
         """Reject (exit 2, one line) an output file that could not be written at the end:
-        a folder that does not exist or is not writable, or a path that is a folder. Called
-        right after parsing, before any measurement runs."""
-        if path is None:
-            return
-        target = Path(path)
-        folder = target.parent
-        if target.is_dir():
-            self.error(f"{option} {path}: is a folder, not a file")
-        if not folder.is_dir():
-            self.error(f"{option} {path}: folder {folder} does not exist")
-        if not os.access(folder, os.W_OK):
-            self.error(f"{option} {path}: folder {folder} is not writable")
+        its folder missing or not writable, or the path a folder. Called right after
+        parsing, before any measurement runs."""
+        check_output_file(option, path, self.error)
+
+    def make_output_folder(self, option: str, path) -> Path:
+        """:func:`make_output_folder` with this parser's one-line error."""
+        return make_output_folder(option, path, self.error)
+
+
+def _probe(option: str, path, folder: Path, error) -> None:
+    try:  # a real write: os.access says yes to root on a read-only file system
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        error(f"{option} {path}: cannot write in {folder} ({exc.strerror or exc})")
+
+
+def check_output_file(option: str, path, error) -> None:
+    """Call ``error(message)`` unless ``path`` (None: nothing to check) could be written:
+    its folder exists and takes a file, and the path is not a folder."""
+    if path is None:
+        return
+    target = Path(path)
+    if target.is_dir():
+        error(f"{option} {path}: is a folder, not a file")
+    if not target.parent.is_dir():
+        error(f"{option} {path}: folder {target.parent} does not exist")
+    _probe(option, path, target.parent, error)
+
+
+def make_output_folder(option: str, path, error) -> Path:
+    """Make the output folder ``path`` (and its parents) and check that it takes a file;
+    ``error(message)`` (one line, exit 2) if not. Called once the other arguments are
+    checked, so a bad argument never leaves an empty folder behind, and before the work,
+    so an unwritable folder never costs a whole run."""
+    folder = Path(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        error(f"{option} {path}: cannot make the folder ({exc.strerror or exc})")
+    _probe(option, path, folder, error)
+    return folder

@@ -518,9 +518,10 @@ def main(argv=None) -> int:
         bad = [n for n in numbers if n not in FIGURES]
         if bad or not numbers:
             parser.error(f"--only: figures must be among 3-21, got {bad or args.only}")
+    out = parser.make_output_folder("--out", args.out)
     for number in numbers:
         fig = make_figure(number)
-        path = plot(fig, Path(args.out) / f"fig{number:02d}.png")
+        path = plot(fig, out / f"fig{number:02d}.png")
         print(f"{path}: {fig.title}", flush=True)
     return 0
 

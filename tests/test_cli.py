@@ -69,3 +69,26 @@ def test_json_output_that_cannot_be_written_is_rejected_before_measuring(tool, w
     assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
     assert out.stderr.startswith(f"python -m {tool}: error: --json")
     assert out.stdout == "" and list(tmp_path.iterdir()) == []
+
+
+FOLDER_TOOLS = [
+    (["-m", "benchmarks.steering", "--quick"], "--out"),
+    (["-m", "benchmarks.animate"], "--out"),
+    (["-m", "rover_gym.figures", "--only", "5"], "--out"),
+    (["-m", "benchmarks.tune", "--env", "SlipSteerRover-v0", "--candidates", "base_1M"], "--out"),
+    (["train.py", "--timesteps", "64"], "--output"),
+]
+
+
+@pytest.mark.parametrize(
+    "tool, option", FOLDER_TOOLS, ids=lambda t: t[1] if isinstance(t, list) else t
+)
+def test_an_output_folder_that_cannot_be_made_is_rejected_before_the_work(tool, option, tmp_path):
+    # a folder under a regular file cannot be made (root included): exit 2, one line, at
+    # once rather than a traceback after the work; the file is left as it was
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    out = _run(tool, option, str(blocker / "out"))
+    assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
+    assert f"error: {option} {blocker / 'out'}: cannot make the folder" in out.stderr
+    assert blocker.read_text() == "x" and [p.name for p in tmp_path.iterdir()] == ["a_file"]
