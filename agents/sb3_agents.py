@@ -9,6 +9,8 @@ style of rl-baselines3-zoo: ``n_envs``, ``n_timesteps``, ``policy``, ``normalize
 
 from __future__ import annotations
 
+import ast
+import hashlib
 import json
 import os
 import platform
@@ -30,6 +32,7 @@ __all__ = [
     "save_run",
     "load_agent",
     "package_versions",
+    "code_fingerprint",
     "available_cores",
 ]
 
@@ -260,6 +263,40 @@ def available_cores() -> int:
         return os.cpu_count() or 1
 
 
+_ROOT = Path(__file__).resolve().parents[1]
+# rover_gym's modules that do not change what an env does or a run learns
+_NOT_FINGERPRINTED = {"figures.py", "render.py", "_cli.py", "_io.py"}
+
+
+def _tree_digest(source: str) -> str:
+    """SHA-256 of the syntax tree of ``source`` without its docstrings: comments, docstrings
+    and layout do not change it, any change of the code does."""
+    tree = ast.parse(source)
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            body = node.body
+            if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+                if isinstance(body[0].value.value, str):
+                    node.body = body[1:] or [ast.Pass()]
+    return hashlib.sha256(ast.dump(tree).encode()).hexdigest()
+
+
+def code_fingerprint() -> str:
+    """A digest of the code a training run's result depends on: the environments (every
+    module of rover_gym but its figures, renderer and command-line helpers), this module,
+    agents.evaluation and train.py, each by :func:`_tree_digest`. ``train.py`` records it in
+    a run's ``versions.json``; ``benchmarks.tune`` reuses a run only when it matches."""
+    files = sorted(
+        p for p in (_ROOT / "rover_gym").rglob("*.py") if p.name not in _NOT_FINGERPRINTED
+    )
+    files += [_ROOT / "agents" / "sb3_agents.py", _ROOT / "agents" / "evaluation.py"]
+    files += [p for p in (_ROOT / "train.py",) if p.is_file()]
+    digest = hashlib.sha256()
+    for path in files:
+        digest.update(f"{path.relative_to(_ROOT)}:{_tree_digest(path.read_text())}\n".encode())
+    return digest.hexdigest()[:16]
+
+
 def package_versions() -> dict:
     import gymnasium
     import scipy
@@ -276,4 +313,5 @@ def package_versions() -> dict:
         "gymnasium": gymnasium.__version__,
         "stable_baselines3": stable_baselines3.__version__,
         "torch": torch.__version__,
+        "code_fingerprint": code_fingerprint(),
     }

@@ -13,9 +13,10 @@ Prints a Markdown table and writes ``<out>/tuning.csv`` (rows of candidates that
 earlier call ran and this one did not are kept, so tuning a subset adds to the table); each
 run keeps its folder under ``<out>/<candidate>`` (``<out>/<candidate>_s<seed>`` for seeds
 other than 0), and a run already evaluated with the same hyperparameters (compared as
-data, whatever the order of the keys in its file) is reused, so an interrupted tuning
-continues where it stopped. The code version is not compared: after a change of the env,
-move the old runs aside. ``--seeds 0,1,2`` trains every candidate with each seed and ranks them on
+data, whatever the order of the keys in its file) and the same code (the code fingerprint
+of its ``versions.json``, :func:`agents.sb3_agents.code_fingerprint`) is reused, so an
+interrupted tuning continues where it stopped; a run of other code is trained again.
+``--seeds 0,1,2`` trains every candidate with each seed and ranks them on
 the means over the seeds (the table also gives the spread: the lowest and highest RMS
 error); ``--candidates a,b`` runs a subset, ``--timesteps`` overrides every candidate's
 budget (for quick looks; the reported tuning uses the candidates' own budgets).
@@ -25,6 +26,7 @@ from __future__ import annotations
 
 import copy
 import csv
+import json
 import subprocess
 import sys
 import time
@@ -164,6 +166,18 @@ def _same_params(hp_file: Path, entry: dict) -> bool:
     return hp_file.is_file() and yaml.safe_load(hp_file.read_text()) == entry
 
 
+def _same_code(run_dir: Path) -> bool:
+    """Whether the run in ``run_dir`` was trained with this code (its ``versions.json``
+    holds the current :func:`agents.sb3_agents.code_fingerprint`; runs older than the
+    fingerprint have none and count as other code)."""
+    from agents.sb3_agents import code_fingerprint
+
+    versions = run_dir / "versions.json"
+    if not versions.is_file():
+        return False
+    return json.loads(versions.read_text()).get("code_fingerprint") == code_fingerprint()
+
+
 def _merge(table: Path, results: list[dict]) -> list[dict]:
     """``results`` with the rows of ``table`` (an earlier run's CSV) of the candidates not in
     them, so that tuning a subset adds to the table instead of replacing it."""
@@ -187,8 +201,10 @@ def _run(args, out: Path, name: str, params: dict, overrides: dict, seed: int) -
     hp_file = out / f"{name}.yml"
     text = yaml.safe_dump({args.env: params}, sort_keys=False)
     if _same_params(hp_file, {args.env: params}) and (run_dir / "eval.csv").is_file():
-        print(f"[{name} seed {seed}] reusing {run_dir} (same hyperparameters, already evaluated)")
-        return {**_result(name, overrides, params, run_dir, None), "seeds": str(seed)}
+        if _same_code(run_dir):
+            print(f"[{name} seed {seed}] reusing {run_dir} (same hyperparameters and code)")
+            return {**_result(name, overrides, params, run_dir, None), "seeds": str(seed)}
+        print(f"[{name} seed {seed}] training again: {run_dir} was trained with other code")
     hp_file.write_text(text)
     cmd = [
         sys.executable, str(ROOT / "train.py"), "--env", args.env, "--algo", args.algo,

@@ -1,5 +1,6 @@
 """The steering benchmark: metrics on a known answer, the kinematic-prediction headline, CLI."""
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -12,6 +13,7 @@ import yaml
 import rover_gym  # noqa: F401
 from agents import make_controller
 from agents.evaluation import run_episode, summarise
+from agents.sb3_agents import code_fingerprint
 from benchmarks import steering as bench
 from rover_gym.vehicles import MER
 
@@ -202,6 +204,8 @@ def test_tuning_reuses_evaluated_runs_and_adds_subsets_to_the_table(tmp_path, ca
                              "drive_energy_per_m", "sliding_energy_per_m"])  # fmt: skip
             for group in ("training paths", "held-out paths"):
                 writer.writerow([group, "agent", 1.0, e, 20.0, 5.0])
+        versions = {"code_fingerprint": code_fingerprint()}  # as train.py writes it
+        (tmp_path / name / "versions.json").write_text(json.dumps(versions))
     for name in rms:
         assert tune.main(["--env", env, "--candidates", name, "--out", str(tmp_path)]) == 0
         assert f"[{name} seed 0] reusing" in capsys.readouterr().out
@@ -210,6 +214,32 @@ def test_tuning_reuses_evaluated_runs_and_adds_subsets_to_the_table(tmp_path, ca
     assert [r["candidate"] for r in rows] == ["tight_3M", "base_1M"]
     assert [float(r["train_rms_e"]) for r in rows] == [0.1, 0.2]
     assert not tune._same_params(tmp_path / "tight_3M.yml", {env: base})  # other values
+
+    # the same hyperparameters trained with other code (or before the fingerprint existed)
+    # are trained again: the guarded subprocess call is the training
+    for versions in ({"code_fingerprint": "0" * 16}, None):
+        path = tmp_path / "base_1M" / "versions.json"
+        path.unlink(missing_ok=True)
+        if versions is not None:
+            path.write_text(json.dumps(versions))
+        with pytest.raises(AssertionError, match="trained instead of reusing"):
+            tune.main(["--env", env, "--candidates", "base_1M", "--out", str(tmp_path)])
+        assert "training again: " in capsys.readouterr().out
+
+
+def test_the_code_fingerprint_ignores_docstrings_and_comments_but_not_code():
+    from agents.sb3_agents import _tree_digest, code_fingerprint
+
+    plain = "def f(x):\n    return x + 1\n"
+    documented = (
+        '"""Module."""\n\n\ndef f(x):  # one more\n    """Add one."""\n\n    return (x + 1)\n'
+    )
+    assert _tree_digest(plain) == _tree_digest(documented)
+    assert _tree_digest(plain) != _tree_digest(plain.replace("1", "2"))
+    assert _tree_digest("def f():\n    'only a docstring'\n") == _tree_digest(
+        "def f():\n    pass\n"
+    )
+    assert code_fingerprint() == code_fingerprint() and len(code_fingerprint()) == 16
 
 
 def test_speed_observing_agents_are_recognised_from_their_run_config(tmp_path):

@@ -104,6 +104,7 @@ def test_smoke_every_algorithm_on_every_id_saves_and_loads(tmp_path, algo):
             assert (out / name).is_file(), name
         versions = json.loads((out / "versions.json").read_text())
         assert versions["torch_threads"] >= 1 and "stable_baselines3" in versions
+        assert versions["code_fingerprint"] == sb3_agents.code_fingerprint()
         agent = sb3_agents.load_agent(out / "model.zip")
         env = gym.make(env_id)
         obs, _ = env.reset(seed=0)
