@@ -71,9 +71,13 @@ def _run_folder(args) -> Path:
     if args.output:
         return Path(args.output)
     if args.eval_only:
-        model = Path(args.model)
-        return model.parent if model.is_file() else model
+        return _model_folder(args.model)
     return Path(f"runs/{args.env}_{args.algo}_s{args.seed}")
+
+
+def _model_folder(model: str) -> Path:
+    """The run folder of ``--model`` (a model file's folder, or the folder given)."""
+    return Path(model).parent if Path(model).is_file() else Path(model)
 
 
 def _validate(args) -> dict:
@@ -365,8 +369,7 @@ def main(argv=None) -> int:
             )
         except Exception as exc:  # a corrupt or foreign file
             _fail(f"--model {args.model}: cannot load ({exc})")
-        model_dir = Path(args.model).parent if Path(args.model).is_file() else Path(args.model)
-        config = model_dir / "config.yml"
+        config = _model_folder(args.model) / "config.yml"
         if config.is_file() and args.env_kwargs is None:
             import yaml
 

@@ -254,10 +254,13 @@ def main(argv=None) -> int:
         seeds = [args.seed or 0] if args.seeds is None else [int(x) for x in args.seeds.split(",")]
     except ValueError:
         parser.error(f"--seeds must be comma-separated integers, got {args.seeds!r}")
+    try:
+        base = tuning_base(args.algo, args.env)
+    except ValueError as exc:  # no entry for this id
+        parser.error(f"--env {args.env}: {exc}")
     out = parser.make_output_folder(
         "--out", args.out or ROOT / "runs" / "tune" / f"{args.env}_{args.algo}"
     )
-    base = tuning_base(args.algo, args.env)
     results = []
     for name in names:
         params = candidate_params(base, table[name])

@@ -48,6 +48,7 @@ def test_unknown_option_exits_2_with_one_line(tool, tmp_path):
         ["--seeds", "0,x"],
         ["--seed", "1", "--seeds", "0,1"],
         ["--algo", "a2c"],
+        ["--env", "NoSuchRover-v0"],
     ],
 )
 def test_tune_bad_values_exit_2_with_one_line(args):
