@@ -29,6 +29,7 @@ import time
 from pathlib import Path
 
 from rover_gym._cli import ArgumentParser, make_output_folder
+from rover_gym._io import write_json, write_text
 
 EVAL_SEED = 10_000  # held-out paths: seeds never used by a training env
 
@@ -188,7 +189,7 @@ def evaluate(
     )
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-        (out / "eval.md").write_text(table + "\n")
+        write_text(out / "eval.md", table + "\n")
         write_csv(out / "eval.csv", rows)
         if video and agent is not None:
             _record_video(env_id, env_kwargs, agent, out / "videos", EVAL_SEED)
@@ -240,11 +241,11 @@ def train(args, env_kwargs: dict) -> int:
             "hyperparams": params,
             "device": args.device,
         }
-        (out / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
+        write_text(out / "config.yml", yaml.safe_dump(config, sort_keys=False))
         # torch's thread count too: its reductions split by thread, so the trained weights
         # depend on it in the last bits (seeded runs are identical at the same count)
         versions = {**sb3_agents.package_versions(), "torch_threads": torch.get_num_threads()}
-        (out / "versions.json").write_text(json.dumps(versions, indent=2))
+        write_json(out / "versions.json", versions)
     with open(out / "command.txt", "a") as fh:
         fh.write(shlex.join([sys.executable, *sys.argv]) + "\n")
     n_envs = int(params.get("n_envs", 8))

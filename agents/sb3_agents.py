@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from rover_gym._io import atomic_write
+from rover_gym._io import atomic_write, write_text
 
 __all__ = [
     "ALGOS",
@@ -193,7 +193,7 @@ def save_model_and_stats(model, folder: Path, stem: str = "model") -> None:
     if isinstance(env, VecNormalize):
         atomic_write(folder / f"{stem}_vecnormalize.pkl", lambda p: env.save(p))
     meta = {"num_timesteps": int(model.num_timesteps)}
-    atomic_write(folder / f"{stem}_meta.json", lambda p: Path(p).write_text(json.dumps(meta)))
+    write_text(folder / f"{stem}_meta.json", json.dumps(meta))
 
 
 class AtomicCheckpoint:

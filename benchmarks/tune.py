@@ -36,6 +36,7 @@ import yaml
 
 from agents.evaluation import write_csv
 from rover_gym._cli import ArgumentParser
+from rover_gym._io import write_text
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -205,7 +206,7 @@ def _run(args, out: Path, name: str, params: dict, overrides: dict, seed: int) -
             print(f"[{name} seed {seed}] reusing {run_dir} (same hyperparameters and code)")
             return {**_result(name, overrides, params, run_dir, None), "seeds": str(seed)}
         print(f"[{name} seed {seed}] training again: {run_dir} was trained with other code")
-    hp_file.write_text(text)
+    write_text(hp_file, text)
     cmd = [
         sys.executable, str(ROOT / "train.py"), "--env", args.env, "--algo", args.algo,
         "--seed", str(seed), "--hyperparams", str(hp_file), "--output", str(run_dir),
@@ -214,7 +215,7 @@ def _run(args, out: Path, name: str, params: dict, overrides: dict, seed: int) -
     start = time.perf_counter()
     subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
     seconds = time.perf_counter() - start
-    (run_dir / "wall_seconds.txt").write_text(f"{seconds:.0f}\n")
+    write_text(run_dir / "wall_seconds.txt", f"{seconds:.0f}\n")
     return {**_result(name, overrides, params, run_dir, seconds), "seeds": str(seed)}
 
 

@@ -28,8 +28,12 @@ def atomic_write(target, write) -> None:
                 os.remove(leftover)
 
 
+def write_text(path, text: str) -> None:
+    """``text`` into ``path``, atomically."""
+    atomic_write(path, lambda tmp: Path(tmp).write_text(text))
+
+
 def write_json(path, data) -> None:
     """``data`` as indented JSON in ``path``, serialised in full before anything is
     written, then written atomically."""
-    text = json.dumps(data, indent=2) + "\n"
-    atomic_write(path, lambda tmp: Path(tmp).write_text(text))
+    write_text(path, json.dumps(data, indent=2) + "\n")
