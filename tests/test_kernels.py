@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 import rover_gym
-from rover_gym.envs import _layout as L
 from rover_gym.envs import core as core_module
+from rover_gym.envs import layout as L
 from rover_gym.envs.sb3 import make_sb3_vec_env
 
 pytestmark = pytest.mark.skipif(not core_module.numba_available(), reason="numba is not installed")

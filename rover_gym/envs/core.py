@@ -33,8 +33,21 @@ from .. import dynamics, tasks
 from ..integrators import rk4_step
 from ..steering import ackermann_angles
 from ..vehicles import VehicleParams
-from . import _layout as L
 from .config import EnvConfig
+from .layout import (
+    FLUSH_BELOW,
+    REWARD_COLUMNS,
+    SCALAR_INFO,
+    WHEEL_INFO,
+    Cfg,
+    Flag,
+    Geom,
+    ICfg,
+    Mode,
+    Rover,
+    ScalarOut,
+    WheelOut,
+)
 
 __all__ = ["VehicleBatch", "RoverCore", "R_REF"]
 
@@ -42,7 +55,7 @@ R_REF = 5.0  # m: reference radius that scales yaw rate and curvature in the obs
 ROLLING_SPEED_SCALE = 0.01  # m/s: rolling resistance ramps in over this wheel speed (tanh)
 _GRAVITY_OBS_SCALE = 0.25  # the slope's gravity components are divided by g times this
 PARALLEL_MIN_ENVS = 64  # batches from this size step on all of numba's threads (measured)
-_STEER_MODES = {"ackermann": L.MODE_ACKERMANN, "two_angle": L.MODE_TWO_ANGLE, "front": L.MODE_FRONT}
+_STEER_MODES = {"ackermann": Mode.ACKERMANN, "two_angle": Mode.TWO_ANGLE, "front": Mode.FRONT}
 
 
 def numba_available() -> bool:
@@ -126,30 +139,8 @@ def _row_info(info: dict, i: int) -> dict:
     return out
 
 
-_WHEEL_INFO = (  # info keys of the kernel's per-wheel outputs, in their row order
-    "wheel_slip_angle",
-    "wheel_steer",
-    "wheel_fx",
-    "wheel_motor_force",
-    "wheel_fy",
-    "wheel_mz",
-    "wheel_fz",
-    "friction_utilisation",
-)
-_SCALAR_INFO = (  # info keys of the kernel's per-rover outputs, in the numpy path's order
-    (L.OUT_DRIVE_POWER, "drive_power"),
-    (L.OUT_ROLLING_POWER, "rolling_power"),
-    (L.OUT_SLIDING_POWER, "sliding_power"),
-    (L.OUT_DRIVE_ENERGY, "drive_energy"),
-    (L.OUT_ROLLING_ENERGY, "rolling_energy"),
-    (L.OUT_SLIDING_ENERGY, "sliding_energy"),
-    (L.OUT_CROSS_TRACK, "cross_track"),
-    (L.OUT_HEADING_ERROR, "heading_error"),
-    (L.OUT_SPEED, "speed"),
-    (L.OUT_PROGRESS, "progress"),
-    (L.OUT_PATH_LENGTH, "path_length"),
-    (L.OUT_SLOPE, "slope"),
-)
+_WHEEL_INFO = WHEEL_INFO  # info keys of the kernel's per-wheel outputs, in their row order
+_SCALAR_INFO = tuple((ScalarOut[name.upper()], name) for name in SCALAR_INFO)
 _SCALAR_NAMES = tuple(name for _, name in _SCALAR_INFO)
 
 
@@ -158,7 +149,7 @@ _ROW_KEYS = ("state", "reward_terms", *_WHEEL_INFO, *_SCALAR_NAMES, "success", "
 
 def _compiled_row(values: list, wheel, state, ends: list) -> dict:
     """One rover's info from the kernel's outputs: ``values`` its per-rover outputs as a list
-    (rows laid out in the order of the keys), ``wheel`` its (8, 2n) per-wheel outputs,
+    (rows laid out in the order of the keys), ``wheel`` its (len(WheelOut), 2n) per-wheel outputs,
     ``state`` its [X, Y, psi, u, v, r] and ``ends`` its [success, sim_unstable].
 
     Unpacked into a dict display rather than built with zip (2.7 vs 4.4 us of a 20 us single
@@ -205,13 +196,13 @@ def _compiled_row(values: list, wheel, state, ends: list) -> dict:
 
 # the unpacking above follows the layout: the reward terms (REWARD_TERMS order), the
 # scalars of _SCALAR_INFO, the reward; the per-wheel rows in _WHEEL_INFO order
-_probe = _compiled_row(list(range(L.N_SCALAR_OUT)), list(range(8)), "state", ["s", "u"])
-assert list(_probe) == list(_ROW_KEYS) and L.OUT_REWARD == L.N_SCALAR_OUT - 1
+_probe = _compiled_row(list(range(len(ScalarOut))), list(range(len(WheelOut))), "state", ["s", "u"])
+assert list(_probe) == list(_ROW_KEYS) and ScalarOut.REWARD == len(ScalarOut) - 1
 assert list(_probe["reward_terms"].items()) == [(n, k) for k, n in enumerate(tasks.REWARD_TERMS)]
 assert all(_probe[name] == k for k, name in _SCALAR_INFO)
-assert [_probe[name] for name in _WHEEL_INFO] == list(range(L.N_WHEEL_OUT))
+assert [_probe[name] for name in _WHEEL_INFO] == list(range(len(WheelOut)))
 del _probe
-assert [k for k, _ in _SCALAR_INFO] == list(range(L.OUT_DRIVE_POWER, L.OUT_SLOPE + 1))
+assert [k for k, _ in _SCALAR_INFO] == list(range(ScalarOut.DRIVE_POWER, ScalarOut.SLOPE + 1))
 
 
 class VehicleBatch:
@@ -232,16 +223,16 @@ class VehicleBatch:
         self.aligning_c1 = nominal.aligning_c1
         self.relaxation_length = relaxation_length
         self.damping_ratio = damping_ratio
-        # one (N, 8) table (columns in _layout) that the compiled kernel reads as is; the
+        # one (N, 8) table (columns in layout.Rover) that the compiled kernel reads as is; the
         # attributes are views of its columns, (N,) or (N, 1) to broadcast against wheels
-        self.table = np.zeros((n, L.N_ROVER))
-        self.table[:, L.GRAVITY] = nominal.gravity
-        self.mass = self.table[:, L.MASS]
-        self.yaw_inertia = self.table[:, L.YAW_INERTIA]
-        self.mu_y_max = self.table[:, L.MU_Y : L.MU_Y + 1]
-        self.mu_x_max = self.table[:, L.MU_X : L.MU_X + 1]
-        self.cornering_stiffness = self.table[:, L.STIFFNESS : L.STIFFNESS + 1]
-        self.lag_damping = self.table[:, L.LAG_DAMPING : L.LAG_DAMPING + 1]
+        self.table = np.zeros((n, len(Rover)))
+        self.table[:, Rover.GRAVITY] = nominal.gravity
+        self.mass = self.table[:, Rover.MASS]
+        self.yaw_inertia = self.table[:, Rover.YAW_INERTIA]
+        self.mu_y_max = self.table[:, Rover.MU_Y : Rover.MU_Y + 1]
+        self.mu_x_max = self.table[:, Rover.MU_X : Rover.MU_X + 1]
+        self.cornering_stiffness = self.table[:, Rover.STIFFNESS : Rover.STIFFNESS + 1]
+        self.lag_damping = self.table[:, Rover.LAG_DAMPING : Rover.LAG_DAMPING + 1]
         self._flat_loads = np.empty((n, nominal.n_wheels))
         for i in range(n):
             self.set_row(i, nominal)
@@ -276,9 +267,9 @@ class RoverCore:
         self.params = VehicleBatch(veh, num_envs, cfg.relaxation_length, cfg.lag_damping_ratio)
         self.state_dim = 6 + self.n_wheels + 3
         self.y = np.zeros((num_envs, self.state_dim))
-        self.slope = self.params.table[:, L.SLOPE]  # a view: the kernel reads the table
+        self.slope = self.params.table[:, Rover.SLOPE]  # a view: the kernel reads the table
         self.slope[:] = cfg.slope
-        self.target_speed = self.params.table[:, L.TARGET]  # the episodes' target speeds
+        self.target_speed = self.params.table[:, Rover.TARGET_SPEED]  # the episodes' target speeds
         self.target_speed[:] = cfg.target_speed
         self.steps = np.zeros(num_envs, dtype=np.int64)
         self.rngs = [seeding.np_random(None)[0] for _ in range(num_envs)]
@@ -477,39 +468,39 @@ class RoverCore:
         """Pack the configuration into the flat arrays of :mod:`rover_gym.envs.kernels`."""
         _kernels()  # import and load the compiled functions now, not at the first step
         cfg, veh = self.cfg, self.nominal
-        geom = np.zeros((4, self.n_wheels))
-        geom[L.WHEEL_X], geom[L.WHEEL_Y] = veh.wheel_x, veh.wheel_y
-        geom[L.SIDE], geom[L.FRONT] = self._side, self._front_mask
-        f = np.zeros(L.N_CFG)
-        f[L.MAX_DRIVE] = self.max_drive_force
-        f[L.MAX_DIFF] = self.max_differential_force
-        f[L.MAX_STEER] = self.max_steer_angle
-        f[L.STEER_RATE_LIMIT] = (
+        geom = np.zeros((len(Geom), self.n_wheels))
+        geom[Geom.WHEEL_X], geom[Geom.WHEEL_Y] = veh.wheel_x, veh.wheel_y
+        geom[Geom.SIDE], geom[Geom.FRONT] = self._side, self._front_mask
+        f = np.zeros(len(Cfg))
+        f[Cfg.MAX_DRIVE] = self.max_drive_force
+        f[Cfg.MAX_DIFF] = self.max_differential_force
+        f[Cfg.MAX_STEER] = self.max_steer_angle
+        f[Cfg.STEER_RATE_LIMIT] = (
             -1.0 if cfg.max_steer_rate is None else cfg.max_steer_rate * cfg.control_dt
         )
-        f[L.MAX_POWER] = self.max_drive_power
-        f[L.MAX_WHEEL_SPEED] = cfg.max_wheel_speed
-        f[L.ROLLING] = cfg.rolling_resistance
-        f[L.SIGMA] = cfg.relaxation_length
-        f[L.SUBSTEP] = cfg.substep
-        f[L.CONTROL_DT] = cfg.control_dt
-        f[L.MAX_CROSS_TRACK] = cfg.max_cross_track
-        f[L.SPACING] = self.paths.spacing
-        f[L.A_DIST], f[L.B_DIST], f[L.WHEELBASE] = veh.a, veh.b, veh.wheelbase
-        f[L.M0], f[L.C1] = veh.aligning_m0, veh.aligning_c1
+        f[Cfg.MAX_POWER] = self.max_drive_power
+        f[Cfg.MAX_WHEEL_SPEED] = cfg.max_wheel_speed
+        f[Cfg.ROLLING] = cfg.rolling_resistance
+        f[Cfg.SIGMA] = cfg.relaxation_length
+        f[Cfg.SUBSTEP] = cfg.substep
+        f[Cfg.CONTROL_DT] = cfg.control_dt
+        f[Cfg.MAX_CROSS_TRACK] = cfg.max_cross_track
+        f[Cfg.SPACING] = self.paths.spacing
+        f[Cfg.A_DIST], f[Cfg.B_DIST], f[Cfg.WHEELBASE] = veh.a, veh.b, veh.wheelbase
+        f[Cfg.M0], f[Cfg.C1] = veh.aligning_m0, veh.aligning_c1
         weights = cfg.reward_weights
-        for col, name in zip(L.REWARD_COLUMNS, tasks.REWARD_TERMS, strict=True):
+        for col, name in zip(REWARD_COLUMNS, tasks.REWARD_TERMS, strict=True):
             f[col] = weights[name]
-        f[L.R_REF] = R_REF
-        f[L.GRAVITY_OBS_SCALE] = _GRAVITY_OBS_SCALE
-        f[L.ROLLING_SPEED_SCALE] = ROLLING_SPEED_SCALE
-        i = np.zeros(L.N_ICFG, dtype=np.int64)
-        i[L.MODE] = L.MODE_SLIP if cfg.steering == "slip" else _STEER_MODES[cfg.steer_mode]
-        i[L.SUBSTEPS] = cfg.substeps
-        i[L.INTERACTION] = int(cfg.interaction)
-        i[L.MAX_STEPS] = -1 if cfg.max_episode_steps is None else cfg.max_episode_steps
-        i[L.BACK], i[L.AHEAD] = tasks.PATH_SEARCH_BACK, tasks.PATH_SEARCH_AHEAD
-        i[L.SPEED_OBS] = int(cfg.target_speed_range is not None)
+        f[Cfg.R_REF] = R_REF
+        f[Cfg.GRAVITY_OBS_SCALE] = _GRAVITY_OBS_SCALE
+        f[Cfg.ROLLING_SPEED_SCALE] = ROLLING_SPEED_SCALE
+        i = np.zeros(len(ICfg), dtype=np.int64)
+        i[ICfg.MODE] = Mode.SLIP if cfg.steering == "slip" else _STEER_MODES[cfg.steer_mode]
+        i[ICfg.SUBSTEPS] = cfg.substeps
+        i[ICfg.INTERACTION] = int(cfg.interaction)
+        i[ICfg.MAX_STEPS] = -1 if cfg.max_episode_steps is None else cfg.max_episode_steps
+        i[ICfg.BACK], i[ICfg.AHEAD] = tasks.PATH_SEARCH_BACK, tasks.PATH_SEARCH_AHEAD
+        i[ICfg.SPEED_OBS] = int(cfg.target_speed_range is not None)
         self._geom, self._cfg_f, self._cfg_i = geom, f, i
         self._lookahead = np.array(cfg.lookahead, dtype=float)
         self._out = None
@@ -550,9 +541,9 @@ class RoverCore:
         n = self.n
         return (
             np.empty((n, self.obs_dim), np.float32),
-            np.empty((4, n), dtype=bool),
-            np.empty((L.N_WHEEL_OUT, n, self.n_wheels)),
-            np.empty((L.N_SCALAR_OUT, n)),
+            np.empty((len(Flag), n), dtype=bool),
+            np.empty((len(WheelOut), n, self.n_wheels)),
+            np.empty((len(ScalarOut), n)),
         )
 
     def _state(self) -> tuple:
@@ -595,7 +586,7 @@ class RoverCore:
         if bad >= 0:
             self.check_action(action)  # raises the numpy path's message
         self._out = (wheel, scalar, flags)
-        return obs, scalar[L.OUT_REWARD], flags[L.FLAG_TERMINATED], flags[L.FLAG_TRUNCATED]
+        return obs, scalar[ScalarOut.REWARD], flags[Flag.TERMINATED], flags[Flag.TRUNCATED]
 
     def step_one(self, action) -> tuple:
         """:meth:`_step_compiled` of a core of one rover, returned as the single env returns
@@ -606,10 +597,10 @@ class RoverCore:
         if action.shape != (1, self.action_dim):
             self._shaped_action(action)  # raises its message
         if self._one is None:  # per-rover outputs and flags: read here, so reused
-            self._one = (np.empty((4, 1), dtype=bool), np.empty((L.N_SCALAR_OUT, 1)))
+            self._one = (np.empty((len(Flag), 1), dtype=bool), np.empty((len(ScalarOut), 1)))
         flags, scalar = self._one
         obs = np.empty((1, self.obs_dim), np.float32)
-        wheel = np.empty((L.N_WHEEL_OUT, 1, self.n_wheels))
+        wheel = np.empty((len(WheelOut), 1, self.n_wheels))
         args = (action, self._state(), self._model(), self._paths(), (obs, flags, wheel, scalar))
         if self._entry is None:
             self._entry = _compiled_entry(1, args)
@@ -619,7 +610,7 @@ class RoverCore:
         values = scalar[:, 0].tolist()
         terminated, truncated, success, unstable = flags[:, 0].tolist()
         info = _compiled_row(values, wheel[:, 0], self.y[0, :6].copy(), (success, unstable))
-        return obs[0], values[L.OUT_REWARD], terminated, truncated, info
+        return obs[0], values[ScalarOut.REWARD], terminated, truncated, info
 
     def batch_info(self) -> dict:
         """The info arrays of the last compiled step, (N, ...) each, as the numpy path's."""
@@ -628,8 +619,8 @@ class RoverCore:
         info["reward_terms"] = {name: scalar[k] for k, name in enumerate(tasks.REWARD_TERMS)}
         info.update({name: wheel[k] for k, name in enumerate(_WHEEL_INFO)})
         info.update({name: scalar[k] for k, name in _SCALAR_INFO})
-        info["success"] = flags[L.FLAG_SUCCESS]
-        info["sim_unstable"] = flags[L.FLAG_UNSTABLE]
+        info["success"] = flags[Flag.SUCCESS]
+        info["sim_unstable"] = flags[Flag.SIM_UNSTABLE]
         return info
 
     def row_info(self, info: dict | None, i: int) -> dict:
@@ -640,7 +631,7 @@ class RoverCore:
         wheel, scalar, flags = self._out
         return _compiled_row(
             scalar[:, i].tolist(), wheel[:, i], self.y[i, :6].copy(),
-            flags[L.FLAG_SUCCESS :, i].tolist(),
+            flags[Flag.SUCCESS :, i].tolist(),
         )  # fmt: skip
 
     def row_infos(self, info: dict | None, rows=None) -> list[dict]:
@@ -650,7 +641,7 @@ class RoverCore:
             return [_row_info(info, i) for i in rows]
         wheel, scalar, flags = self._out
         values = scalar.T.tolist()  # the rows are laid out in the order of the keys
-        ends = flags[L.FLAG_SUCCESS :].T.tolist()
+        ends = flags[Flag.SUCCESS :].T.tolist()
         states = self.y[:, :6].copy()
         per_wheel = wheel.transpose(1, 0, 2)
         return [_compiled_row(values[i], per_wheel[i], states[i], ends[i]) for i in rows]
@@ -736,7 +727,7 @@ class RoverCore:
         with np.errstate(all="ignore"):
             for _ in range(self.cfg.substeps):
                 y = rk4_step(self._rhs, y, u, h)
-            y[np.abs(y) < L.FLUSH_BELOW] = 0.0  # no subnormal floats (see _layout)
+            y[np.abs(y) < FLUSH_BELOW] = 0.0  # no subnormal floats (see layout)
             state = y[:, :6]
             speed_bound = 10.0 * self.cfg.max_wheel_speed
             unstable = (

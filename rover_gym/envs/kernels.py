@@ -35,118 +35,28 @@ import numpy as np
 from numba import njit, prange
 
 from ..dynamics import SLIP_SATURATION
-from . import _layout, _vmath
-from ._layout import (  # index constants shared with core.py
-    A_DIST,
-    ACC_DRIVE,
-    ACC_ROLL,
-    ACC_SLIDE,
-    ACC_X,
-    ACC_Y,
-    ACC_YAW,
-    AHEAD,
-    B_DIST,
-    BACK,
+from . import _vmath, layout
+from .layout import (
     BLOCK,
-    C1,
-    C_EXP_RATE,
-    C_HALF_LIMIT,
-    C_LIMIT,
-    C_MU_FZ,
-    C_ROLL,
-    C_SLIP_LIMIT,
-    CONTROL_DT,
-    FLAG_SUCCESS,
-    FLAG_TERMINATED,
-    FLAG_TRUNCATED,
-    FLAG_UNSTABLE,
     FLUSH_BELOW,
-    FRONT,
-    GRAVITY,
-    GRAVITY_OBS_SCALE,
-    INTERACTION,
-    LAG_DAMPING,
-    M0,
-    MASS,
-    MAX_CROSS_TRACK,
-    MAX_DIFF,
-    MAX_DRIVE,
-    MAX_POWER,
-    MAX_STEER,
-    MAX_STEPS,
-    MAX_WHEEL_SPEED,
-    MODE,
-    MODE_FRONT,
-    MODE_SLIP,
-    MODE_TWO_ANGLE,
-    MU_X,
-    MU_Y,
     N_ACC,
-    N_LANE,
-    N_WHEEL_WORK,
-    OUT_CROSS_TRACK,
-    OUT_DRIVE_ENERGY,
-    OUT_DRIVE_POWER,
-    OUT_FX,
-    OUT_FY,
-    OUT_FZ,
-    OUT_HEADING_ERROR,
-    OUT_MOTOR,
-    OUT_MZ,
-    OUT_PATH_LENGTH,
-    OUT_PROGRESS,
-    OUT_REWARD,
-    OUT_ROLLING_ENERGY,
-    OUT_ROLLING_POWER,
-    OUT_SLIDING_ENERGY,
-    OUT_SLIDING_POWER,
-    OUT_SLIP_ANGLE,
-    OUT_SLOPE,
-    OUT_SPEED,
-    OUT_STEER,
-    OUT_UTILISATION,
-    R_REF,
-    RB_DAMPING,
-    RB_DOWN,
-    RB_INERTIA,
-    RB_MASS,
-    ROLLING,
-    ROLLING_SPEED_SCALE,
-    SIDE,
-    SIGMA,
+    REWARD_COLUMNS,
     SIMD_MIN,
-    SLOPE,
-    SPACING,
-    SPEED_OBS,
-    STEER_RATE_LIMIT,
-    STIFFNESS,
-    SUBSTEP,
-    SUBSTEPS,
-    TARGET,
-    W_BODY_X,
-    W_BODY_Y,
-    W_COMMAND,
-    W_COS,
-    W_CROSS,
-    W_DRIVE,
-    W_EFFORT,
-    W_FY,
-    W_FZ,
-    W_HEADING,
-    W_MOTOR,
-    W_MZ,
-    W_PROGRESS,
-    W_RATE,
-    W_SIN,
-    W_SPEED,
-    W_STEER,
-    W_VL,
-    W_VT,
-    WHEEL_X,
-    WHEEL_Y,
-    WHEELBASE,
-    YAW_INERTIA,
+    Cfg,
+    Flag,
+    Geom,
+    ICfg,
+    Lane,
+    Mode,
+    Rover,
+    ScalarOut,
+    WheelOut,
+    Work,
 )
+
+N_LANE = len(Lane)
+N_WORK = len(Work)
+N_TERMS = len(REWARD_COLUMNS)  # the reward terms are the first rows of ScalarOut
 
 _PI = math.pi
 
@@ -182,15 +92,15 @@ def _inputs(wheel, w, b):
     steering angle, drive command, friction limit, rolling force, slip limit and half of
     it, mu F_z and the exponential tire law's rate."""
     return (
-        wheel[w, W_COS, b],
-        wheel[w, W_SIN, b],
-        wheel[w, W_COMMAND, b],
-        wheel[w, C_LIMIT, b],
-        wheel[w, C_ROLL, b],
-        wheel[w, C_SLIP_LIMIT, b],
-        wheel[w, C_HALF_LIMIT, b],
-        wheel[w, C_MU_FZ, b],
-        wheel[w, C_EXP_RATE, b],
+        wheel[w, Work.COS, b],
+        wheel[w, Work.SIN, b],
+        wheel[w, Work.COMMAND, b],
+        wheel[w, Work.LIMIT, b],
+        wheel[w, Work.ROLL, b],
+        wheel[w, Work.SLIP_LIMIT, b],
+        wheel[w, Work.HALF_LIMIT, b],
+        wheel[w, Work.MU_FZ, b],
+        wheel[w, Work.EXP_RATE, b],
     )
 
 
@@ -259,37 +169,38 @@ def _rhs(nb, src, out, wheel, lane, geom, cfg, icfg):
     E_drive, E_roll, E_slide] x lanes (rover index last, so that the loops over the rovers
     compile to SIMD code from SIMD_MIN rovers on).
 
-    ``wheel`` (2n, N_WHEEL_WORK, BLOCK) holds the per-wheel inputs (rows W_COMMAND, W_COS,
-    W_SIN, C_*) and receives the forces, speeds and slip rates of this evaluation (W_MOTOR ..
-    W_BODY_Y); ``lane`` (N_LANE, BLOCK) the per-rover parameters (RB_*), and its rows ACC_*
-    are scratch. Every array the SIMD loops touch has constant inner dimensions, so LLVM
+    ``wheel`` (2n, N_WORK, BLOCK) holds the per-wheel inputs (rows COMMAND, COS, SIN and
+    the period constants LIMIT .. HALF_LIMIT of :data:`.layout.Work`) and receives the
+    forces, speeds and slip rates of this evaluation (MOTOR .. BODY_Y); ``lane`` (N_LANE,
+    BLOCK) the per-rover parameters (MASS .. DOWN of :data:`.layout.Lane`), and its rows
+    ACC_* are scratch. Every array the SIMD loops touch has constant inner dimensions, so LLVM
     sees fixed offsets between them and needs few aliasing checks."""
     nw = geom.shape[1]
     simd = nb >= SIMD_MIN
-    par = (cfg[SIGMA], cfg[MAX_WHEEL_SPEED], cfg[MAX_POWER], cfg[ROLLING],
-           cfg[ROLLING_SPEED_SCALE], cfg[M0], cfg[C1])  # fmt: skip
-    slip_mode = icfg[MODE] == MODE_SLIP
-    interaction = icfg[INTERACTION] != 0
+    par = (cfg[Cfg.SIGMA], cfg[Cfg.MAX_WHEEL_SPEED], cfg[Cfg.MAX_POWER], cfg[Cfg.ROLLING],
+           cfg[Cfg.ROLLING_SPEED_SCALE], cfg[Cfg.M0], cfg[Cfg.C1])  # fmt: skip
+    slip_mode = icfg[ICfg.MODE] == Mode.SLIP
+    interaction = icfg[ICfg.INTERACTION] != 0
     if simd:
         # wheel by wheel, all lanes at once; every result goes to the wheel's own chunk (a
         # second output array in these loops would make LLVM's aliasing checks fail and
         # the loop run scalar)
         for w in range(nw):
-            wx, wy = geom[WHEEL_X, w], geom[WHEEL_Y, w]
+            wx, wy = geom[Geom.WHEEL_X, w], geom[Geom.WHEEL_Y, w]
             for b in range(nb):
                 f = _wheel(src[3, b], src[4, b], src[5, b], src[6 + w, b], _inputs(wheel, w, b),
-                           wx, wy, lane[RB_DAMPING, b], par, slip_mode, interaction)  # fmt: skip
+                           wx, wy, lane[Lane.DAMPING, b], par, slip_mode, interaction)  # fmt: skip
                 _store(wheel, w, b, f)
         for q in range(N_ACC):
             for b in range(nb):
                 lane[q, b] = 0.0
         for w in range(nw):
-            wx, wy = geom[WHEEL_X, w], geom[WHEEL_Y, w]
+            wx, wy = geom[Geom.WHEEL_X, w], geom[Geom.WHEEL_Y, w]
             for b in range(nb):
                 _accumulate(lane, b, wheel, w, wx, wy, src[5, b])
         for w in range(nw):
             for b in range(nb):
-                out[6 + w, b] = wheel[w, W_RATE, b]
+                out[6 + w, b] = wheel[w, Work.SLIP_RATE, b]
         for b in range(nb):
             sin_psi, cos_psi = _vmath.sincos(src[2, b])
             _body(b, sin_psi, cos_psi, src, out, lane)
@@ -300,9 +211,9 @@ def _rhs(nb, src, out, wheel, lane, geom, cfg, icfg):
             for q in range(N_ACC):
                 lane[q, b] = 0.0
             for w in range(nw):
-                wx, wy = geom[WHEEL_X, w], geom[WHEEL_Y, w]
+                wx, wy = geom[Geom.WHEEL_X, w], geom[Geom.WHEEL_Y, w]
                 f = _wheel(src[3, b], src[4, b], src[5, b], src[6 + w, b], _inputs(wheel, w, b),
-                           wx, wy, lane[RB_DAMPING, b], par, slip_mode, interaction)  # fmt: skip
+                           wx, wy, lane[Lane.DAMPING, b], par, slip_mode, interaction)  # fmt: skip
                 _store(wheel, w, b, f)
                 _accumulate(lane, b, wheel, w, wx, wy, src[5, b])
                 out[6 + w, b] = f[2]
@@ -313,40 +224,48 @@ def _rhs(nb, src, out, wheel, lane, geom, cfg, icfg):
 @njit(cache=True, error_model="numpy", inline="always")
 def _store(wheel, w, b, f):
     """The results ``f`` of :func:`_wheel` into lane b of wheel w's chunk."""
-    wheel[w, W_BODY_X, b], wheel[w, W_BODY_Y, b], wheel[w, W_RATE, b] = f[0], f[1], f[2]
-    wheel[w, W_MOTOR, b], wheel[w, W_DRIVE, b], wheel[w, W_FY, b] = f[3], f[4], f[5]
-    wheel[w, W_MZ, b], wheel[w, W_VL, b], wheel[w, W_VT, b] = f[6], f[7], f[8]
+    wheel[w, Work.BODY_X, b], wheel[w, Work.BODY_Y, b], wheel[w, Work.SLIP_RATE, b] = (
+        f[0],
+        f[1],
+        f[2],
+    )
+    wheel[w, Work.MOTOR, b], wheel[w, Work.DRIVE, b], wheel[w, Work.FY, b] = f[3], f[4], f[5]
+    wheel[w, Work.MZ, b], wheel[w, Work.VL, b], wheel[w, Work.VT, b] = f[6], f[7], f[8]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _accumulate(lane, b, wheel, w, wx, wy, r):
     """Add one wheel's forces w (lane b of its chunk, at (wx, wy)) to the sums of
     eq. 27 and of the three powers in ``lane``."""
-    body_x, body_y, moment = wheel[w, W_BODY_X, b], wheel[w, W_BODY_Y, b], wheel[w, W_MZ, b]
-    m_force, l_speed = wheel[w, W_MOTOR, b], wheel[w, W_VL, b]
-    lane[ACC_X, b] += body_x
-    lane[ACC_Y, b] += body_y
-    lane[ACC_YAW, b] += body_y * wx - body_x * wy + moment
-    lane[ACC_DRIVE, b] += m_force * l_speed
-    lane[ACC_ROLL, b] += (m_force - wheel[w, W_DRIVE, b]) * l_speed
-    lane[ACC_SLIDE, b] += wheel[w, W_FY, b] * wheel[w, W_VT, b] + moment * r
+    body_x, body_y, moment = (
+        wheel[w, Work.BODY_X, b],
+        wheel[w, Work.BODY_Y, b],
+        wheel[w, Work.MZ, b],
+    )
+    m_force, l_speed = wheel[w, Work.MOTOR, b], wheel[w, Work.VL, b]
+    lane[Lane.ACC_X, b] += body_x
+    lane[Lane.ACC_Y, b] += body_y
+    lane[Lane.ACC_YAW, b] += body_y * wx - body_x * wy + moment
+    lane[Lane.ACC_DRIVE, b] += m_force * l_speed
+    lane[Lane.ACC_ROLL, b] += (m_force - wheel[w, Work.DRIVE, b]) * l_speed
+    lane[Lane.ACC_SLIDE, b] += wheel[w, Work.FY, b] * wheel[w, Work.VT, b] + moment * r
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _body(b, sin_psi, cos_psi, src, out, lane):
     """Lane b of the body derivatives (eqs. 16 and 27) from the wheel sums in ``lane``."""
     u, v, r = src[3, b], src[4, b], src[5, b]
-    mass, down = lane[RB_MASS, b], lane[RB_DOWN, b]
+    mass, down = lane[Lane.MASS, b], lane[Lane.DOWN, b]
     out[0, b] = u * cos_psi - v * sin_psi  # eq. 16
     out[1, b] = u * sin_psi + v * cos_psi
     out[2, b] = r
-    out[3, b] = (lane[ACC_X, b] - down * sin_psi) / mass + v * r  # eq. 27
-    out[4, b] = (lane[ACC_Y, b] - down * cos_psi) / mass - u * r
-    out[5, b] = lane[ACC_YAW, b] / lane[RB_INERTIA, b]
+    out[3, b] = (lane[Lane.ACC_X, b] - down * sin_psi) / mass + v * r  # eq. 27
+    out[4, b] = (lane[Lane.ACC_Y, b] - down * cos_psi) / mass - u * r
+    out[5, b] = lane[Lane.ACC_YAW, b] / lane[Lane.INERTIA, b]
     n = out.shape[0]
-    out[n - 3, b] = lane[ACC_DRIVE, b]
-    out[n - 2, b] = lane[ACC_ROLL, b]
-    out[n - 1, b] = -lane[ACC_SLIDE, b]
+    out[n - 3, b] = lane[Lane.ACC_DRIVE, b]
+    out[n - 2, b] = lane[Lane.ACC_ROLL, b]
+    out[n - 1, b] = -lane[Lane.ACC_SLIDE, b]
 
 
 @njit(cache=True, error_model="numpy")
@@ -411,17 +330,17 @@ def _observe_one(
     obs,
 ):
     """Observation row i (RoverCore.observe), float32, NaN -> 0, clipped to [-10, 10]."""
-    v_ref = rover[i, TARGET]
+    v_ref = rover[i, Rover.TARGET_SPEED]
     u, v, r, psi = y[i, 3], y[i, 4], y[i, 5], y[i, 2]
     speed = math.hypot(u, v)
-    sin_slope = math.sin(rover[i, SLOPE])
-    scale = cfg[GRAVITY_OBS_SCALE]
-    spacing = cfg[SPACING]
+    sin_slope = math.sin(rover[i, Rover.SLOPE])
+    scale = cfg[Cfg.GRAVITY_OBS_SCALE]
+    spacing = cfg[Cfg.SPACING]
     m = pk.shape[1]
     _put(obs, i, 0, u / v_ref)
     _put(obs, i, 1, v / v_ref)
-    _put(obs, i, 2, r * cfg[R_REF] / v_ref)
-    _put(obs, i, 3, cross / cfg[MAX_CROSS_TRACK])
+    _put(obs, i, 2, r * cfg[Cfg.R_REF] / v_ref)
+    _put(obs, i, 3, cross / cfg[Cfg.MAX_CROSS_TRACK])
     _put(obs, i, 4, err)
     _put(obs, i, 5, (speed - v_ref) / v_ref)
     k = 6
@@ -433,7 +352,7 @@ def _observe_one(
         hi = min(lo + 1, m - 1)
         frac = _clip(pos - lo, 0.0, 1.0)
         if s_ahead <= length:
-            _put(obs, i, k, ((1 - frac) * pk[i, lo] + frac * pk[i, hi]) * cfg[R_REF])
+            _put(obs, i, k, ((1 - frac) * pk[i, lo] + frac * pk[i, hi]) * cfg[Cfg.R_REF])
         else:
             _put(obs, i, k, 0.0)
         k += 1
@@ -443,11 +362,11 @@ def _observe_one(
     for a in range(prev_action.shape[1]):
         _put(obs, i, k, prev_action[i, a])
         k += 1
-    if icfg[MODE] != MODE_SLIP:
-        _put(obs, i, k, control_angles[i, 0] / cfg[MAX_STEER])
-        _put(obs, i, k + 1, control_angles[i, 1] / cfg[MAX_STEER])
+    if icfg[ICfg.MODE] != Mode.SLIP:
+        _put(obs, i, k, control_angles[i, 0] / cfg[Cfg.MAX_STEER])
+        _put(obs, i, k + 1, control_angles[i, 1] / cfg[Cfg.MAX_STEER])
         k += 2
-    if icfg[SPEED_OBS] != 0:
+    if icfg[ICfg.SPEED_OBS] != 0:
         _put(obs, i, k, v_ref)
 
 
@@ -460,29 +379,29 @@ def _prepare(i, b, action, state, model, wheel, lane, ys, act):
     rover, flat_loads, geom, cfg, icfg = model[0], model[1], model[2], model[3], model[4]
     nw = flat_loads.shape[1]
     n_act = action.shape[1]
-    mode = icfg[MODE]
+    mode = icfg[ICfg.MODE]
     rov = rover[i]
     for a in range(n_act):
         act[a, b] = _clip(action[i, a], -1.0, 1.0)
-    drive_cmd = act[0, b] * cfg[MAX_DRIVE]
+    drive_cmd = act[0, b] * cfg[Cfg.MAX_DRIVE]
     for w in range(nw):
-        wheel[w, W_STEER, b] = 0.0
-        wheel[w, W_COS, b] = 1.0
-        wheel[w, W_SIN, b] = 0.0
-    if mode == MODE_SLIP:
-        diff = act[1, b] * cfg[MAX_DIFF]
+        wheel[w, Work.STEER, b] = 0.0
+        wheel[w, Work.COS, b] = 1.0
+        wheel[w, Work.SIN, b] = 0.0
+    if mode == Mode.SLIP:
+        diff = act[1, b] * cfg[Cfg.MAX_DIFF]
         for w in range(nw):
-            wheel[w, W_COMMAND, b] = drive_cmd + geom[SIDE, w] * diff
+            wheel[w, Work.COMMAND, b] = drive_cmd + geom[Geom.SIDE, w] * diff
     else:
         for w in range(nw):
-            wheel[w, W_COMMAND, b] = drive_cmd
-        if mode == MODE_TWO_ANGLE:
-            t0, t1 = act[1, b] * cfg[MAX_STEER], act[2, b] * cfg[MAX_STEER]
-        elif mode == MODE_FRONT:
-            t0, t1 = act[1, b] * cfg[MAX_STEER], 0.0 * cfg[MAX_STEER]
+            wheel[w, Work.COMMAND, b] = drive_cmd
+        if mode == Mode.TWO_ANGLE:
+            t0, t1 = act[1, b] * cfg[Cfg.MAX_STEER], act[2, b] * cfg[Cfg.MAX_STEER]
+        elif mode == Mode.FRONT:
+            t0, t1 = act[1, b] * cfg[Cfg.MAX_STEER], 0.0 * cfg[Cfg.MAX_STEER]
         else:
-            t0, t1 = act[1, b] * cfg[MAX_STEER], -act[1, b] * cfg[MAX_STEER]
-        limit = cfg[STEER_RATE_LIMIT]
+            t0, t1 = act[1, b] * cfg[Cfg.MAX_STEER], -act[1, b] * cfg[Cfg.MAX_STEER]
+        limit = cfg[Cfg.STEER_RATE_LIMIT]
         if limit >= 0.0:
             t0 = control_angles[i, 0] + _clip(t0 - control_angles[i, 0], -limit, limit)
             t1 = control_angles[i, 1] + _clip(t1 - control_angles[i, 1], -limit, limit)
@@ -490,37 +409,37 @@ def _prepare(i, b, action, state, model, wheel, lane, ys, act):
         control_angles[i, 1] = t1
         tan1, tann = math.tan(t0), math.tan(t1)
         for w in range(nw):
-            x = geom[WHEEL_X, w]
-            num = (cfg[B_DIST] + x) * tan1 + (cfg[A_DIST] - x) * tann  # eq. 6
-            den = cfg[WHEELBASE] - geom[WHEEL_Y, w] * (tan1 - tann)
+            x = geom[Geom.WHEEL_X, w]
+            num = (cfg[Cfg.B_DIST] + x) * tan1 + (cfg[Cfg.A_DIST] - x) * tann  # eq. 6
+            den = cfg[Cfg.WHEELBASE] - geom[Geom.WHEEL_Y, w] * (tan1 - tann)
             angle = math.atan2(num, den)
             if angle > _PI / 2:
                 angle -= _PI
             if angle <= -_PI / 2:
                 angle += _PI
-            if mode == MODE_FRONT:
-                angle = angle * geom[FRONT, w]
-            wheel[w, W_STEER, b] = angle
-            wheel[w, W_COS, b] = math.cos(angle)
-            wheel[w, W_SIN, b] = math.sin(angle)
+            if mode == Mode.FRONT:
+                angle = angle * geom[Geom.FRONT, w]
+            wheel[w, Work.STEER, b] = angle
+            wheel[w, Work.COS, b] = math.cos(angle)
+            wheel[w, Work.SIN, b] = math.sin(angle)
     # per-wheel quantities that only depend on the loads, computed as the numpy path
     # computes them at every stage (the same operations on the same operands)
-    cos_slope = math.cos(rov[SLOPE])
-    lane[RB_MASS, b] = rov[MASS]
-    lane[RB_INERTIA, b] = rov[YAW_INERTIA]
-    lane[RB_DAMPING, b] = rov[LAG_DAMPING]
-    lane[RB_DOWN, b] = rov[MASS] * rov[GRAVITY] * math.sin(rov[SLOPE])
+    cos_slope = math.cos(rov[Rover.SLOPE])
+    lane[Lane.MASS, b] = rov[Rover.MASS]
+    lane[Lane.INERTIA, b] = rov[Rover.YAW_INERTIA]
+    lane[Lane.DAMPING, b] = rov[Rover.LAG_DAMPING]
+    lane[Lane.DOWN, b] = rov[Rover.MASS] * rov[Rover.GRAVITY] * math.sin(rov[Rover.SLOPE])
     for w in range(nw):
         fz = flat_loads[i, w] * cos_slope
-        wheel[w, W_FZ, b] = fz
-        lim = math.tan(min(SLIP_SATURATION * rov[MU_Y] * fz / rov[STIFFNESS], 1.5))
-        wheel[w, C_SLIP_LIMIT, b] = lim
-        wheel[w, C_HALF_LIMIT, b] = 0.5 * lim
-        wheel[w, C_LIMIT, b] = rov[MU_X] * fz
-        mu_fz = rov[MU_Y] * fz
-        wheel[w, C_MU_FZ, b] = mu_fz
-        wheel[w, C_EXP_RATE, b] = -rov[STIFFNESS] / mu_fz
-        wheel[w, C_ROLL, b] = cfg[ROLLING] * fz
+        wheel[w, Work.FZ, b] = fz
+        lim = math.tan(min(SLIP_SATURATION * rov[Rover.MU_Y] * fz / rov[Rover.STIFFNESS], 1.5))
+        wheel[w, Work.SLIP_LIMIT, b] = lim
+        wheel[w, Work.HALF_LIMIT, b] = 0.5 * lim
+        wheel[w, Work.LIMIT, b] = rov[Rover.MU_X] * fz
+        mu_fz = rov[Rover.MU_Y] * fz
+        wheel[w, Work.MU_FZ, b] = mu_fz
+        wheel[w, Work.EXP_RATE, b] = -rov[Rover.STIFFNESS] / mu_fz
+        wheel[w, Work.ROLL, b] = cfg[Cfg.ROLLING] * fz
     for j in range(y.shape[1]):
         ys[0, j, b] = y[i, j]
         ys[1, j, b] = y[i, j]
@@ -544,22 +463,22 @@ def _finish(i, b, state, model, paths, out, wheel, ys, act, unstable):
         py[i],
         ph[i],
         n_points[i],
-        cfg[SPACING],
+        cfg[Cfg.SPACING],
         cur[0],
         cur[1],
         cur[2],
         path_index[i],
-        icfg[BACK],
-        icfg[AHEAD],
+        icfg[ICfg.BACK],
+        icfg[ICfg.AHEAD],
     )
     delta_progress = prog - progress[i]
     path_index[i] = seg
     progress[i] = prog
     steps[i] += 1
     speed = math.hypot(cur[3], cur[4])
-    v_ref = rov[TARGET]
-    rate = delta_progress / (v_ref * cfg[CONTROL_DT])
-    ct = cross / cfg[MAX_CROSS_TRACK]
+    v_ref = rov[Rover.TARGET_SPEED]
+    rate = delta_progress / (v_ref * cfg[Cfg.CONTROL_DT])
+    ct = cross / cfg[Cfg.MAX_CROSS_TRACK]
     se = (speed - v_ref) / v_ref
     effort = 0.0
     change = 0.0
@@ -569,55 +488,55 @@ def _finish(i, b, state, model, paths, out, wheel, ys, act, unstable):
         change += d * d
         prev_action[i, a] = act[a, b]
     terms = (
-        cfg[W_PROGRESS] * min(rate, 1.0),
-        -cfg[W_CROSS] * (ct * ct),
-        -cfg[W_HEADING] * (err * err),
-        -cfg[W_SPEED] * (se * se),
-        -cfg[W_EFFORT] * (effort / n_act),
-        -cfg[W_RATE] * (change / n_act),
+        cfg[Cfg.W_PROGRESS] * min(rate, 1.0),
+        -cfg[Cfg.W_CROSS_TRACK] * (ct * ct),
+        -cfg[Cfg.W_HEADING] * (err * err),
+        -cfg[Cfg.W_SPEED] * (se * se),
+        -cfg[Cfg.W_CONTROL_EFFORT] * (effort / n_act),
+        -cfg[Cfg.W_CONTROL_RATE] * (change / n_act),
     )
     total = 0.0
-    for t in range(6):
+    for t in range(N_TERMS):
         value = 0.0 if unstable else terms[t]
         scalar_out[t, i] = value
         total += value
-    scalar_out[OUT_REWARD, i] = total
-    length = (n_points[i] - 1) * cfg[SPACING]
-    success = prog >= length - 0.5 * cfg[SPACING]
-    terminated = abs(cross) > cfg[MAX_CROSS_TRACK] or success or unstable
-    flags[FLAG_TERMINATED, i] = terminated
-    flags[FLAG_TRUNCATED, i] = (
-        icfg[MAX_STEPS] >= 0 and steps[i] >= icfg[MAX_STEPS] and not terminated
+    scalar_out[ScalarOut.REWARD, i] = total
+    length = (n_points[i] - 1) * cfg[Cfg.SPACING]
+    success = prog >= length - 0.5 * cfg[Cfg.SPACING]
+    terminated = abs(cross) > cfg[Cfg.MAX_CROSS_TRACK] or success or unstable
+    flags[Flag.TERMINATED, i] = terminated
+    flags[Flag.TRUNCATED, i] = (
+        icfg[ICfg.MAX_STEPS] >= 0 and steps[i] >= icfg[ICfg.MAX_STEPS] and not terminated
     )
-    flags[FLAG_SUCCESS, i] = success
-    flags[FLAG_UNSTABLE, i] = unstable
+    flags[Flag.SUCCESS, i] = success
+    flags[Flag.SIM_UNSTABLE, i] = unstable
     # ---- info quantities
-    dt = cfg[CONTROL_DT]
+    dt = cfg[Cfg.CONTROL_DT]
     y0 = ys[0]
-    scalar_out[OUT_DRIVE_POWER, i] = (cur[dim - 3] - y0[dim - 3, b]) / dt
-    scalar_out[OUT_ROLLING_POWER, i] = (cur[dim - 2] - y0[dim - 2, b]) / dt
-    scalar_out[OUT_SLIDING_POWER, i] = (cur[dim - 1] - y0[dim - 1, b]) / dt
-    scalar_out[OUT_CROSS_TRACK, i] = cross
-    scalar_out[OUT_HEADING_ERROR, i] = err
-    scalar_out[OUT_SPEED, i] = speed
-    scalar_out[OUT_PROGRESS, i] = prog
-    scalar_out[OUT_DRIVE_ENERGY, i] = cur[dim - 3]
-    scalar_out[OUT_ROLLING_ENERGY, i] = cur[dim - 2]
-    scalar_out[OUT_SLIDING_ENERGY, i] = cur[dim - 1]
-    scalar_out[OUT_PATH_LENGTH, i] = length
-    scalar_out[OUT_SLOPE, i] = rov[SLOPE]
+    scalar_out[ScalarOut.DRIVE_POWER, i] = (cur[dim - 3] - y0[dim - 3, b]) / dt
+    scalar_out[ScalarOut.ROLLING_POWER, i] = (cur[dim - 2] - y0[dim - 2, b]) / dt
+    scalar_out[ScalarOut.SLIDING_POWER, i] = (cur[dim - 1] - y0[dim - 1, b]) / dt
+    scalar_out[ScalarOut.CROSS_TRACK, i] = cross
+    scalar_out[ScalarOut.HEADING_ERROR, i] = err
+    scalar_out[ScalarOut.SPEED, i] = speed
+    scalar_out[ScalarOut.PROGRESS, i] = prog
+    scalar_out[ScalarOut.DRIVE_ENERGY, i] = cur[dim - 3]
+    scalar_out[ScalarOut.ROLLING_ENERGY, i] = cur[dim - 2]
+    scalar_out[ScalarOut.SLIDING_ENERGY, i] = cur[dim - 1]
+    scalar_out[ScalarOut.PATH_LENGTH, i] = length
+    scalar_out[ScalarOut.SLOPE, i] = rov[Rover.SLOPE]
     for w in range(nw):
-        fz, drive, fy = wheel[w, W_FZ, b], wheel[w, W_DRIVE, b], wheel[w, W_FY, b]
-        wheel_out[OUT_SLIP_ANGLE, i, w] = math.atan(cur[6 + w])
-        wheel_out[OUT_STEER, i, w] = wheel[w, W_STEER, b]
-        wheel_out[OUT_FX, i, w] = drive
-        wheel_out[OUT_MOTOR, i, w] = wheel[w, W_MOTOR, b]
-        wheel_out[OUT_FY, i, w] = fy
-        wheel_out[OUT_MZ, i, w] = wheel[w, W_MZ, b]
-        wheel_out[OUT_FZ, i, w] = fz
-        ux = drive / (rov[MU_X] * fz)
-        uy = fy / (rov[MU_Y] * fz)
-        wheel_out[OUT_UTILISATION, i, w] = math.sqrt(ux * ux + uy * uy)
+        fz, drive, fy = wheel[w, Work.FZ, b], wheel[w, Work.DRIVE, b], wheel[w, Work.FY, b]
+        wheel_out[WheelOut.WHEEL_SLIP_ANGLE, i, w] = math.atan(cur[6 + w])
+        wheel_out[WheelOut.WHEEL_STEER, i, w] = wheel[w, Work.STEER, b]
+        wheel_out[WheelOut.WHEEL_FX, i, w] = drive
+        wheel_out[WheelOut.WHEEL_MOTOR_FORCE, i, w] = wheel[w, Work.MOTOR, b]
+        wheel_out[WheelOut.WHEEL_FY, i, w] = fy
+        wheel_out[WheelOut.WHEEL_MZ, i, w] = wheel[w, Work.MZ, b]
+        wheel_out[WheelOut.WHEEL_FZ, i, w] = fz
+        ux = drive / (rov[Rover.MU_X] * fz)
+        uy = fy / (rov[Rover.MU_Y] * fz)
+        wheel_out[WheelOut.FRICTION_UTILISATION, i, w] = math.sqrt(ux * ux + uy * uy)
     return length, cross, err, prog
 
 
@@ -626,7 +545,7 @@ def _end_of_period(nb, i0, y, cur, y0, unstable, cfg, dim):
     """After the last substep: flush tiny state entries to 0, flag unstable rovers (speeds
     past 10 x the wheel-speed limit, yaw rate past 20 rad/s, or non-finite) and give them
     back their state at the start of the period, and store the states in ``y``."""
-    bound = 10.0 * cfg[MAX_WHEEL_SPEED]
+    bound = 10.0 * cfg[Cfg.MAX_WHEEL_SPEED]
     for b in range(nb):
         for j in range(dim):
             if abs(cur[j, b]) < FLUSH_BELOW:
@@ -654,7 +573,7 @@ def _step_block(i0, action, state, model, paths, out):
     nb = min(BLOCK, y.shape[0] - i0)
     # scratch with the rover index last; allocated here, not carved out of one buffer with
     # reshape (an opaque call): LLVM must see the constant inner dimensions to vectorise
-    wheel = np.empty((nw, N_WHEEL_WORK, BLOCK))
+    wheel = np.empty((nw, N_WORK, BLOCK))
     ys = np.empty((7, dim, BLOCK))
     lane = np.empty((N_LANE, BLOCK))
     act = np.empty((n_act, BLOCK))
@@ -662,12 +581,12 @@ def _step_block(i0, action, state, model, paths, out):
     for b in range(nb):
         _prepare(i0 + b, b, action, state, model, wheel, lane, ys, act)
     # ---- RK4 substeps (integrators.rk4_step), all lanes at once
-    h = cfg[SUBSTEP]
+    h = cfg[Cfg.SUBSTEP]
     half = 0.5 * h
     sixth = h / 6.0
     # one evaluation site for the 4 stages of every substep and the forces at the end (each
     # inlined copy of _rhs costs seconds of compilation)
-    n_stages = 4 * icfg[SUBSTEPS]
+    n_stages = 4 * icfg[ICfg.SUBSTEPS]
     unstable = np.zeros(BLOCK, dtype=np.bool_)
     for e in range(n_stages + 1):
         stage = e % 4
@@ -717,7 +636,7 @@ def step_serial(action, state, model, paths, out):
     ``state`` = (y, prev_action, control_angles, steps, path_index, progress), updated in
     place; ``model`` = (rover table, flat loads, geometry, cfg floats, cfg ints, look-ahead
     distances); ``paths`` = (x, y, heading, curvature, n_points); ``out`` = (obs, flags,
-    per-wheel outputs, per-rover outputs), written (layouts in ``_layout``)."""
+    per-wheel outputs, per-rover outputs), written (layouts in :mod:`.layout`)."""
     bad = first_nonfinite(action)
     if bad >= 0:
         return bad
@@ -746,10 +665,10 @@ def observe_rows(rows, state, model, paths, obs):
     px, py, ph, pk, n_points = paths
     for i in rows:
         seg, prog, cross, err = _path_errors(
-            px[i], py[i], ph[i], n_points[i], cfg[SPACING], y[i, 0], y[i, 1], y[i, 2],
-            path_index[i], icfg[BACK], icfg[AHEAD],
+            px[i], py[i], ph[i], n_points[i], cfg[Cfg.SPACING], y[i, 0], y[i, 1], y[i, 2],
+            path_index[i], icfg[ICfg.BACK], icfg[ICfg.AHEAD],
         )  # fmt: skip
-        length = (n_points[i] - 1) * cfg[SPACING]
+        length = (n_points[i] - 1) * cfg[Cfg.SPACING]
         _observe_one(
             i, y, rover, prev_action, control_angles, pk, length, cfg, icfg,
             lookahead, cross, err, prog, obs,
@@ -758,19 +677,12 @@ def observe_rows(rows, state, model, paths, obs):
 
 # ----------------------------------------------------------------------------- cache guard
 # numba's on-disk cache is keyed on this file only, but the compiled code has the constants
-# of _layout.py and dynamics.py and the functions of _vmath.py frozen in. If those change
+# of layout.py and dynamics.py and the functions of _vmath.py frozen in. If those change
 # while this file does not (a developer's edit), the cache would hold stale code: their
 # fingerprint is compiled in too, and a mismatch at import clears the cache so everything
 # recompiles.
 _FINGERPRINT = zlib.crc32(
-    repr(
-        sorted(
-            (name, value)
-            for name, value in vars(_layout).items()
-            if name.isupper() and isinstance(value, (int, float, tuple))
-        )
-        + [("SLIP_SATURATION", SLIP_SATURATION)]
-    ).encode()
+    repr(layout.fingerprint() + [("SLIP_SATURATION", SLIP_SATURATION)]).encode()
     + inspect.getsource(_vmath).encode()  # inlined into the kernels, cached with them
 )
 
