@@ -3,8 +3,9 @@
 
 The environments integrate eq. 27 with the tire lag (MODEL.md, integration notes) by RK4 at
 4 substeps per 0.1 s control period. The Performance issue asks for an integrator that needs
-fewer substeps for the same accuracy. Two measurements, on the numpy reference core (the
-compiled kernel computes the same steps):
+fewer substeps for the same accuracy. Two measurements, on the environment's continuous-time
+model as the physics library gives it (:func:`rover_gym.dynamics.relaxed_rhs` with the env's
+drive limits: the right-hand side the env kernel integrates):
 
 (a) stiffness: the eigenvalues of the Jacobian of the right-hand side with respect to the
     body velocities and the transient slips [u, v, r, s_1..s_2n] (central differences), at
@@ -23,9 +24,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from rover_gym import integrators
+from rover_gym import dynamics, integrators, steering
 from rover_gym._cli import ArgumentParser
 from rover_gym._io import write_json
+from rover_gym.envs.layout import Rover
 
 RK4_REAL_BOUND = 2.785  # RK4's stability interval on the negative real axis: [-2.785, 0]
 METHODS = {
@@ -35,37 +37,56 @@ METHODS = {
 }
 
 
-def _numpy_env(**kwargs):
+def _env(**kwargs):
+    """SlipSteerRover-v0 (unwrapped) on a long straight path it does not leave."""
     import gymnasium as gym
 
     import rover_gym  # noqa: F401
 
     return gym.make(
-        "SlipSteerRover-v0",
-        backend="numpy",
-        task="straight",
-        path_length=200.0,
-        max_cross_track=50.0,
-        **kwargs,
+        "SlipSteerRover-v0", task="straight", path_length=200.0, max_cross_track=50.0, **kwargs
     ).unwrapped
+
+
+def model(env):
+    """``(f, commands)`` of rover 0 of ``env``: ``f(y, command)``, the right-hand side of its
+    integrated state (:func:`rover_gym.dynamics.relaxed_rhs` with its vehicle, slope, tire
+    lag and drive limits), and ``commands(action)``, the wheel forces of a slip-steering
+    action (eq. 44) held over a control period."""
+    core, cfg = env.core, env.cfg
+    vehicle, slope = core.vehicles[0], float(core.slope[0])
+    damping, limits = float(core.table[0, Rover.LAG_DAMPING]), core.drive_limits
+
+    def f(y, command):
+        return dynamics.relaxed_rhs(
+            vehicle, y, 0.0, command, slope, cfg.interaction, cfg.relaxation_length, damping,
+            limits,
+        )  # fmt: skip
+
+    def commands(action):
+        action = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+        return steering.slip_drive_forces(
+            vehicle, action[0] * env.max_drive_force, action[1] * env.max_differential_force
+        )
+
+    return f, commands
 
 
 def drive(method: str, substeps: int, actions: np.ndarray) -> np.ndarray:
     """Final state of the accuracy drive (from 0.5 m/s along the path) integrated with
-    ``method`` at ``substeps`` per control period, the inputs of each period from the core
-    (:meth:`~rover_gym.envs.core.RoverCore.period_inputs`)."""
+    ``method`` at ``substeps`` per control period, each action held over its period."""
     stepper = METHODS[method][0]
-    core = _numpy_env().core
-    core.seed(0, 0)  # the state is given; the seed fixes whatever else a reset draws
-    core.reset_row(0, {"initial_state": [0.0, 0.0, 0.0, 0.5, 0.0, 0.0]})
-    y = core.y.copy()
-    h = core.cfg.control_dt / substeps
+    env = _env()
+    env.reset(seed=0, options={"initial_state": [0.0, 0.0, 0.0, 0.5, 0.0, 0.0]})
+    f, commands = model(env)
+    y = env.core.y[0].copy()
+    h = env.cfg.control_dt / substeps
     with np.errstate(all="ignore"):
         for action in actions:
-            u = core.period_inputs(np.asarray(action, dtype=float)[None])
+            command = commands(action)
             for _ in range(substeps):
-                y = stepper(core._rhs, y, u, h)
-    return y[0]
+                y = stepper(f, y, command, h)
+    return y
 
 
 def accuracy(counts=(3, 4, 5)) -> dict:
@@ -93,32 +114,32 @@ def stiffness(speeds=(0.3, 1.0, 2.0, 3.0), differentials=(0.0, 0.5)) -> list[dic
     rows = []
     for speed in speeds:
         for differential in differentials:
-            core = _numpy_env().core
-            core.seed(0, 0)
-            core.reset_row(0, {"initial_state": [0.0, 0.0, 0.0, speed, 0.0, 0.0]})
-            action = np.array([[0.0, differential]])
+            env = _env()
+            env.reset(seed=0, options={"initial_state": [0.0, 0.0, 0.0, speed, 0.0, 0.0]})
+            action = np.array([0.0, differential], dtype=np.float32)
             for _ in range(10):  # 1 s: the slips settle, the turn starts
-                core.integrate(action)
-            u = core.period_inputs(action)
-            y = core.y.copy()
-            idx = np.arange(3, 6 + core.n_wheels)
+                env.step(action)
+            f, commands = model(env)
+            command = commands(action)
+            y = env.core.y[0].copy()
+            idx = np.arange(3, 6 + env.core.n_wheels)
             jac = np.empty((idx.size, idx.size))
             for k, j in enumerate(idx):
-                e = 1e-6 * max(1.0, abs(y[0, j]))
+                e = 1e-6 * max(1.0, abs(y[j]))
                 plus, minus = y.copy(), y.copy()
-                plus[0, j] += e
-                minus[0, j] -= e
-                jac[:, k] = (core._rhs(plus, u)[0, idx] - core._rhs(minus, u)[0, idx]) / (2 * e)
+                plus[j] += e
+                minus[j] -= e
+                jac[:, k] = (f(plus, command)[idx] - f(minus, command)[idx]) / (2 * e)
             lam = np.linalg.eigvals(jac)
             biggest = float(np.abs(lam).max())
             rows.append(
                 {
-                    "speed": float(np.hypot(y[0, 3], y[0, 4])),
+                    "speed": float(np.hypot(y[3], y[4])),
                     "differential": differential,
-                    "yaw_rate": float(y[0, 5]),
+                    "yaw_rate": float(y[5]),
                     "max_abs_lambda": biggest,
                     "slowest_real_part": float(lam.real.max()),
-                    "h_lambda": {s: biggest * core.cfg.control_dt / s for s in (1, 2, 3, 4)},
+                    "h_lambda": {s: biggest * env.cfg.control_dt / s for s in (1, 2, 3, 4)},
                 }
             )
     return rows

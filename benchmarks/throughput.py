@@ -5,8 +5,7 @@ the machine's speed affects every env alike):
 
 (a) single-env step time of ``gym.make("SlipSteerRover-v0")`` and
     ``gym.make("ConventionalSteerRover-v0")`` (default wrappers, default substeps, the
-    default compiled backend) beside ``gym.make("Pendulum-v1")``, and their ratio; and
-    SlipSteerRover-v0 with ``backend="numpy"`` (the reference implementation);
+    default compiled backend) beside ``gym.make("Pendulum-v1")``, and their ratio;
 (b) env-steps per second of the native vector env for N in {1, 64, 1024, 4096} under
     random actions (drawn beforehand; episodes end and autoreset as in training), with
     Gymnasium's native vector CartPole at the same N beside it;
@@ -20,7 +19,11 @@ the machine's speed affects every env alike):
 (g) where the time of (b) goes at N=4096: the kernel's cost per RK4 substep and its fixed
     per-rover work (one thread, fitted over 3 to 8 substeps), the threaded kernel, and the
     resets, beside the budget that 1e6 steps/s leaves (``benchmarks.integrators`` says why
-    the substeps cannot be fewer).
+    the substeps cannot be fewer);
+(h) compile time from a cold cache: in a fresh process with numba's cache pointed at an empty
+    folder (``NUMBA_CACHE_DIR``, the package's own cache untouched), the import and first
+    step of ``gym.make("SlipSteerRover-v0")`` and then the first step of a vector env of 128
+    (the threaded kernel), median over repeats.
 
 Prints a table and writes JSON (``--json PATH``). ``--quick`` uses fewer repeats and
 shorter runs. The last column says whether the Performance issue's target is met.
@@ -85,7 +88,6 @@ def single_step_times(repeats: int, number: int) -> dict:
         "Pendulum-v1": ("Pendulum-v1", {}, number),
         "SlipSteerRover-v0": ("SlipSteerRover-v0", {}, number),
         "ConventionalSteerRover-v0": ("ConventionalSteerRover-v0", {}, number),
-        "SlipSteerRover-v0 numpy": ("SlipSteerRover-v0", {"backend": "numpy"}, number // 20),
     }
     runners = {
         name: _random_action_runner(gym.make(eid, **kw)) for name, (eid, kw, _) in cases.items()
@@ -269,6 +271,46 @@ def adapter_vs_dummy(n: int = 16, steps: int = 100) -> dict:
     return out
 
 
+_COMPILE_SCRIPT = """
+import time
+t0 = time.perf_counter()
+import numpy as np, gymnasium as gym, rover_gym
+env = gym.make("SlipSteerRover-v0")
+env.reset(seed=0)
+env.step(np.zeros(2, np.float32))
+t1 = time.perf_counter()
+vec = gym.make_vec("SlipSteerRover-v0", num_envs=128, vectorization_mode="vector_entry_point")
+vec.reset(seed=0)
+vec.step(np.zeros((128, 2), np.float32))
+print(t1 - t0, time.perf_counter() - t1)
+"""
+
+
+def compile_times(repeats: int) -> dict:
+    """(h): seconds to the first single-env step and then to the first vector step, each
+    process compiling into an empty cache folder; medians over ``repeats`` processes."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    single, vector = [], []
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as cache:
+            env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+            out = subprocess.run(
+                [sys.executable, "-c", _COMPILE_SCRIPT],
+                env=env,
+                capture_output=True,
+                text=True,
+                check=True,
+            )
+        first, second = (float(x) for x in out.stdout.split())
+        single.append(first)
+        vector.append(second)
+    return {"single_env_s": statistics.median(single), "vector_env_s": statistics.median(vector)}
+
+
 def _verdict(ok: bool, target: str) -> str:
     return f"{'met' if ok else 'NOT met'} ({target})"
 
@@ -302,6 +344,7 @@ def main(argv=None) -> int:
     sb3 = adapter_vs_dummy(16, 30 if args.quick else 100)
     sweep = substep_sweep(repeats, 200 if args.quick else 1000)
     parts = vector_breakdown(repeats)
+    compiled = compile_times(1 if args.quick else 3)
     pend = single["Pendulum-v1"]
     print(f"{'measurement':<46} {'value':>14} {'vs peer':>10}  target")
     for name in single:
@@ -354,6 +397,8 @@ def main(argv=None) -> int:
         f"4 substeps alone take {4 * parts['substep_s_per_rover'] * us:.2f},\n"
         f"    the work besides the substeps (fixed work and resets) {besides * us:.2f}"
     )
+    print(f"{'(h) cold compile: first single-env step':<46} {compiled['single_env_s']:>12.1f} s")
+    print(f"{'    then the first vector step (N=128)':<46} {compiled['vector_env_s']:>12.1f} s")
     if args.json:
         write_json(
             args.json,
@@ -365,6 +410,7 @@ def main(argv=None) -> int:
                 "sb3_vec_steps_per_s": sb3,
                 "substep_sweep": sweep,
                 "vector_breakdown": parts,
+                "compile_s": compiled,
                 "python": platform.python_version(),
                 "numpy": np.__version__,
                 "numba": _numba_version(),

@@ -4,14 +4,22 @@ State ``[X, Y, psi, u, v, r]`` (m, m, rad, m/s, m/s, rad/s): position of the cen
 G in the inertial ground frame (Y up-slope), yaw angle (counter-clockwise from X), and the
 body-frame velocity of G and yaw rate. Inputs are per-wheel steering angles ``steer`` (rad)
 and per-wheel drive forces ``drive`` (N, along each wheel's mid-plane), both of length 2n in
-MODEL.md order ``[11, 12, 21, 22, ...]`` (left before right), or scalars applied to every
+the wheel order ``[11, 12, 21, 22, ...]`` (left before right), or scalars applied to every
 wheel. Slip steering is ``steer = 0`` with the drive split of eq. 44
 (:func:`rover_gym.steering.slip_drive_forces`).
 
-Every function is pure and broadcasts over leading dimensions: ``state`` of shape (..., 6),
-``steer`` and ``drive`` of shape (..., 2n) or broadcastable, ``slope`` a scalar or of shape
-(...). The tire law is quasi-static (slip angle from the current velocities, eq. 26); it is
-stiff at low wheel speed, which the environments handle with a tire relaxation length.
+Every batched function is pure and broadcasts over leading dimensions: ``state`` of shape
+(..., 6), ``steer`` and ``drive`` of shape (..., 2n) or broadcastable, ``slope`` a scalar or
+of shape (...). The tire law is quasi-static (slip angle from the current velocities,
+eq. 26); it is stiff at low wheel speed, which the environments handle with a tire
+relaxation length (:func:`relaxed_derivatives`, :func:`relaxed_rhs`).
+
+Each equation is written once, as a compiled scalar function: :func:`contact_velocity`
+(eqs. 1, 2), :func:`body_force` and :func:`yaw_moment` (the sums of eq. 27),
+:func:`body_rates` (eqs. 16, 27), and the wheels of the two models, :func:`quasi_static_wheel`
+and :func:`lagged_wheel` (with the tire lag), built from them, from the tire law of
+:mod:`rover_gym.tires` and from the drive limits of :mod:`rover_gym.drives`. The env step
+kernel calls them rover by rover; the batched functions here map them over their arguments.
 """
 
 from __future__ import annotations
@@ -20,11 +28,18 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
+from . import _jit
+from ._jit import JIT_OPTIONS
+from ._vmath import at, atan, clip, sincos
+from .drives import DriveLimits, drive_force
+from .tires import ellipse_factor, exponential_law
 from .vehicles import VehicleParams
 
 __all__ = [
     "STATE_FIELDS",
+    "SLIP_SATURATION",
     "WheelForces",
     "derivatives",
     "wheel_velocities",
@@ -32,27 +47,41 @@ __all__ = [
     "wheel_forces",
     "kinetic_energy",
     "relaxed_derivatives",
+    "relaxed_rhs",
+    "relaxed_wheel_forces",
     "critical_lag_damping",
     "slip_limit",
+    "contact_velocity",
+    "body_force",
+    "yaw_moment",
+    "body_rates",
+    "wheel_constants",
+    "quasi_static_wheel",
+    "lagged_wheel",
+    "wheel_powers",
 ]
 
 STATE_FIELDS = ("X", "Y", "psi", "u", "v", "r")
+SLIP_SATURATION = 14.0  # C |alpha| / (mu_y F_z) where 1 - exp(-x) is within 1e-6 of 1
 
 
 @dataclass(frozen=True)
 class WheelForces:
-    """Per-wheel quantities, each of shape (..., 2n), MODEL.md order.
+    """Per-wheel quantities, each of shape (..., 2n), in the wheel order.
 
     Attributes:
-        alpha: sideslip angle (rad), eq. 26 / 42.
-        fx: drive force along the mid-plane (N), the input.
+        alpha: sideslip angle (rad), eq. 26 / 42 (in :func:`relaxed_wheel_forces` the
+            transient angle atan(s) of the tire lag).
+        fx: drive force along the mid-plane (N): the input, or with drive limits the net
+            force at the contact (the motor force less rolling resistance, within friction).
         fy: lateral force across the mid-plane (N), with the Fx-Fy interaction.
         mz: aligning moment (N m).
         fz: normal load (N).
         wheel_speed: velocity of the contact centre along the mid-plane v_l (m/s), eq. 2;
-            ``fx * wheel_speed`` is the drive power of the wheel (W).
+            ``motor * wheel_speed`` is the drive power of the wheel (W).
         slip_speed: velocity of the contact centre across the mid-plane v_t (m/s), eq. 2;
             ``-fy * slip_speed`` (>= 0) is the power lost to lateral sliding (W).
+        motor: the motor force (N): ``fx`` itself without drive limits.
     """
 
     alpha: np.ndarray
@@ -62,6 +91,203 @@ class WheelForces:
     fz: np.ndarray
     wheel_speed: np.ndarray
     slip_speed: np.ndarray
+    motor: np.ndarray
+
+
+# ----------------------------------------------------------------------------- scalar forms
+# One wheel or one rover, compiled (inline="always": inlined into the env kernel's loops,
+# which vectorise over rovers). Angles in rad, speeds in m/s, forces in N.
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def contact_velocity(u, v, r, x, y, c, s, steered):
+    """``(v_l, v_t)``: velocity of the contact centre of the wheel at (x, y) along and
+    across its mid-plane, for steering angle cosine ``c`` and sine ``s`` (eqs. 1, 2);
+    ``steered=False`` (slip steering) skips the rotation."""
+    vx = u - r * y  # eq. 1
+    vy = v + r * x
+    if not steered:
+        return vx, vy
+    return vx * c + vy * s, vy * c - vx * s  # eq. 2
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def body_force(fx, fy, c, s, steered):
+    """Body-frame components of a wheel's forces along (``fx``) and across (``fy``) its
+    mid-plane (the projections in eq. 27)."""
+    if not steered:
+        return fx, fy
+    return fx * c - fy * s, fx * s + fy * c
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def yaw_moment(body_x, body_y, mz, x, y):
+    """Yaw moment about G of the wheel at (x, y): x f_y - y f_x + M_z (eq. 27)."""
+    return body_y * x - body_x * y + mz
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def body_rates(sin_psi, cos_psi, u, v, r, sum_x, sum_y, sum_n, mass, yaw_inertia, weight_down):
+    """d[X, Y, psi, u, v, r]/dt of one rover from the sums over its wheels of the body-frame
+    forces and yaw moments (eqs. 16, 27); ``weight_down`` = m g sin(slope) (N)."""
+    return (
+        u * cos_psi - v * sin_psi,  # eq. 16
+        u * sin_psi + v * cos_psi,
+        r,
+        (sum_x - weight_down * sin_psi) / mass + v * r,  # eq. 27
+        (sum_y - weight_down * cos_psi) / mass - u * r,
+        sum_n / yaw_inertia,
+    )
+
+
+@njit(**JIT_OPTIONS)
+def wheel_constants(fz, mu_y, mu_x, stiffness, rolling_resistance):
+    """What a wheel's load fixes, the ``constants`` of :func:`lagged_wheel`:
+    ``(mu_x F_z, f_r F_z, slip limit, half of it, mu_y F_z, -C / (mu_y F_z))``. The slip
+    limit tan(min(14 mu_y F_z / C, 1.5)) is where the lateral force is within 1e-6 of
+    mu_y F_z (:data:`SLIP_SATURATION`)."""
+    slip_lim = math.tan(min(SLIP_SATURATION * mu_y * fz / stiffness, 1.5))
+    mu_fz = mu_y * fz
+    return mu_x * fz, rolling_resistance * fz, slip_lim, 0.5 * slip_lim, mu_fz, -stiffness / mu_fz
+
+
+@njit(**JIT_OPTIONS)
+def quasi_static_wheel(u, v, r, x, y, c, s, drive, limit, mu_fz, exp_rate, m0, c1, steered,
+                       interaction):  # fmt: skip
+    """One wheel of the paper's model: ``(body x force, body y force, alpha, F_y, M_z,
+    v_l, v_t)`` with alpha = atan2(v_t, |v_l|) (eq. 26), the exponential tire law at
+    ``mu_fz``, ``exp_rate`` (:func:`wheel_constants`) and the elliptical interaction with
+    the drive force ``drive`` (``limit`` = mu_x F_z)."""
+    l_speed, t_speed = contact_velocity(u, v, r, x, y, c, s, steered)
+    alpha = math.atan2(t_speed, abs(l_speed))  # eq. 26
+    lat, moment = exponential_law(alpha, mu_fz, exp_rate, m0, c1)
+    if interaction:
+        lat = lat * ellipse_factor(drive, limit)
+    body_x, body_y = body_force(drive, lat, c, s, steered)
+    return body_x, body_y, alpha, lat, moment, l_speed, t_speed
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def lagged_wheel(u, v, r, slip, x, y, c, s, command, constants, damping, par, steered,
+                 interaction, limited):  # fmt: skip
+    """One wheel of the model with the tire lag (:func:`relaxed_derivatives`) and, when
+    ``limited``, the drive limits of :mod:`rover_gym.drives`: ``(body x force, body y
+    force, ds/dt, motor force, net drive force, F_y, M_z, v_l, v_t)``.
+
+    ``constants`` is :func:`wheel_constants` of its load, ``par`` = (sigma, top wheel speed,
+    motor power, M_0, C_1), ``damping`` k_d (N s/m).
+
+    The transient slip obeys sigma ds/dt = v_t - |v_l| s; past the slip limit (where the
+    lateral force has saturated) an outward rate fades smoothly, (1 - x^2)^2, to zero at 1.5
+    times it: a sliding tire's deflection stops growing. The lateral force is
+    F_y0(atan s) - k_d sigma ds/dt within the friction limit, then scaled by the ellipse."""
+    limit, rolling_force, slip_lim, half_lim, mu_fz, exp_rate = constants
+    sigma, max_wheel_speed, max_power, m0, c1 = par
+    l_speed, t_speed = contact_velocity(u, v, r, x, y, c, s, steered)
+    if limited:
+        motor, net = drive_force(command, l_speed, limit, rolling_force, max_power,
+                                 max_wheel_speed)  # fmt: skip
+    else:
+        motor, net = command, command
+    rate = (t_speed - abs(l_speed) * slip) / sigma  # tire lag
+    fading = clip((abs(slip) - slip_lim) / half_lim, 0.0, 1.0)
+    fade = 1.0 - fading * fading
+    if slip * rate > 0.0:
+        rate = rate * (fade * fade)
+    damping_force = -damping * sigma * rate  # vanishes in steady state
+    lat, moment = exponential_law(atan(slip), mu_fz, exp_rate, m0, c1)
+    lat = clip(lat + damping_force, -mu_fz, mu_fz)
+    if interaction:
+        lat = lat * ellipse_factor(net, limit)
+    body_x, body_y = body_force(net, lat, c, s, steered)
+    return body_x, body_y, rate, motor, net, lat, moment, l_speed, t_speed
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def wheel_powers(motor, net, lat, moment, l_speed, t_speed, r):
+    """``(drive power, rolling loss, sliding power)`` (W) of a wheel: the motor's power,
+    what rolling resistance takes of it, and the power of the tire forces on the sliding
+    contact, F_y v_t + M_z r (never positive: its negative is dissipated)."""
+    return motor * l_speed, (motor - net) * l_speed, lat * t_speed + moment * r
+
+
+# ----------------------------------------------------------------------------- batched loops
+
+
+@njit(**JIT_OPTIONS)
+def _quasi_static_rows(state, steer, drive, fz, weight_down, geom, par, steered, interaction,
+                       rates, wheel):  # fmt: skip
+    """Rows of :func:`derivatives` into ``rates`` (M, 6) and of :func:`wheel_forces` into
+    ``wheel`` (7, M, 2n): alpha, F_x, F_y, M_z, F_z, v_l, v_t."""
+    mass, inertia, mu_y, mu_x, stiffness, m0, c1 = par
+    for i in range(state.shape[0]):
+        psi, u, v, r = state[i, 2], state[i, 3], state[i, 4], state[i, 5]
+        sum_x = sum_y = sum_n = 0.0
+        for w in range(geom.shape[1]):
+            x, y = geom[0, w], geom[1, w]
+            c, s = math.cos(steer[i, w]), math.sin(steer[i, w])
+            limit, _, _, _, mu_fz, exp_rate = wheel_constants(fz[i, w], mu_y, mu_x, stiffness, 0.0)
+            body_x, body_y, alpha, lat, moment, l_speed, t_speed = quasi_static_wheel(
+                u, v, r, x, y, c, s, drive[i, w], limit, mu_fz, exp_rate, m0, c1, steered,
+                interaction,
+            )  # fmt: skip
+            sum_x += body_x
+            sum_y += body_y
+            sum_n += yaw_moment(body_x, body_y, moment, x, y)
+            wheel[0, i, w], wheel[1, i, w], wheel[2, i, w] = alpha, drive[i, w], lat
+            wheel[3, i, w], wheel[4, i, w] = moment, fz[i, w]
+            wheel[5, i, w], wheel[6, i, w] = l_speed, t_speed
+        sin_psi, cos_psi = sincos(psi)
+        out = body_rates(sin_psi, cos_psi, u, v, r, sum_x, sum_y, sum_n, mass, inertia,
+                         weight_down[i])  # fmt: skip
+        for k in range(6):
+            rates[i, k] = out[k]
+
+
+@njit(**JIT_OPTIONS)
+def _lagged_rows(state, slip, steer, command, fz, weight_down, geom, par, wheel_par, damping,
+                 steered, interaction, limited, rates, slip_rates, powers, wheel):  # fmt: skip
+    """Rows of :func:`relaxed_rhs`: ``rates`` (M, 6), ``slip_rates`` (M, 2n), ``powers``
+    (M, 3) and ``wheel`` (8, M, 2n) = atan(s), net F_x, F_y, M_z, F_z, v_l, v_t, motor
+    force. ``par`` = (m, J_z, mu_y, mu_x, C, f_r), ``wheel_par`` :func:`lagged_wheel`'s."""
+    mass, inertia, mu_y, mu_x, stiffness, rolling = par
+    for i in range(state.shape[0]):
+        psi, u, v, r = state[i, 2], state[i, 3], state[i, 4], state[i, 5]
+        sum_x = sum_y = sum_n = drive_p = roll_p = slide_p = 0.0
+        for w in range(geom.shape[1]):
+            x, y = geom[0, w], geom[1, w]
+            c, s = math.cos(steer[i, w]), math.sin(steer[i, w])
+            constants = wheel_constants(fz[i, w], mu_y, mu_x, stiffness, rolling)
+            body_x, body_y, rate, motor, net, lat, moment, l_speed, t_speed = lagged_wheel(
+                u, v, r, slip[i, w], x, y, c, s, command[i, w], constants, damping,
+                wheel_par, steered, interaction, limited,
+            )  # fmt: skip
+            sum_x += body_x
+            sum_y += body_y
+            sum_n += yaw_moment(body_x, body_y, moment, x, y)
+            p_drive, p_roll, p_slide = wheel_powers(motor, net, lat, moment, l_speed, t_speed, r)
+            drive_p += p_drive
+            roll_p += p_roll
+            slide_p += p_slide
+            slip_rates[i, w] = rate
+            wheel[0, i, w], wheel[1, i, w], wheel[2, i, w] = atan(slip[i, w]), net, lat
+            wheel[3, i, w], wheel[4, i, w] = moment, fz[i, w]
+            wheel[5, i, w], wheel[6, i, w], wheel[7, i, w] = l_speed, t_speed, motor
+        sin_psi, cos_psi = sincos(psi)
+        out = body_rates(sin_psi, cos_psi, u, v, r, sum_x, sum_y, sum_n, mass, inertia,
+                         weight_down[i])  # fmt: skip
+        for k in range(6):
+            rates[i, k] = out[k]
+        powers[i, 0], powers[i, 1], powers[i, 2] = drive_p, roll_p, -slide_p
+
+
+@njit(**JIT_OPTIONS)
+def _slip_limit_loop(mu_y, fz, stiffness, out):
+    for i in range(out.size):
+        out[i] = wheel_constants(at(fz, i), at(mu_y, i), 1.0, at(stiffness, i), 0.0)[2]
+
+
+# ----------------------------------------------------------------------------- batched API
 
 
 def _check_state(state) -> np.ndarray:
@@ -85,133 +311,79 @@ def _slope_terms(vehicle: VehicleParams, slope):
     if isinstance(slope, (int, float)):
         if not math.isfinite(slope) or abs(slope) >= math.pi / 2:
             raise ValueError(f"slope must be a finite angle in (-pi/2, pi/2) rad, got {slope}")
-        if slope == 0.0:
-            return vehicle._flat_loads, 0.0
-        return vehicle._flat_loads * math.cos(slope), vehicle.weight * math.sin(slope)
+        return vehicle.wheel_loads(slope), vehicle.weight * math.sin(slope)
     slope = np.asarray(slope, dtype=float)
     if not np.all(np.isfinite(slope)) or np.any(np.abs(slope) >= np.pi / 2):
         raise ValueError("slope must be finite angles in (-pi/2, pi/2) rad")
-    return vehicle._flat_loads * np.cos(slope)[..., None], vehicle.weight * np.sin(slope)
+    return vehicle.wheel_loads(slope), vehicle.weight * np.sin(slope)
 
 
-def _velocities(vehicle: VehicleParams, u, v, r, steer):
-    """Wheel-frame velocities of the contact centres (eqs. 1, 2) and cos/sin of the steer."""
-    vx = u[..., None] - r[..., None] * vehicle.wheel_y  # eq. 1
-    vy = v[..., None] + r[..., None] * vehicle.wheel_x  # eq. 1
-    if steer.ndim == 0 and steer == 0.0:  # slip steering: wheel frame = body frame
-        return vx, vy, 1.0, 0.0
-    c, s = np.cos(steer), np.sin(steer)
-    return vx * c + vy * s, vy * c - vx * s, c, s  # eq. 2
+def _one_row(a: np.ndarray, n: int) -> np.ndarray:
+    """A per-wheel argument of one rover as a (1, 2n) row."""
+    if a.size == n:
+        return a.reshape(1, n)
+    return np.full((1, n), a.reshape(-1)[0] if a.size else 0.0)
 
 
-def _lateral(vehicle: VehicleParams, alpha, fz, drive, interaction: bool, extra_fy=None):
-    """Lateral force and aligning moment of every wheel (section 5.1.1, 5.1.4).
-
-    ``extra_fy`` (the tire lag's damping force) is added to the lateral force before the
-    friction ellipse scales it.
-    """
-    abs_alpha = np.abs(alpha)
-    mu_fz = vehicle.mu_y_max * fz
-    # sign(alpha) * (exp(-C|alpha|/(mu F_z)) - 1), written to keep the ufunc count low
-    neg_signed_sat = np.sign(alpha) * np.expm1(abs_alpha * (-vehicle.cornering_stiffness / mu_fz))
-    fy = mu_fz * neg_signed_sat  # F_y0 = -s mu F_z (1 - exp(...))
-    if extra_fy is not None:  # the lag's damping; the total stays within friction
-        fy = np.minimum(np.maximum(fy + extra_fy, -mu_fz), mu_fz)  # np.clip, cheaper
-    if interaction and not (drive.ndim == 0 and drive == 0.0):
-        ratio = drive / (vehicle.mu_x_max * fz)
-        fy = fy * np.sqrt(np.maximum(1.0 - ratio * ratio, 0.0))  # elliptical interaction
-    mz = (-vehicle.aligning_m0 * neg_signed_sat) * np.exp(-vehicle.aligning_c1 * abs_alpha)
-    return fy, mz
-
-
-def _body_rates(vehicle, state, drive, fy, mz, c, s, weight_down) -> np.ndarray:
-    """d[X, Y, psi, u, v, r]/dt from the wheel-frame forces of every wheel (eqs. 16, 27)."""
-    psi, u, v, r = state[..., 2], state[..., 3], state[..., 4], state[..., 5]
-    f_body_x = drive * c - fy * s
-    f_body_y = drive * s + fy * c
-    if f_body_x.shape[-1:] != (vehicle.n_wheels,):
-        f_body_x = np.broadcast_to(f_body_x, f_body_y.shape)
-    sum_x = np.add.reduce(f_body_x, axis=-1)
-    sum_y = np.add.reduce(f_body_y, axis=-1)
-    yaw_moment = np.add.reduce(
-        f_body_y * vehicle.wheel_x - f_body_x * vehicle.wheel_y + mz, axis=-1
+def _rows(vehicle: VehicleParams, state, wheels: list, slope):
+    """Broadcast ``state`` (..., 6), the per-wheel arrays ``wheels`` and the slope to rows:
+    ``(leading shape, state (M, 6), [per-wheel (M, 2n)], fz (M, 2n), weight_down (M,))``
+    (views where an argument already has its rows' shape: one rover costs no copies)."""
+    n = vehicle.n_wheels
+    fz, weight_down = _slope_terms(vehicle, slope)
+    if state.ndim == 1 and np.ndim(weight_down) == 0 and all(a.ndim <= 1 for a in wheels):
+        # one rover (the common call of a controller or a test): rows without broadcasting
+        return (
+            (),
+            state.reshape(1, 6),
+            [_one_row(a, n) for a in wheels],
+            fz.reshape(1, n),
+            (np.array([weight_down])),
+        )
+    lead = np.broadcast_shapes(
+        state.shape[:-1],
+        *(a.shape[:-1] for a in wheels if a.ndim > 0),
+        np.shape(fz)[:-1],
+        np.shape(weight_down),
     )
-    cos_psi, sin_psi = np.cos(psi), np.sin(psi)
-    out = np.empty(np.broadcast_shapes(state.shape[:-1], sum_x.shape) + (6,))
-    out[..., 0] = u * cos_psi - v * sin_psi  # eq. 16
-    out[..., 1] = u * sin_psi + v * cos_psi  # eq. 16
-    out[..., 2] = r
-    out[..., 3] = (sum_x - weight_down * sin_psi) / vehicle.mass + v * r  # eq. 27
-    out[..., 4] = (sum_y - weight_down * cos_psi) / vehicle.mass - u * r  # eq. 27
-    out[..., 5] = yaw_moment / vehicle.yaw_inertia  # eq. 27
-    return out
+    m = math.prod(lead)
+
+    def rows(a, width):
+        a = np.asarray(a, dtype=float)
+        if a.shape != (*lead, width):
+            a = np.broadcast_to(a, (*lead, width))
+        return a.reshape(m, width) if a.flags.c_contiguous else a.ravel().reshape(m, width)
+
+    down = np.asarray(weight_down, dtype=float)
+    down = (down if down.shape == lead else np.broadcast_to(down, lead)).ravel()
+    return lead, rows(state, 6), [rows(a, n) for a in wheels], rows(fz, n), down
 
 
-def _per_wheel_list(arr: np.ndarray, n_wheels: int) -> list[float]:
-    return arr.tolist() if arr.size == n_wheels else [float(arr.reshape(-1)[0])] * n_wheels
-
-
-def _derivatives_one(vehicle, state, steer, drive, fz, weight_down, interaction):
-    """:func:`derivatives` for one rover in scalar Python: the same equations (eqs. 1, 2, 16,
-    26, 27, section 5.1) wheel by wheel, four times faster than numpy on arrays of 2n.
-    Tests hold it equal to the batched path."""
-    _, _, psi, u, v, r = state.tolist()
-    n_wheels = vehicle.n_wheels
-    steer_list = _per_wheel_list(steer, n_wheels)
-    drive_list = _per_wheel_list(drive, n_wheels)
-    loads = fz.tolist()
-    stiffness, mu_y, mu_x = vehicle.cornering_stiffness, vehicle.mu_y_max, vehicle.mu_x_max
-    m0, c1 = vehicle.aligning_m0, vehicle.aligning_c1
-    sum_x = sum_y = yaw_moment = 0.0
-    for x, y, delta, f_x, f_z in zip(
-        vehicle.wheel_x.tolist(),
-        vehicle.wheel_y.tolist(),
-        steer_list,
-        drive_list,
-        loads,
-        strict=True,
-    ):
-        vx = u - r * y  # eq. 1
-        vy = v + r * x
-        c, s = math.cos(delta), math.sin(delta)
-        vl = vx * c + vy * s  # eq. 2
-        vt = vy * c - vx * s
-        alpha = math.atan2(vt, abs(vl))  # eq. 26
-        abs_alpha = abs(alpha)
-        mu_fz = mu_y * f_z
-        neg_signed_sat = math.expm1(-stiffness * abs_alpha / mu_fz)
-        if alpha < 0.0:
-            neg_signed_sat = -neg_signed_sat
-        f_y = mu_fz * neg_signed_sat  # section 5.1.1
-        if interaction and f_x != 0.0:
-            ratio = f_x / (mu_x * f_z)
-            f_y *= math.sqrt(max(1.0 - ratio * ratio, 0.0))  # section 5.1.4
-        m_z = -m0 * neg_signed_sat * math.exp(-c1 * abs_alpha)
-        body_x = f_x * c - f_y * s
-        body_y = f_x * s + f_y * c
-        sum_x += body_x
-        sum_y += body_y
-        yaw_moment += x * body_y - y * body_x + m_z
-    cos_psi, sin_psi = math.cos(psi), math.sin(psi)
-    return np.array(
-        [
-            u * cos_psi - v * sin_psi,  # eq. 16
-            u * sin_psi + v * cos_psi,
-            r,
-            (sum_x - weight_down * sin_psi) / vehicle.mass + v * r,  # eq. 27
-            (sum_y - weight_down * cos_psi) / vehicle.mass - u * r,
-            yaw_moment / vehicle.yaw_inertia,
-        ]
-    )
-
-
-def _nonfinite_input(state, steer, drive) -> None:
-    for name, arr in (("state", state), ("steer", steer), ("drive", drive)):
+def _nonfinite_input(**arrays) -> None:
+    for name, arr in arrays.items():
         bad = ~np.isfinite(arr)
         if np.any(bad):
             index = tuple(int(i) for i in np.argwhere(bad)[0])
             raise ValueError(f"{name} is not finite at index {index}")
     raise ValueError("derivatives overflowed to a non-finite value (state beyond physical range)")
+
+
+def _quasi_static(vehicle, state, steer, drive, slope, interaction):
+    """(leading shape, rates (M, 6), wheel (7, M, 2n)) of the paper's model."""
+    state = _check_state(state)
+    steer = _check_wheels("steer", steer, vehicle.n_wheels)
+    drive = _check_wheels("drive", drive, vehicle.n_wheels)
+    steered = not (steer.ndim == 0 and steer == 0.0)
+    lead, y, (steer_rows, drive_rows), fz, down = _rows(vehicle, state, [steer, drive], slope)
+    rates = np.empty((y.shape[0], 6))
+    wheel = np.empty((7, *fz.shape))
+    _quasi_static_rows(
+        y, steer_rows, drive_rows, fz, down, vehicle.wheel_xy, vehicle.tire_constants,
+        steered, bool(interaction), rates, wheel,
+    )  # fmt: skip
+    if not np.isfinite(rates).all():
+        _nonfinite_input(state=state, steer=steer, drive=drive)
+    return lead, rates, wheel
 
 
 def derivatives(
@@ -246,27 +418,46 @@ def derivatives(
     Raises:
         ValueError: wrong shapes, non-finite input (naming it), slope outside (-pi/2, pi/2).
     """
-    state = _check_state(state)
-    steer = _check_wheels("steer", steer, vehicle.n_wheels)
-    drive = _check_wheels("drive", drive, vehicle.n_wheels)
-    fz, weight_down = _slope_terms(vehicle, slope)
-    if state.ndim == 1 and steer.ndim <= 1 and drive.ndim <= 1 and np.ndim(weight_down) == 0:
-        out = _derivatives_one(vehicle, state, steer, drive, fz, weight_down, interaction)
-        if not np.isfinite(out).all():
-            _nonfinite_input(state, steer, drive)
-        return out
-    vl, vt, c, s = _velocities(vehicle, state[..., 3], state[..., 4], state[..., 5], steer)
-    alpha = np.arctan2(vt, np.abs(vl))  # eq. 26
-    fy, mz = _lateral(vehicle, alpha, fz, drive, interaction)
-    out = _body_rates(vehicle, state, drive, fy, mz, c, s, weight_down)
-    if not np.isfinite(out).all():
-        _nonfinite_input(state, steer, drive)
-    return out
+    lead, rates, _ = _quasi_static(vehicle, state, steer, drive, slope, interaction)
+    return rates.reshape(*lead, 6)
+
+
+def wheel_forces(
+    vehicle: VehicleParams,
+    state,
+    steer,
+    drive,
+    slope=0.0,
+    interaction: bool = True,
+) -> WheelForces:
+    """Per-wheel sideslip angle, forces and moment in the wheel frame (eq. 26, section 5.1)."""
+    lead, _, wheel = _quasi_static(vehicle, state, steer, drive, slope, interaction)
+    shape = (*lead, vehicle.n_wheels)
+    alpha, fx, fy, mz, fz, vl, vt = (w.reshape(shape) for w in wheel)
+    return WheelForces(alpha, fx, fy, mz, fz, vl, vt, fx.copy())
+
+
+def wheel_velocities(vehicle: VehicleParams, state, steer=0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity of every wheel's contact centre in the wheel frame (eqs. 1, 2).
+
+    Returns ``(v_l, v_t)``, each (..., 2n): along and across the wheel mid-plane (m/s).
+    """
+    w = wheel_forces(vehicle, state, steer, 0.0)
+    return w.wheel_speed, w.slip_speed
+
+
+def wheel_slip_angles(vehicle: VehicleParams, state, steer=0.0) -> np.ndarray:
+    """Sideslip angle alpha of every wheel (rad), (..., 2n): atan2(v_t, |v_l|) (eqs. 26, 42).
+
+    The absolute value keeps the lateral force opposed to lateral sliding when a wheel
+    rolls backwards.
+    """
+    return wheel_forces(vehicle, state, steer, 0.0).alpha
 
 
 def critical_lag_damping(vehicle, relaxation_length: float, ratio: float = 1.0):
     """Damping coefficient k_d (N s/m) of the tire lag, ``ratio`` times critical damping of
-    one wheel's share of the mass m/2n on the lateral stiffness C/sigma (MODEL.md)."""
+    one wheel's share of the mass m/2n on the lateral stiffness C/sigma."""
     return (
         ratio
         * 2.0
@@ -274,44 +465,62 @@ def critical_lag_damping(vehicle, relaxation_length: float, ratio: float = 1.0):
     )
 
 
-SLIP_SATURATION = 14.0  # C |alpha| / (mu_y F_z) where 1 - exp(-x) is within 1e-6 of 1
-
-
 def slip_limit(vehicle, fz):
     """Largest transient slip s = tan(alpha') of the tire lag: the angle at which the lateral
     force is within 1e-6 of mu_y F_z (and the aligning moment has decayed with C_1 alpha),
     capped at 1.5 rad. Beyond it the tire slides and its deflection stops growing (by 1.5
     times this slip); steady states beyond it change by under 1e-6 of the lateral force."""
-    angle = np.minimum(SLIP_SATURATION * vehicle.mu_y_max * fz / vehicle.cornering_stiffness, 1.5)
-    return np.tan(angle)
+    shape, flats = _jit.flat_broadcast(vehicle.mu_y_max, fz, vehicle.cornering_stiffness)
+    out = np.empty(math.prod(shape))
+    _slip_limit_loop(*flats, out)
+    return out.reshape(shape)[()]
 
 
-def _relaxed_rates(
-    vehicle,
-    state,
-    slip,
-    vl,
-    vt,
-    c,
-    s,
-    drive,
-    fz,
-    weight_down,
-    interaction,
-    relaxation_length,
-    damping,
-):
-    """Body rates and slip rates of the lagged tire model, from precomputed wheel velocities."""
-    slip_rate = (vt - np.abs(vl) * slip) / relaxation_length  # sigma ds/dt = v_t - |v_l| s
-    # a sliding tire's deflection stops growing where its force has saturated: outward slip
-    # rates fade smoothly, (1 - x^2)^2, from the slip limit to 1.5 times it
-    limit = slip_limit(vehicle, fz)
-    x = np.minimum(np.maximum((np.abs(slip) - limit) / (0.5 * limit), 0.0), 1.0)
-    fade = (1.0 - x * x) ** 2
-    slip_rate = np.where(slip * slip_rate > 0.0, slip_rate * fade, slip_rate)
-    damping_force = -damping * relaxation_length * slip_rate  # vanishes in steady state
-    fy, mz = _lateral(vehicle, np.arctan(slip), fz, drive, interaction, damping_force)
-    return _body_rates(vehicle, state, drive, fy, mz, c, s, weight_down), slip_rate, fy, mz
+def _lagged(vehicle, state, slip, steer, drive, slope, interaction, relaxation_length, damping,
+            drives):  # fmt: skip
+    """Rows of the lagged model: (leading shape, rates, slip rates, powers, wheel)."""
+    state = _check_state(state)
+    n = vehicle.n_wheels
+    slip = _check_wheels("slip", slip, n)
+    steer = _check_wheels("steer", steer, n)
+    drive = _check_wheels("drive", drive, n)
+    if not (relaxation_length > 0.0 and math.isfinite(relaxation_length)):
+        raise ValueError(f"relaxation_length must be positive, got {relaxation_length}")
+    if damping is None:
+        damping = critical_lag_damping(vehicle, relaxation_length)
+    if drives is not None and not isinstance(drives, DriveLimits):
+        raise TypeError(f"drives must be a rover_gym.drives.DriveLimits, got {drives!r}")
+    steered = not (steer.ndim == 0 and steer == 0.0)
+    lead, y, (slip_rows, steer_rows, drive_rows), fz, down = _rows(
+        vehicle, state, [slip, steer, drive], slope
+    )
+    limits = drives if drives is not None else DriveLimits(1.0, 1.0)  # unused without drives
+    par = (
+        float(vehicle.mass),
+        float(vehicle.yaw_inertia),
+        float(vehicle.mu_y_max),
+        float(vehicle.mu_x_max),
+        float(vehicle.cornering_stiffness),
+        float(limits.rolling_resistance),
+    )
+    wheel_par = (
+        float(relaxation_length),
+        float(limits.max_wheel_speed),
+        float(limits.max_power),
+        float(vehicle.aligning_m0),
+        float(vehicle.aligning_c1),
+    )
+    m = y.shape[0]
+    rates, slip_rates, powers = np.empty((m, 6)), np.empty((m, n)), np.empty((m, 3))
+    wheel = np.empty((8, m, n))
+    _lagged_rows(
+        y, slip_rows, steer_rows, drive_rows, fz, down, vehicle.wheel_xy, par, wheel_par,
+        float(damping), steered, bool(interaction), drives is not None,
+        rates, slip_rates, powers, wheel,
+    )  # fmt: skip
+    if not (np.isfinite(rates).all() and np.isfinite(slip_rates).all()):
+        _nonfinite_input(state=state, slip=slip, steer=steer, drive=drive)
+    return lead, rates, slip_rates, powers, wheel
 
 
 def relaxed_derivatives(
@@ -324,8 +533,9 @@ def relaxed_derivatives(
     interaction: bool = True,
     relaxation_length: float = 0.1,
     damping=None,
+    drives: DriveLimits | None = None,
 ):
-    """Equations of motion (eq. 27) with a first-order tire lag (MODEL.md, integration notes).
+    """Equations of motion (eq. 27) with a first-order tire lag.
 
     Each wheel carries a transient slip ``s = tan(alpha')`` obeying
     ``sigma ds/dt = v_t - |v_l| s``; its lateral force is ``F_y(atan s) - k_d sigma ds/dt``
@@ -344,88 +554,67 @@ def relaxed_derivatives(
         steer, drive, slope, interaction: as in :func:`derivatives`.
         relaxation_length: sigma (m), positive.
         damping: k_d (N s/m); default :func:`critical_lag_damping`.
+        drives: the drive limits of :mod:`rover_gym.drives`, with which ``drive`` is each
+            motor's commanded force (the environments' model); None: ``drive`` is the
+            force at the contact.
 
     Returns:
         ``(d_state, d_slip)`` of shapes (..., 6) and (..., 2n).
     """
-    state = _check_state(state)
-    slip = _check_wheels("slip", slip, vehicle.n_wheels)
-    steer = _check_wheels("steer", steer, vehicle.n_wheels)
-    drive = _check_wheels("drive", drive, vehicle.n_wheels)
-    if not (relaxation_length > 0.0 and math.isfinite(relaxation_length)):
-        raise ValueError(f"relaxation_length must be positive, got {relaxation_length}")
-    if damping is None:
-        damping = critical_lag_damping(vehicle, relaxation_length)
-    fz, weight_down = _slope_terms(vehicle, slope)
-    vl, vt, c, s = _velocities(vehicle, state[..., 3], state[..., 4], state[..., 5], steer)
-    rates, slip_rate, _, _ = _relaxed_rates(
-        vehicle,
-        state,
-        slip,
-        vl,
-        vt,
-        c,
-        s,
-        drive,
-        fz,
-        weight_down,
-        interaction,
-        relaxation_length,
-        damping,
+    lead, rates, slip_rates, _, _ = _lagged(
+        vehicle, state, slip, steer, drive, slope, interaction, relaxation_length, damping, drives
     )
-    if not (np.isfinite(rates).all() and np.isfinite(slip_rate).all()):
-        _nonfinite_input(state, steer, drive)
-    return rates, np.broadcast_to(slip_rate, np.broadcast_shapes(slip_rate.shape, vl.shape))
+    return rates.reshape(*lead, 6), slip_rates.reshape(*lead, vehicle.n_wheels)
 
 
-def wheel_velocities(vehicle: VehicleParams, state, steer=0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Velocity of every wheel's contact centre in the wheel frame (eqs. 1, 2).
-
-    Returns ``(v_l, v_t)``, each (..., 2n): along and across the wheel mid-plane (m/s).
-    """
-    state = _check_state(state)
-    steer = _check_wheels("steer", steer, vehicle.n_wheels)
-    vl, vt, _, _ = _velocities(vehicle, state[..., 3], state[..., 4], state[..., 5], steer)
-    shape = np.broadcast_shapes(vl.shape, vt.shape)
-    return np.broadcast_to(vl, shape).copy(), np.broadcast_to(vt, shape).copy()
-
-
-def wheel_slip_angles(vehicle: VehicleParams, state, steer=0.0) -> np.ndarray:
-    """Sideslip angle alpha of every wheel (rad), (..., 2n): atan2(v_t, |v_l|) (eqs. 26, 42).
-
-    The absolute value keeps the lateral force opposed to lateral sliding when a wheel
-    rolls backwards (MODEL.md).
-    """
-    vl, vt = wheel_velocities(vehicle, state, steer)
-    return np.arctan2(vt, np.abs(vl))
-
-
-def wheel_forces(
+def relaxed_rhs(
     vehicle: VehicleParams,
-    state,
+    y,
     steer,
     drive,
     slope=0.0,
     interaction: bool = True,
+    relaxation_length: float = 0.1,
+    damping=None,
+    drives: DriveLimits | None = None,
+) -> np.ndarray:
+    """d/dt of the environments' integrated state ``[X, Y, psi, u, v, r, s_1..s_2n,
+    E_drive, E_roll, E_slide]``, shape (..., 9 + 2n): :func:`relaxed_derivatives` and three
+    energies integrated along, the drive energy (motor forces times wheel speeds), the
+    rolling-resistance loss and the work of the tire forces against sliding,
+    -sum(F_y v_t + M_z r). By the energy balance of eq. 27, drive - rolling - sliding is the
+    change of kinetic plus potential energy. Arguments as :func:`relaxed_derivatives`."""
+    y = np.asarray(y, dtype=float)
+    n = vehicle.n_wheels
+    if y.ndim == 0 or y.shape[-1] != 9 + n:
+        raise ValueError(f"y must have shape (..., {9 + n}), got {y.shape}")
+    lead, rates, slip_rates, powers, _ = _lagged(
+        vehicle, y[..., :6], y[..., 6 : 6 + n], steer, drive, slope, interaction,
+        relaxation_length, damping, drives,
+    )  # fmt: skip
+    return np.concatenate([rates, slip_rates, powers], axis=1).reshape(*lead, 9 + n)
+
+
+def relaxed_wheel_forces(
+    vehicle: VehicleParams,
+    state,
+    slip,
+    steer,
+    drive,
+    slope=0.0,
+    interaction: bool = True,
+    relaxation_length: float = 0.1,
+    damping=None,
+    drives: DriveLimits | None = None,
 ) -> WheelForces:
-    """Per-wheel sideslip angle, forces and moment in the wheel frame (eq. 26, section 5.1)."""
-    state = _check_state(state)
-    steer = _check_wheels("steer", steer, vehicle.n_wheels)
-    drive = _check_wheels("drive", drive, vehicle.n_wheels)
-    fz, _ = _slope_terms(vehicle, slope)
-    vl, vt = wheel_velocities(vehicle, state, steer)
-    alpha = np.arctan2(vt, np.abs(vl))
-    fy, mz = _lateral(vehicle, alpha, fz, drive, interaction)
-    shape = alpha.shape
-    return WheelForces(
-        alpha=alpha,
-        fx=np.broadcast_to(drive, shape).copy(),
-        fy=fy,
-        mz=mz,
-        fz=np.broadcast_to(fz, shape).copy(),
-        wheel_speed=vl,
-        slip_speed=vt,
+    """Per-wheel forces of the model with the tire lag (arguments as
+    :func:`relaxed_derivatives`); ``alpha`` is the transient angle atan(s)."""
+    lead, _, _, _, wheel = _lagged(
+        vehicle, state, slip, steer, drive, slope, interaction, relaxation_length, damping, drives
     )
+    shape = (*lead, vehicle.n_wheels)
+    alpha, fx, fy, mz, fz, vl, vt, motor = (w.reshape(shape) for w in wheel)
+    return WheelForces(alpha, fx, fy, mz, fz, vl, vt, motor)
 
 
 def kinetic_energy(vehicle: VehicleParams, state) -> np.ndarray:
@@ -433,3 +622,11 @@ def kinetic_energy(vehicle: VehicleParams, state) -> np.ndarray:
     state = _check_state(state)
     u, v, r = state[..., 3], state[..., 4], state[..., 5]
     return 0.5 * vehicle.mass * (u * u + v * v) + 0.5 * vehicle.yaw_inertia * r * r
+
+
+@njit(cache=True)
+def _compiled_fingerprint():
+    return _jit.FINGERPRINT
+
+
+_jit.check_cache(globals(), _compiled_fingerprint)

@@ -32,12 +32,17 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
-from . import tires
+from . import _jit, tires
 from ._cli import ArgumentParser
+from ._jit import JIT_OPTIONS
+from ._vmath import sign
+from .dynamics import body_force, contact_velocity, wheel_constants, yaw_moment
 from .kinematics import kinematic_steady_state
 from .linear import LinearModel, linear_model
 from .steering import min_radius_angle, min_radius_steer, slip_drive_forces
+from .tires import ellipse_factor, ellipse_factor_slope, exponential_law, exponential_law_slopes
 from .vehicles import VehicleParams
 from .vehicles import get as get_vehicle
 
@@ -178,52 +183,69 @@ class Sweep:
 # --------------------------------------------------------------------------- forces
 
 
+@njit(**JIT_OPTIONS)
+def _forces_and_partials_loop(wheel_xy, steer, drive, fz, u, v, r, par, interaction, sums,
+                              d_uvr, d_drive, wheel):  # fmt: skip
+    """The wheels' sums of eq. 27 and their partial derivatives (see
+    :func:`_forces_and_partials`), into ``sums`` (3,), ``d_uvr`` (3, 3), ``d_drive`` (3, 2n)
+    and ``wheel`` (3, 2n) = alpha, F_y, M_z."""
+    mu_y, mu_x, stiffness, m0, c1 = par
+    sums[:] = 0.0
+    d_uvr[:] = 0.0
+    for w in range(steer.shape[0]):
+        x, y = wheel_xy[0, w], wheel_xy[1, w]
+        c, s = math.cos(steer[w]), math.sin(steer[w])
+        vl, vt = contact_velocity(u, v, r, x, y, c, s, True)
+        abs_vl = abs(vl)
+        alpha = math.atan2(vt, abs_vl)  # eq. 26
+        den = max(vt * vt + abs_vl * abs_vl, 1e-300)
+        da_dvt = abs_vl / den
+        da_dvl = -vt / den * sign(vl)
+        da = (-s * da_dvt + c * da_dvl, c * da_dvt + s * da_dvl,
+              (x * c + y * s) * da_dvt + (x * s - y * c) * da_dvl)  # fmt: skip
+        limit, _, _, _, mu_fz, exp_rate = wheel_constants(fz[w], mu_y, mu_x, stiffness, 0.0)
+        fy0, mz = exponential_law(alpha, mu_fz, exp_rate, m0, c1)
+        dfy0, dmz = exponential_law_slopes(alpha, mu_fz, exp_rate, m0, c1)
+        factor, dfactor = 1.0, 0.0
+        if interaction:
+            factor = ellipse_factor(drive[w], limit)
+            dfactor = ellipse_factor_slope(drive[w], limit)
+        fy = fy0 * factor
+        dfy_da = dfy0 * factor
+        dfy_dfx = fy0 * dfactor
+        body_x, body_y = body_force(drive[w], fy, c, s, True)
+        sums[0] += body_x
+        sums[1] += body_y
+        sums[2] += yaw_moment(body_x, body_y, mz, x, y)
+        dw = (-s * dfy_da, c * dfy_da, (x * c + y * s) * dfy_da + dmz)
+        for i in range(3):
+            for j in range(3):
+                d_uvr[i, j] += dw[i] * da[j]
+        dx_dfx = c - s * dfy_dfx
+        dy_dfx = s + c * dfy_dfx
+        d_drive[0, w], d_drive[1, w], d_drive[2, w] = dx_dfx, dy_dfx, x * dy_dfx - y * dx_dfx
+        wheel[0, w], wheel[1, w], wheel[2, w] = alpha, fy, mz
+
+
 def _forces_and_partials(vehicle, u, v, r, steer, drive, fz, interaction):
     """Body-frame force sums [X, Y, N] (eq. 27) and their analytic partial derivatives.
 
     Returns ``(sums (3,), d_sums/d[u, v, r] (3, 3), d_sums/d drive (3, 2n), wheel dict)``.
-    Chain rule through eqs. 1, 2, 26 and the tire law of section 5.1.
+    Chain rule through eqs. 1, 2, 26 and the tire law of section 5.1 (its compiled scalar
+    forms and their slopes, :mod:`rover_gym.tires`).
     """
-    x, y = vehicle.wheel_x, vehicle.wheel_y
-    c, s = np.cos(steer), np.sin(steer)
-    vx = u - r * y  # eq. 1
-    vy = v + r * x
-    vl = vx * c + vy * s  # eq. 2
-    vt = vy * c - vx * s
-    abs_vl = np.abs(vl)
-    alpha = np.arctan2(vt, abs_vl)  # eq. 26
-    den = np.maximum(vt * vt + abs_vl * abs_vl, 1e-300)
-    da_dvt = abs_vl / den
-    da_dvl = -vt / den * np.sign(vl)
-    da_du = -s * da_dvt + c * da_dvl
-    da_dv = c * da_dvt + s * da_dvl
-    da_dr = (x * c + y * s) * da_dvt + (x * s - y * c) * da_dvl
-    mu_y, stiff = vehicle.mu_y_max, vehicle.cornering_stiffness
-    fy0 = tires.lateral_force.unchecked(alpha, fz, mu_y, stiff)
-    dfy0 = tires.lateral_force_slope.unchecked(alpha, fz, mu_y, stiff)
-    mz = tires.aligning_moment.unchecked(
-        alpha, fz, mu_y, stiff, vehicle.aligning_m0, vehicle.aligning_c1
-    )
-    dmz = tires.aligning_moment_slope.unchecked(
-        alpha, fz, mu_y, stiff, vehicle.aligning_m0, vehicle.aligning_c1
-    )
-    if interaction:
-        factor = tires.interaction_factor.unchecked(drive, fz, vehicle.mu_x_max)
-        dfactor = tires.interaction_factor_slope.unchecked(drive, fz, vehicle.mu_x_max)
-    else:
-        factor, dfactor = 1.0, 0.0
-    fy = fy0 * factor
-    dfy_da = dfy0 * factor
-    dfy_dfx = fy0 * dfactor
-    body_x = drive * c - fy * s
-    body_y = drive * s + fy * c
-    sums = np.array([body_x.sum(), body_y.sum(), (x * body_y - y * body_x + mz).sum()])
-    w = np.stack([-s * dfy_da, c * dfy_da, (x * c + y * s) * dfy_da + dmz])
-    d_uvr = w @ np.stack([da_du, da_dv, da_dr], axis=1)
-    dx_dfx = c - s * dfy_dfx
-    dy_dfx = s + c * dfy_dfx
-    d_drive = np.stack([dx_dfx, dy_dfx, x * dy_dfx - y * dx_dfx])
-    return sums, d_uvr, d_drive, {"alpha": alpha, "fy": fy, "mz": mz}
+    n = vehicle.n_wheels
+    steer = np.ascontiguousarray(np.broadcast_to(np.asarray(steer, dtype=float), (n,)))
+    drive = np.ascontiguousarray(np.broadcast_to(np.asarray(drive, dtype=float), (n,)))
+    fz = np.ascontiguousarray(np.broadcast_to(np.asarray(fz, dtype=float), (n,)))
+    sums, d_uvr, d_drive, wheel = np.empty(3), np.empty((3, 3)), np.empty((3, n)), np.empty((3, n))
+    par = (vehicle.mu_y_max, vehicle.mu_x_max, vehicle.cornering_stiffness,
+           vehicle.aligning_m0, vehicle.aligning_c1)  # fmt: skip
+    _forces_and_partials_loop(
+        vehicle.wheel_xy, steer, drive, fz, float(u), float(v), float(r), par,
+        bool(interaction), sums, d_uvr, d_drive, wheel,
+    )  # fmt: skip
+    return sums, d_uvr, d_drive, {"alpha": wheel[0], "fy": wheel[1], "mz": wheel[2]}
 
 
 def _stability(vehicle, u, v, r, steer, drive, fz, interaction):
@@ -643,7 +665,7 @@ def _slip_system(vehicle, speed, r, fz, weight_down, heading, interaction):
     m, g, n_w, l = vehicle.mass, vehicle.gravity, vehicle.n_wheels, vehicle.wheelbase
     f_unit = m * g / n_w
     scale = np.array([m * g, m * g * l])
-    side = np.tile([-1.0, 1.0], vehicle.n_axles)
+    side = vehicle.wheel_side
     steer = np.zeros(n_w)
     sin_h, cos_h = math.sin(heading), math.cos(heading)
 
@@ -738,7 +760,7 @@ def slip_steady_state(
 
     f_unit = vehicle.weight / vehicle.n_wheels
     drive_limit = vehicle.mu_x_max * fz / f_unit  # scaled friction limit of each wheel
-    side = np.tile([-1.0, 1.0], vehicle.n_axles)
+    side = vehicle.wheel_side
 
     def valid(z):
         # the domain: u real, and (with the interaction) every drive force inside the ellipse
@@ -1131,3 +1153,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+@njit(cache=True)
+def _compiled_fingerprint():
+    return _jit.FINGERPRINT
+
+
+_jit.check_cache(globals(), _compiled_fingerprint)

@@ -8,15 +8,26 @@
 
 Signs (MODEL.md): positive angles steer to the left; a positive radius is a left turn
 (counter-clockwise), a negative one a right turn, ``inf`` a straight line.
+
+Eqs. 6 and 44 are written once, as the compiled scalar functions :func:`ackermann_angle`
+and :func:`slip_wheel_force` that the env kernel calls; the batched functions map them.
 """
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
+import numpy as np
+from numba import njit
+
+from . import _jit
+from ._jit import JIT_OPTIONS
+from ._vmath import at
 from .vehicles import VehicleParams
 
 __all__ = [
+    "ackermann_angle",
+    "slip_wheel_force",
     "ackermann_angles",
     "min_radius_angle",
     "min_radius_steer",
@@ -31,6 +42,46 @@ def _finite(name: str, value) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {value!r}")
     return arr
+
+
+@njit(**JIT_OPTIONS)
+def ackermann_angle(x, y, a, b, wheelbase, tan_front, tan_rear):
+    """Steering angle (rad) of the wheel at (x, y) by eq. 6, in (-pi/2, pi/2], from the
+    tangents of the control angles delta_1 and delta_n (compiled scalar form; a, b: the
+    distances of G from the front and rear axles, m)."""
+    num = (b + x) * tan_front + (a - x) * tan_rear  # eq. 6
+    den = wheelbase - y * (tan_front - tan_rear)  # eq. 6: y = +t/2 left
+    angle = math.atan2(num, den)
+    # atan of the ratio, without dividing by a vanishing denominator
+    if angle > math.pi / 2:
+        angle -= math.pi
+    if angle <= -math.pi / 2:
+        angle += math.pi
+    return angle
+
+
+@njit(**JIT_OPTIONS)
+def slip_wheel_force(fx, dfx, side):
+    """Drive force (N) of one wheel under slip steering (eq. 44): F_x - dF_x on the left
+    (``side`` = -1), F_x + dF_x on the right (``side`` = +1)."""
+    return fx + side * dfx
+
+
+@njit(**JIT_OPTIONS)
+def _ackermann_loop(wheel_x, wheel_y, a, b, wheelbase, delta_front, delta_rear, out):
+    for i in range(out.shape[0]):
+        tan_front, tan_rear = math.tan(at(delta_front, i)), math.tan(at(delta_rear, i))
+        for w in range(wheel_x.size):
+            out[i, w] = ackermann_angle(
+                wheel_x[w], wheel_y[w], a, b, wheelbase, tan_front, tan_rear
+            )
+
+
+@njit(**JIT_OPTIONS)
+def _slip_loop(side, fx, dfx, out):
+    for i in range(out.shape[0]):
+        for w in range(side.size):
+            out[i, w] = slip_wheel_force(at(fx, i), at(dfx, i), side[w])
 
 
 def ackermann_angles(vehicle: VehicleParams, delta_front, delta_rear) -> np.ndarray:
@@ -51,15 +102,12 @@ def ackermann_angles(vehicle: VehicleParams, delta_front, delta_rear) -> np.ndar
     dn = _finite("delta_rear", delta_rear)
     if np.any(np.abs(d1) >= np.pi / 2) or np.any(np.abs(dn) >= np.pi / 2):
         raise ValueError("control angles must lie in (-pi/2, pi/2) rad")
-    t1 = np.tan(d1)[..., None]
-    tn = np.tan(dn)[..., None]
-    x = vehicle.wheel_x
-    num = (vehicle.b + x) * t1 + (vehicle.a - x) * tn  # eq. 6
-    den = vehicle.wheelbase - vehicle.wheel_y * (t1 - tn)  # eq. 6: y_j = +t/2 left
-    angle = np.arctan2(num, den)
-    # atan of the ratio, without dividing by a vanishing denominator
-    angle = np.where(angle > np.pi / 2, angle - np.pi, angle)
-    return np.where(angle <= -np.pi / 2, angle + np.pi, angle)
+    shape, (d1, dn) = _jit.flat_broadcast(d1, dn)
+    out = np.empty((math.prod(shape), vehicle.n_wheels))
+    _ackermann_loop(
+        vehicle.wheel_x, vehicle.wheel_y, vehicle.a, vehicle.b, vehicle.wheelbase, d1, dn, out
+    )
+    return out.reshape(*shape, vehicle.n_wheels)
 
 
 def min_radius_angle(vehicle: VehicleParams, radius) -> np.ndarray:
@@ -110,10 +158,10 @@ def slip_drive_forces(vehicle: VehicleParams, fx, dfx) -> np.ndarray:
         fx: mean drive force F_x per wheel (N).
         dfx: differential force dF_x per wheel (N).
     """
-    fx = _finite("fx", fx)[..., None]
-    dfx = _finite("dfx", dfx)[..., None]
-    side = np.tile([-1.0, 1.0], vehicle.n_axles)  # eq. 44: upper sign (minus) for j = 1
-    return fx + side * dfx
+    shape, (fx, dfx) = _jit.flat_broadcast(_finite("fx", fx), _finite("dfx", dfx))
+    out = np.empty((math.prod(shape), vehicle.n_wheels))
+    _slip_loop(vehicle.wheel_side, fx, dfx, out)
+    return out.reshape(*shape, vehicle.n_wheels)
 
 
 def linear_steer_gains(vehicle: VehicleParams) -> np.ndarray:
@@ -124,3 +172,11 @@ def linear_steer_gains(vehicle: VehicleParams) -> np.ndarray:
     """
     x = np.asarray(vehicle.axle_x)
     return (vehicle.b - vehicle.a + 2.0 * x) / vehicle.wheelbase
+
+
+@njit(cache=True)
+def _compiled_fingerprint():
+    return _jit.FINGERPRINT
+
+
+_jit.check_cache(globals(), _compiled_fingerprint)

@@ -11,6 +11,10 @@ Y axis points up-slope). Everything here is usable without an environment::
 
 Signs: the cross-track error is positive when G lies to the left of the path; the heading
 error is psi minus the path heading, wrapped to [-pi, pi).
+
+The projection on the path, the curvature look-up and the reward terms are written once, as
+the compiled scalar functions :func:`closest_point`, :func:`curvature_at` and
+:func:`reward_terms_one` that the env kernel calls; the batched functions map them.
 """
 
 from __future__ import annotations
@@ -19,6 +23,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
+
+from . import _jit
+from ._jit import JIT_OPTIONS
+from ._vmath import clip
 
 __all__ = [
     "PATH_SPACING",
@@ -38,6 +47,10 @@ __all__ = [
     "wrap_angle",
     "REWARD_TERMS",
     "reward_terms",
+    "wrap",
+    "closest_point",
+    "curvature_at",
+    "reward_terms_one",
 ]
 
 PATH_SPACING = 0.1  # m between path samples
@@ -46,9 +59,24 @@ PATH_SEARCH_AHEAD = 40
 TASKS = ("circle", "straight", "figure_eight", "slalom", "traverse_turn", "random")
 
 
+@njit(**JIT_OPTIONS)
+def wrap(angle):
+    """An angle (rad) wrapped to [-pi, pi) (compiled scalar form)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit(**JIT_OPTIONS)
+def _wrap_loop(angle, out):
+    for i in range(angle.size):
+        out[i] = wrap(angle[i])
+
+
 def wrap_angle(angle):
     """Wrap angles (rad) to [-pi, pi)."""
-    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
+    shape, (flat,) = _jit.flat_broadcast(angle)
+    out = np.empty(flat.size)
+    _wrap_loop(flat, out)
+    return out.reshape(shape)[()]
 
 
 @dataclass(frozen=True)
@@ -271,6 +299,75 @@ class PathErrors:
     path_heading: np.ndarray
 
 
+@njit(**JIT_OPTIONS)  # not inlined: one compiled copy serves the kernel's three callers
+def closest_point(px, py, ph, n_points, spacing, x, y, psi, hint, back, ahead):
+    """Closest point of G at (x, y) on one polyline path (samples ``px``, ``py``, headings
+    ``ph``, ``n_points`` of them ``spacing`` apart) among the segments from ``hint - back``
+    to ``hint + ahead`` (compiled scalar form): ``(segment, progress (m), cross-track error
+    (m, positive left), heading error psi - path heading (rad, wrapped), path heading)``."""
+    last = n_points - 2
+    best_d = np.inf
+    seg = 0
+    lam_b = 0.0
+    ex_b = 0.0
+    ey_b = 0.0
+    len2_b = 1.0
+    dx_b = 1.0
+    dy_b = 0.0
+    for j in range(-back, ahead + 1):
+        k = min(max(hint + j, 0), last)
+        x0, y0 = px[k], py[k]
+        dx, dy = px[k + 1] - x0, py[k + 1] - y0
+        len2 = max(dx * dx + dy * dy, 1e-18)
+        qx, qy = x - x0, y - y0
+        lam = clip((qx * dx + qy * dy) / len2, 0.0, 1.0)
+        ex, ey = qx - lam * dx, qy - lam * dy
+        d2 = ex * ex + ey * ey
+        if d2 < best_d:
+            best_d = d2
+            seg, lam_b, ex_b, ey_b, len2_b, dx_b, dy_b = k, lam, ex, ey, len2, dx, dy
+    seg_len = math.sqrt(len2_b)
+    tx, ty = dx_b / seg_len, dy_b / seg_len
+    cross = ey_b * tx - ex_b * ty  # (P - Q) . n with the left normal n = (-t_y, t_x)
+    h0, h1 = ph[seg], ph[seg + 1]
+    heading = h0 + lam_b * (h1 - h0)
+    return seg, (seg + lam_b) * spacing, cross, wrap(psi - heading), heading
+
+
+@njit(**JIT_OPTIONS)
+def curvature_at(curvature, spacing, length, s):
+    """Curvature (1/m) of one sampled path at arc length ``s`` (m): linear between samples,
+    0 beyond the end ``length`` (compiled scalar form)."""
+    m = curvature.shape[0]
+    pos = s / spacing
+    lo_f = math.floor(pos)
+    lo = int(min(max(lo_f, 0.0), m - 1.0)) if math.isfinite(lo_f) else 0
+    hi = min(lo + 1, m - 1)
+    frac = clip(pos - lo, 0.0, 1.0)
+    if s <= length:
+        return (1 - frac) * curvature[lo] + frac * curvature[hi]
+    return 0.0
+
+
+@njit(**JIT_OPTIONS)
+def _path_errors_loop(px, py, ph, n_points, spacing, state, hint, back, ahead, out, index):
+    for i in range(state.shape[0]):
+        seg, progress, cross, err, heading = closest_point(
+            px[i], py[i], ph[i], n_points[i], spacing, state[i, 0], state[i, 1], state[i, 2],
+            hint[i], back, ahead,
+        )  # fmt: skip
+        index[i] = seg
+        out[0, i], out[1, i], out[2, i], out[3, i] = progress, cross, err, heading
+
+
+@njit(**JIT_OPTIONS)
+def _curvature_loop(curvature, n_points, spacing, progress, distances, out):
+    for i in range(progress.shape[0]):
+        length = (n_points[i] - 1) * spacing
+        for k in range(distances.shape[0]):
+            out[i, k] = curvature_at(curvature[i], spacing, length, progress[i] + distances[k])
+
+
 def path_errors(
     paths: PathBatch,
     state: np.ndarray,
@@ -288,33 +385,16 @@ def path_errors(
         state: (N, >= 3) rows ``[X, Y, psi, ...]``.
         hint: (N,) segment index from the previous call (0 at reset).
     """
+    state = np.ascontiguousarray(state, dtype=float)
     n = state.shape[0]
-    rows = np.arange(n)[:, None]
-    last_segment = (paths.n_points - 2)[:, None]
-    window = np.clip(hint[:, None] + np.arange(-back, ahead + 1)[None, :], 0, last_segment)
-    x0, y0 = paths.x[rows, window], paths.y[rows, window]
-    dx, dy = paths.x[rows, window + 1] - x0, paths.y[rows, window + 1] - y0
-    seg_len2 = np.maximum(dx * dx + dy * dy, 1e-18)
-    px, py = state[:, 0:1] - x0, state[:, 1:2] - y0
-    lam = np.clip((px * dx + py * dy) / seg_len2, 0.0, 1.0)
-    ex, ey = px - lam * dx, py - lam * dy
-    dist2 = ex * ex + ey * ey
-    best = np.argmin(dist2, axis=1)
-    pick = (np.arange(n), best)
-    seg = window[pick]
-    lam_b = lam[pick]
-    seg_len = np.sqrt(seg_len2[pick])
-    tx, ty = dx[pick] / seg_len, dy[pick] / seg_len
-    cross = ey[pick] * tx - ex[pick] * ty  # (P - Q) . n with the left normal n = (-t_y, t_x)
-    h0 = paths.heading[np.arange(n), seg]
-    h1 = paths.heading[np.arange(n), seg + 1]
-    path_heading = h0 + lam_b * (h1 - h0)
+    out = np.empty((4, n))
+    index = np.empty(n, dtype=np.int64)
+    _path_errors_loop(
+        paths.x, paths.y, paths.heading, paths.n_points.astype(np.int64), float(paths.spacing),
+        state, np.asarray(hint, dtype=np.int64), int(back), int(ahead), out, index,
+    )  # fmt: skip
     return PathErrors(
-        index=seg.astype(np.int64),
-        progress=(seg + lam_b) * paths.spacing,
-        cross_track=cross,
-        heading_error=wrap_angle(state[:, 2] - path_heading),
-        path_heading=path_heading,
+        index=index, progress=out[0], cross_track=out[1], heading_error=out[2], path_heading=out[3]
     )
 
 
@@ -323,19 +403,55 @@ def curvature_ahead(paths: PathBatch, progress: np.ndarray, distances) -> np.nda
 
     Linear interpolation between samples; beyond the end of a path the curvature is 0.
     """
-    s = progress[:, None] + np.asarray(distances, dtype=float)[None, :]
-    pos = s / paths.spacing
-    lo = np.clip(np.floor(pos).astype(np.int64), 0, paths.curvature.shape[1] - 1)
-    hi = np.minimum(lo + 1, paths.curvature.shape[1] - 1)
-    frac = np.clip(pos - lo, 0.0, 1.0)
-    rows = np.arange(len(progress))[:, None]
-    kappa = (1 - frac) * paths.curvature[rows, lo] + frac * paths.curvature[rows, hi]
-    return np.where(s <= paths.length[:, None], kappa, 0.0)
+    progress = np.ascontiguousarray(progress, dtype=float)
+    distances = np.ascontiguousarray(distances, dtype=float)
+    out = np.empty((progress.shape[0], distances.shape[0]))
+    _curvature_loop(
+        paths.curvature, paths.n_points.astype(np.int64), float(paths.spacing), progress,
+        distances, out,
+    )  # fmt: skip
+    return out
 
 
 # ----------------------------------------------------------------------------- rewards
 
 REWARD_TERMS = ("progress", "cross_track", "heading", "speed", "control_effort", "control_rate")
+
+
+@njit(**JIT_OPTIONS)
+def reward_terms_one(w_progress, w_cross_track, w_heading, w_speed, w_effort, w_rate,
+                     progress_rate, cross_track, heading_error, speed_error, effort,
+                     change):  # fmt: skip
+    """The six reward terms of one step in :data:`REWARD_TERMS` order (compiled scalar form
+    of :func:`reward_terms`; ``effort`` and ``change`` are the means over the action of
+    a^2 and (a - a_prev)^2)."""
+    return (
+        w_progress * min(progress_rate, 1.0),
+        -w_cross_track * (cross_track * cross_track),
+        -w_heading * (heading_error * heading_error),
+        -w_speed * (speed_error * speed_error),
+        -w_effort * effort,
+        -w_rate * change,
+    )
+
+
+@njit(**JIT_OPTIONS)
+def _reward_loop(weights, progress_rate, cross_track, heading_error, speed_error, action,
+                 action_change, out):  # fmt: skip
+    n_act = action.shape[1]
+    for i in range(progress_rate.shape[0]):
+        effort = 0.0
+        change = 0.0
+        for a in range(n_act):
+            effort += action[i, a] * action[i, a]
+            change += action_change[i, a] * action_change[i, a]
+        terms = reward_terms_one(
+            weights[0], weights[1], weights[2], weights[3], weights[4], weights[5],
+            progress_rate[i], cross_track[i], heading_error[i], speed_error[i],
+            effort / n_act, change / n_act,
+        )  # fmt: skip
+        for t in range(6):
+            out[t, i] = terms[t]
 
 
 def reward_terms(
@@ -358,13 +474,23 @@ def reward_terms(
     - ``control_effort``: -w * mean(action^2);
     - ``control_rate``: -w * mean((action - previous action)^2).
 
-    The caller passes the errors already normalised as above.
+    The caller passes the errors already normalised as above; ``action`` and
+    ``action_change`` are (N, A).
     """
-    return {
-        "progress": weights["progress"] * np.minimum(progress_rate, 1.0),
-        "cross_track": -weights["cross_track"] * cross_track**2,
-        "heading": -weights["heading"] * heading_error**2,
-        "speed": -weights["speed"] * speed_error**2,
-        "control_effort": -weights["control_effort"] * np.mean(action**2, axis=-1),
-        "control_rate": -weights["control_rate"] * np.mean(action_change**2, axis=-1),
-    }
+    columns = [np.ascontiguousarray(a, dtype=float).reshape(-1) for a in
+               (progress_rate, cross_track, heading_error, speed_error)]  # fmt: skip
+    n = columns[0].shape[0]
+    action = np.ascontiguousarray(np.broadcast_to(action, (n, np.shape(action)[-1])), dtype=float)
+    change = np.ascontiguousarray(np.broadcast_to(action_change, action.shape), dtype=float)
+    out = np.empty((len(REWARD_TERMS), n))
+    _reward_loop(np.array([weights[t] for t in REWARD_TERMS], dtype=float), *columns, action,
+                 change, out)  # fmt: skip
+    return dict(zip(REWARD_TERMS, out, strict=True))
+
+
+@njit(cache=True)
+def _compiled_fingerprint():
+    return _jit.FINGERPRINT
+
+
+_jit.check_cache(globals(), _compiled_fingerprint)

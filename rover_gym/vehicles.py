@@ -168,25 +168,54 @@ class VehicleParams:
         half = np.asarray(self.track) / 2.0
         return _frozen_array(np.stack([half, -half], axis=1).ravel())
 
-    def wheel_loads(self, slope: float = 0.0) -> np.ndarray:
-        """Normal load F_z of each wheel (N), shape (2n,), MODEL.md order.
+    @cached_property
+    def tire_constants(self) -> tuple[float, ...]:
+        """``(m, J_z, mu_y, mu_x, C, M_0, C_1)`` as Python floats, for the compiled physics."""
+        return (
+            self.mass,
+            self.yaw_inertia,
+            self.mu_y_max,
+            self.mu_x_max,
+            self.cornering_stiffness,
+            self.aligning_m0,
+            self.aligning_c1,
+        )
+
+    @cached_property
+    def wheel_xy(self) -> np.ndarray:
+        """``wheel_x`` and ``wheel_y`` as the rows of one (2, 2n) array (read-only)."""
+        return _frozen_array(np.stack([self.wheel_x, self.wheel_y]))
+
+    @cached_property
+    def wheel_side(self) -> np.ndarray:
+        """Side of each wheel, -1 left and +1 right, shape (2n,): the sign of dF_x in its
+        drive force under slip steering (eq. 44) (read-only)."""
+        return _frozen_array(np.tile([-1.0, 1.0], self.n_axles))
+
+    def wheel_loads(self, slope=0.0) -> np.ndarray:
+        """Normal load F_z of each wheel (N), shape (..., 2n), in the wheel order.
 
         The loads share ``m g cos(slope)``; load transfer is neglected as in the paper
-        (section 3.1). ``slope`` (rad) must lie in (-pi/2, pi/2).
+        (section 3.1). ``slope`` (rad, a scalar or an array of shape (...)) must lie in
+        (-pi/2, pi/2).
         """
-        slope = float(slope)
-        if not math.isfinite(slope) or abs(slope) >= math.pi / 2:
-            raise ValueError(f"slope must be a finite angle in (-pi/2, pi/2) rad, got {slope}")
-        normal = self.weight * math.cos(slope)
-        if self.load_distribution == "equal":
-            return np.full(self.n_wheels, normal / self.n_wheels)
-        front = normal * self.b / self.wheelbase / 2.0
-        rear = normal * self.a / self.wheelbase / 2.0
-        return np.array([front, front, rear, rear])
+        if isinstance(slope, (int, float)):
+            if not math.isfinite(slope) or abs(slope) >= math.pi / 2:
+                raise ValueError(f"slope must be a finite angle in (-pi/2, pi/2) rad, got {slope}")
+            return self._flat_loads * math.cos(slope)
+        slope = np.asarray(slope, dtype=float)
+        if not np.all(np.isfinite(slope)) or np.any(np.abs(slope) >= math.pi / 2):
+            raise ValueError("slope must be finite angles in (-pi/2, pi/2) rad")
+        return self._flat_loads * np.cos(slope)[..., None]
 
     @cached_property
     def _flat_loads(self) -> np.ndarray:
-        return _frozen_array(self.wheel_loads(0.0))
+        """The loads on flat ground: equal, or by the axle distances (``load_distribution``)."""
+        if self.load_distribution == "equal":
+            return _frozen_array(np.full(self.n_wheels, self.weight / self.n_wheels))
+        front = self.weight * self.b / self.wheelbase / 2.0
+        rear = self.weight * self.a / self.wheelbase / 2.0
+        return _frozen_array(np.array([front, front, rear, rear]))
 
     def replace(self, **changes) -> VehicleParams:
         """A copy with some fields changed (``dataclasses.replace``), validated again."""

@@ -113,12 +113,13 @@ def test_throughput_measurements_are_positive_and_the_default_substep_is_accurat
 
 
 def test_the_integrator_benchmark_drives_the_environment_s_own_integration():
-    # benchmarks.integrators integrates the core's right-hand side with its own loop: with
-    # RK4 at the default 4 substeps that loop must give the environment's own trajectory
+    # benchmarks.integrators integrates the physics library's right-hand side
+    # (dynamics.relaxed_rhs) with its own RK4 loop: at the default 4 substeps that loop must
+    # give the compiled environment's own trajectory (a second assembly of the same model)
     from benchmarks import integrators, throughput
 
     actions = throughput.drive_actions()[:50]
-    env = integrators._numpy_env()
+    env = integrators._env()
     env.reset(seed=0, options={"initial_state": [0, 0, 0, 0.5, 0, 0]})
     for action in actions:
         env.step(action)
@@ -135,7 +136,7 @@ def test_stiffness_at_straight_running_is_at_least_the_lag_relaxation_rate():
     from benchmarks import integrators
 
     (row,) = integrators.stiffness(speeds=(2.0,), differentials=(0.0,))
-    sigma = integrators._numpy_env().cfg.relaxation_length
+    sigma = integrators._env().cfg.relaxation_length
     assert row["max_abs_lambda"] >= 0.99 * row["speed"] / sigma
     # with zero drive the tires only dissipate (RELIABILITY 12): no growing mode
     assert row["slowest_real_part"] <= 1e-6
@@ -253,3 +254,16 @@ def test_speed_observing_agents_are_recognised_from_their_run_config(tmp_path):
         (run / "config.yml").write_text(yaml.safe_dump({"env": "SlipSteerRover-v0",
                                                         "env_kwargs": kwargs}))  # fmt: skip
         assert _agent_reads_target_speed(str(run / "model.zip")) is expected
+
+
+@pytest.mark.slow
+def test_the_cold_compile_time_is_measured_with_an_empty_cache():
+    # (h) compiles into an empty cache folder: the first step then takes seconds (loading a
+    # warm cache takes well under one), and the package's own cache is not touched
+    from benchmarks import throughput
+
+    cache = sorted((ROOT / "rover_gym" / "envs" / "__pycache__").glob("kernels.*.nbi"))
+    stamps = [p.stat().st_mtime_ns for p in cache]
+    out = throughput.compile_times(1)
+    assert out["single_env_s"] > 2.0 and out["vector_env_s"] > 0.5
+    assert [p.stat().st_mtime_ns for p in cache] == stamps

@@ -377,31 +377,47 @@ def test_halving_the_default_substep_changes_a_20s_path_by_under_1cm():
     assert np.hypot(*(ends[0] - ends[1])) < 0.01
 
 
-def test_step_size_convergence_against_solve_ivp():
-    # RELIABILITY 11: error against a tight reference falls with the substep, monotonically
+def test_the_kernel_rk4_converges_at_fourth_order_to_solve_ivp_of_the_library_model():
+    # RELIABILITY 11: the environment's own integration (the compiled kernel's RK4) at 4 to
+    # 32 substeps against a tight DOP853 solution of the physics library's model
+    # (dynamics.relaxed_rhs with the documented drive limits) under the same held inputs:
+    # the error falls monotonically, by at least 2^3.5 per halving (RK4: 16; a third-order
+    # scheme's 8 fails; measured 14-21 here, the last halving nearing round-off)
+    start, action = [0, 0, 0, 1.0, 0.05, 0.3], np.array([0.2, 0.3], np.float32)
+    errors = []
+    for substeps in (4, 8, 16, 32):
+        env = _flat(substeps=substeps)
+        env.reset(seed=0, options={"initial_state": start})
+        y0 = env.core.y[0].copy()
+        for _ in range(20):
+            env.step(action)
+        errors.append(np.abs(env.core.y[0, :6] - _library_solution(env, y0, action, 2.0)).max())
+    ratios = [e1 / e2 for e1, e2 in zip(errors, errors[1:], strict=False)]
+    assert all(ratio > 2.0**3.5 for ratio in ratios), ratios
+
+
+def _library_solution(env, y0, action, seconds):
+    """[X, Y, psi, u, v, r] after ``seconds`` of ``action`` from the integrated state y0:
+    solve_ivp (DOP853, tolerance 1e-13) of dynamics.relaxed_rhs with the env's settings."""
     from scipy.integrate import solve_ivp
 
-    env = _flat(rolling_resistance=0.0)
-    env.reset(seed=0, options={"initial_state": [0, 0, 0, 1.0, 0.05, 0.3]})
-    core = env.core
-    u = core.period_inputs(np.array([[0.2, 0.3]]))
-    y0 = core.y.copy()
-    ref = solve_ivp(
-        lambda t, y: core._rhs(y[None], u)[0],
-        (0, 2.0),
-        y0[0],
-        method="DOP853",
-        rtol=1e-12,
-        atol=1e-12,
-    ).y[:, -1]
-    errors = []
-    for substeps in (10, 20, 40, 80):
-        y = y0.copy()
-        for _ in range(substeps * 20):
-            y = rover_gym.integrators.rk4_step(core._rhs, y, u, 0.1 / substeps)
-        errors.append(np.abs(y[0, :6] - ref[:6]).max())
-    assert all(e1 > e2 for e1, e2 in zip(errors, errors[1:], strict=False))
-    assert errors[0] / errors[2] > 8  # at least second order (RK4 gives ~16 per halving)
+    from rover_gym.drives import DriveLimits
+
+    cfg, veh = env.cfg, env.vehicle
+    a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+    force = veh.mu_x_max * veh.wheel_loads().min()  # the documented action scales
+    command = steering.slip_drive_forces(veh, a[0] * force, a[1] * force)
+    power = veh.mu_x_max * veh.wheel_loads().max() * cfg.max_wheel_speed / 2.0
+    limits = DriveLimits(power, cfg.max_wheel_speed, cfg.rolling_resistance)
+    damping = dynamics.critical_lag_damping(veh, cfg.relaxation_length, cfg.lag_damping_ratio)
+
+    def rhs(t, y):
+        return dynamics.relaxed_rhs(
+            veh, y, 0.0, command, 0.0, cfg.interaction, cfg.relaxation_length, damping, limits
+        )
+
+    out = solve_ivp(rhs, (0.0, seconds), y0, method="DOP853", rtol=1e-13, atol=1e-13)
+    return out.y[:6, -1]
 
 
 def test_at_rest_with_zero_input_nothing_moves():

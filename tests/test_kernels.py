@@ -1,44 +1,38 @@
-"""The compiled step kernel (backend="numba") against the numpy reference path of the core.
+"""The compiled env step (rover_gym.envs.kernels) against a reference assembled from the
+public physics library (tests/env_reference.py), over randomly drawn configurations.
 
-The two backends evaluate the same equations in the same order; they are not bitwise equal
-because numpy's vectorised sin/exp/atan/tanh and the kernels' own (rover_gym.envs._vmath,
-within 2 epsilons of numpy's: tests/test_vmath.py) round some results differently in the
-last bit. Every comparison below is therefore step by step, with
-tolerances that follow from that: states to 1e-9 (last-bit differences grow little over a
-few hundred steps of a damped system), float32 observations to their own resolution, except
-where noted for the cross-track error at path vertices.
+A configuration is drawn over the documented ranges of every keyword argument that reaches
+the step (vehicle and randomisation, steering mode, reward weights all distinct, control
+period and substeps, slope or slope range, drive and steering limits, tire lag, target
+speed or its range, look-ahead, task), and some rovers are started from random states. At
+every step the reference starts from the kernel's state before the step, so one bad input
+shows at the step it is used. The two evaluate the same scalar formulas in another
+arrangement: states and forces agree to a few ulps (tolerance 1e-12 relative), float32
+observations to their resolution.
 """
 
+import math
+import os
+import subprocess
+import sys
+
+import env_reference as ref
 import gymnasium as gym
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import rover_gym
-from rover_gym.envs import core as core_module
+from rover_gym.envs import _compiled
 from rover_gym.envs import layout as L
-from rover_gym.envs.sb3 import make_sb3_vec_env
+from rover_gym.envs.config import DEFAULT_RANDOMIZE, STEER_MODES
+from rover_gym.envs.core import RoverCore
+from rover_gym.envs.rover_env import _build_config
+from rover_gym.tasks import REWARD_TERMS, TASKS
+from rover_gym.vehicles import VehicleParams
 
-pytestmark = pytest.mark.skipif(not core_module.numba_available(), reason="numba is not installed")
-
-# At a path vertex the closest point of two adjacent segments is the same point, and which
-# segment wins is decided by last-bit rounding. The cross-track error is then e.n_k or
-# e.n_k+1 for the same vector e (vertex -> G), and e lies between the two normals, so the two
-# differ by at most |e| (1 - cos(dtheta)) <= |e| dtheta^2 / 2, with |e| <= max_cross_track =
-# 2 m and dtheta = spacing / min_path_radius = 0.1 / 5 rad: 4e-4 m, or 2e-4 in the
-# observation (cross_track / 2 m) and 2e-4 in the reward's cross-track term.
-VERTEX_TOL = 2.0 * 0.02**2 / 2
-CROSS_TRACK_OBS = 3  # index of cross_track in the observation
-
-
-CASES = [
-    ("SlipSteerRover-v0", {}),
-    ("SlipSteerRoverSlope-v0", {"randomize": True}),
-    ("SlipSteerRoverSlope-v0", {"target_speed_range": (0.2, 2.5)}),
-    ("ConventionalSteerRover-v0", {}),
-    ("ConventionalSteerRoverSlope-v0", {"steer_mode": "two_angle", "max_steer_rate": 1.0}),
-    ("ConventionalSteerRover-v0", {"steer_mode": "front", "vehicle": "lrv"}),
-    ("SlipSteerRover-v0", {"vehicle": "lrv", "rolling_resistance": 0.0, "interaction": False}),
-]
+TOL = 1e-12
 
 
 def _actions(shape, steps, seed):
@@ -50,139 +44,222 @@ def _actions(shape, steps, seed):
     return act.astype(np.float32)
 
 
-def _vector(env_id, backend, n, **kwargs):
-    return gym.make_vec(
-        env_id, num_envs=n, vectorization_mode="vector_entry_point", backend=backend, **kwargs
+@st.composite
+def vehicles(draw):
+    """A preset, or a rover of 2 to 4 axles whose parameters all differ (mu_x from mu_y,
+    track from track), on equal or (two axles) static loads; the cornering stiffness per
+    unit of a wheel's mass as the presets' (30-37 N/rad/kg), so that the default substeps
+    stay stable for the tire's spring."""
+    if draw(st.booleans()):
+        return draw(st.sampled_from(["mer", "lrv"]))
+    n_axles = draw(st.integers(2, 4))
+    front = draw(st.floats(0.4, 1.5))
+    gaps = draw(st.lists(st.floats(0.3, 1.2), min_size=n_axles - 1, max_size=n_axles - 1))
+    axle_x = tuple(front - sum(gaps[:k]) for k in range(n_axles))
+    mass = draw(st.floats(50.0, 800.0))
+    static = n_axles == 2 and axle_x[1] < 0.0 and draw(st.booleans())
+    return VehicleParams(
+        mass=mass,
+        gravity=draw(st.floats(1.6, 9.81)),
+        axle_x=axle_x,
+        track=tuple(draw(st.lists(st.floats(1.0, 2.2), min_size=n_axles, max_size=n_axles))),
+        yaw_inertia=mass * draw(st.floats(0.2, 0.8)),
+        mu_y_max=draw(st.floats(0.3, 0.9)),
+        mu_x_max=draw(st.floats(0.3, 0.9)),
+        cornering_stiffness=draw(st.floats(15.0, 60.0)) * mass / (2 * n_axles),
+        aligning_m0=draw(st.floats(0.0, 3.0)),
+        aligning_c1=draw(st.floats(5.0, 30.0)),
+        load_distribution="static" if static else "equal",
     )
 
 
-def _close_info(a, b):
-    assert set(a) == set(b)
-    for key in a:
-        if isinstance(a[key], dict):
-            assert set(a[key]) == set(b[key])
-            for term in a[key]:
-                tol = VERTEX_TOL if term == "cross_track" else 1e-9
-                np.testing.assert_allclose(a[key][term], b[key][term], rtol=0, atol=tol)
-        elif key.startswith("_"):
-            np.testing.assert_array_equal(a[key], b[key])
+@st.composite
+def configurations(draw):
+    """(steering, kwargs) over the documented ranges; substeps at least what the tire lag's
+    stability needs at the drawn period, wheel speed and relaxation length."""
+    steering = draw(st.sampled_from(["slip", "conventional"]))
+    kw = {
+        "vehicle": draw(vehicles()),
+        "task": draw(st.sampled_from(TASKS)),
+        "reward_weights": dict(
+            zip(
+                REWARD_TERMS,
+                draw(st.lists(st.floats(0.01, 5.0), min_size=6, max_size=6, unique=True)),
+                strict=True,
+            )
+        ),
+        "control_dt": draw(st.floats(0.02, 0.25)),
+        "max_wheel_speed": draw(st.floats(0.5, 4.0)),
+        "max_drive_power": draw(st.one_of(st.none(), st.floats(5.0, 200.0))),
+        "rolling_resistance": draw(st.sampled_from([0.0, 0.01, 0.02, 0.08])),  # < every mu_x
+        "interaction": draw(st.booleans()),
+        "relaxation_length": draw(st.floats(0.05, 0.3)),
+        "lag_damping_ratio": draw(st.floats(0.3, 2.0)),
+        "target_speed": draw(st.floats(0.2, 2.5)),
+        "max_cross_track": draw(st.floats(0.5, 5.0)),
+        "lookahead": tuple(draw(st.lists(st.floats(0.0, 10.0), min_size=1, max_size=6))),
+        "initial_offset": (draw(st.floats(0, 0.5)), draw(st.floats(0, 0.3)), draw(st.floats(0, 1))),
+        "max_episode_steps": draw(st.one_of(st.none(), st.integers(3, 40))),
+    }
+    if draw(st.booleans()):
+        kw["slope_deg"] = draw(st.floats(-20.0, 20.0))
+    else:
+        low = draw(st.floats(-20.0, 20.0))
+        kw["slope_deg_range"] = (low, low + draw(st.floats(0.0, 10.0)))
+    if draw(st.booleans()):
+        low = draw(st.floats(0.2, 2.0))
+        kw["target_speed_range"] = (low, low + draw(st.floats(0.0, 1.0)))
+    keys = draw(st.lists(st.sampled_from(sorted(DEFAULT_RANDOMIZE)), unique=True))
+    kw["randomize"] = {k: draw(st.floats(0.0, 0.3)) for k in keys}
+    if steering == "conventional":
+        kw["steer_mode"] = draw(st.sampled_from(STEER_MODES))
+        kw["max_steer_angle"] = draw(st.floats(0.2, 0.9))
+        kw["max_steer_rate"] = draw(st.one_of(st.none(), st.floats(0.2, 3.0)))
+    # the config's stability rule: 1.5 v_max h / sigma <= 2.5
+    needed = 1.5 * kw["max_wheel_speed"] * kw["control_dt"] / (2.5 * kw["relaxation_length"])
+    kw["substeps"] = max(1, math.ceil(needed)) + draw(st.integers(0, 3))
+    return steering, kw
+
+
+def _random_state(rng, core, i):
+    """A random physical state of rover i near the start of its path (slips within +-1)."""
+    y = np.zeros(core.state_dim)
+    y[:3] = rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5), rng.uniform(-math.pi, math.pi)
+    y[3:6] = rng.uniform(-2.5, 2.5), rng.uniform(-1.0, 1.0), rng.uniform(-2.0, 2.0)
+    y[6 : 6 + core.n_wheels] = rng.uniform(-1.0, 1.0, core.n_wheels)
+    core.y[i] = y
+
+
+def _check_row(core, i, expected, obs, reward, terminated, truncated, info):
+    np.testing.assert_allclose(core.y[i], expected["y"], rtol=TOL, atol=TOL)
+    np.testing.assert_allclose(obs[i], expected["obs"], rtol=1e-6, atol=1e-6)
+    assert reward[i] == pytest.approx(expected["reward"], rel=TOL, abs=TOL)
+    for name, value in expected["terms"].items():
+        assert info["reward_terms"][name][i] == pytest.approx(value, rel=TOL, abs=TOL), name
+    assert bool(terminated[i]) == expected["terminated"]
+    assert bool(truncated[i]) == expected["truncated"]
+    for key, value in expected["info"].items():
+        got = info[key][i]
+        if isinstance(value, bool):
+            assert bool(got) == value, key
         else:
-            tol = 2.0 * VERTEX_TOL if key == "cross_track" else 1e-9
-            va, vb = np.asarray(a[key], dtype=float), np.asarray(b[key], dtype=float)
-            scale = max(1.0, float(np.abs(va).max(initial=0.0)))
-            np.testing.assert_allclose(va, vb, rtol=0, atol=tol * scale, err_msg=key)
+            scale = max(1.0, float(np.max(np.abs(value))))
+            np.testing.assert_allclose(got, value, rtol=TOL, atol=TOL * scale, err_msg=key)
 
 
-@pytest.mark.parametrize(("env_id", "kwargs"), CASES)
-def test_compiled_vector_env_equals_the_numpy_reference_step_by_step(env_id, kwargs):
-    n, steps = 4, 300
-    ref, fast = _vector(env_id, "numpy", n, **kwargs), _vector(env_id, "numba", n, **kwargs)
-    assert ref.unwrapped.core.backend == "numpy" and fast.unwrapped.core.backend == "numba"
-    obs_r, _ = ref.reset(seed=7)
-    obs_f, _ = fast.reset(seed=7)
-    np.testing.assert_array_equal(obs_r, obs_f)
-    ends = 0
-    for act in _actions(ref.action_space.shape, steps, seed=1):
-        out_r, out_f = ref.step(act), fast.step(act)
-        np.testing.assert_allclose(
-            ref.unwrapped.core.y, fast.unwrapped.core.y, rtol=1e-9, atol=1e-9
-        )
-        obs_r, obs_f = out_r[0], out_f[0]
-        other = np.arange(obs_r.shape[1]) != CROSS_TRACK_OBS
-        np.testing.assert_allclose(obs_r[:, other], obs_f[:, other], rtol=1e-6, atol=1e-6)
-        np.testing.assert_allclose(
-            obs_r[:, CROSS_TRACK_OBS], obs_f[:, CROSS_TRACK_OBS], atol=VERTEX_TOL
-        )
-        np.testing.assert_allclose(out_r[1], out_f[1], rtol=0, atol=VERTEX_TOL)
-        np.testing.assert_array_equal(out_r[2], out_f[2])  # terminated
-        np.testing.assert_array_equal(out_r[3], out_f[3])  # truncated
-        _close_info(out_r[4], out_f[4])
-        ends += int(out_r[2].sum() + out_r[3].sum())
-    assert ends > 0  # the autoreset path ran too
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(configurations(), st.integers(0, 2**16), st.booleans())
+def test_the_kernel_equals_the_library_reference_over_random_configurations(
+    configuration, seed, random_states
+):
+    steering, kwargs = configuration
+    core = RoverCore(_build_config(steering, kwargs), 3)
+    rng = np.random.default_rng(seed)
+    for i in range(core.n):
+        core.seed(i, seed + i)
+        core.reset_row(i)
+    if random_states:
+        for i in range(core.n):
+            _random_state(rng, core, i)
+    for action in _actions((core.n, core.action_dim), 25, seed):
+        expected = [ref.step_row(core, i, action[i]) for i in range(core.n)]
+        obs, reward, terminated, truncated, info = core.step(action)
+        for i in range(core.n):
+            _check_row(core, i, expected[i], obs, reward, terminated, truncated, info)
+            if terminated[i] or truncated[i]:
+                core.reset_row(i)
 
 
-@pytest.mark.parametrize("env_id", rover_gym.ENV_IDS)
-def test_single_env_info_has_the_same_keys_types_and_values(env_id):
-    envs = [gym.make(env_id, backend=b) for b in ("numpy", "numba")]
-    for env in envs:
-        env.reset(seed=3)
-    for act in _actions(envs[0].action_space.shape, 40, seed=2):
-        outs = [env.step(act) for env in envs]
-        (obs_r, rew_r, term_r, trunc_r, info_r), (obs_f, rew_f, term_f, trunc_f, info_f) = outs
-        assert type(rew_r) is type(rew_f) is float
-        assert type(term_f) is bool and type(trunc_f) is bool
-        assert obs_f.dtype == np.float32 and obs_f.shape == obs_r.shape
-        assert (term_r, trunc_r) == (term_f, trunc_f)
-        for key, value in info_r.items():
-            assert type(info_f[key]) is type(value), key
-            if isinstance(value, np.ndarray):
-                assert info_f[key].shape == value.shape, key
-        _close_info(info_r, info_f)
-        if term_r or trunc_r:
-            for env in envs:
-                env.reset()
+def test_a_non_default_reward_weight_read_from_another_slot_is_caught():
+    # the bug this file was written for: the control-rate weight read from the control
+    # period's slot gives another reward than the reference at these settings
+    kwargs = {"reward_weights": {"control_rate": 1.0}, "control_dt": 0.05, "substeps": 2}
+    core = RoverCore(_build_config("slip", kwargs), 2)
+    for i in range(2):
+        core.seed(i, i)
+        core.reset_row(i)
+    action = np.array([[0.5, 1.0], [0.5, -1.0]])
+    expected = [ref.step_row(core, i, action[i]) for i in range(2)]
+    _, reward, *_ = core.step(action)
+    # the reference at the control period's value instead of the weight differs by this much
+    assert abs(expected[0]["terms"]["control_rate"]) > 0.4
+    np.testing.assert_allclose(reward, [e["reward"] for e in expected], rtol=TOL, atol=TOL)
 
 
-def test_sb3_adapter_compiled_equals_numpy():
-    ref = make_sb3_vec_env("SlipSteerRover-v0", 3, seed=4, backend="numpy")
-    fast = make_sb3_vec_env("SlipSteerRover-v0", 3, seed=4, backend="numba")
-    np.testing.assert_array_equal(ref.reset(), fast.reset())
-    for act in _actions((3, 2), 200, seed=5):
-        ref.step_async(act)
-        fast.step_async(act)
-        (o_r, r_r, d_r, i_r), (o_f, r_f, d_f, i_f) = ref.step_wait(), fast.step_wait()
-        np.testing.assert_allclose(o_r, o_f, atol=VERTEX_TOL)
-        np.testing.assert_array_equal(d_r, d_f)
-        np.testing.assert_allclose(r_r, r_f, atol=VERTEX_TOL)
-        for a, b in zip(i_r, i_f, strict=True):
-            if "terminal_observation" in a:
-                assert a["TimeLimit.truncated"] == b["TimeLimit.truncated"]
-                a, b = dict(a), dict(b)
-                term_a, term_b = a.pop("terminal_observation"), b.pop("terminal_observation")
-                np.testing.assert_allclose(term_a, term_b, atol=VERTEX_TOL)
-            _close_info(a, b)
+def _drive_states(env_id):
+    env = gym.make(env_id, randomize=True)
+    env.reset(seed=3)
+    states = []
+    for k in range(40):
+        env.step(np.array([0.6, 0.3 * (-1) ** k], np.float32))
+        states.append(env.unwrapped.core.y.copy())
+    return np.array(states)
 
 
-def test_bad_actions_raise_the_same_errors_and_change_nothing():
-    for backend in ("numpy", "numba"):
-        env = gym.make("SlipSteerRover-v0", backend=backend).unwrapped
-        env.reset(seed=0)
-        env.step(np.array([0.5, 0.1], np.float32))
-        before = env.core.y.copy(), env.core.prev_action.copy(), env.core.steps.copy()
-        with pytest.raises(ValueError, match=r"not finite at index \(1,\)"):
-            env.step(np.array([0.0, np.nan], np.float32))
-        with pytest.raises(ValueError, match="shape"):
-            env.step(np.zeros(3, np.float32))
-        after = env.core.y, env.core.prev_action, env.core.steps
-        for x, y in zip(before, after, strict=True):
-            np.testing.assert_array_equal(x, y)
-    vec = _vector("SlipSteerRover-v0", "numba", 3)
+def test_the_same_functions_run_as_python_give_the_same_steps(tmp_path):
+    # NUMBA_DISABLE_JIT=1 runs the kernel's and the library's functions in the interpreter
+    # (for a debugger): IEEE arithmetic in the same order, the same libm calls, so the
+    # same trajectories as compiled, to the last bit
+    ids = ("SlipSteerRoverSlope-v0", "ConventionalSteerRover-v0")
+    script = (
+        "import sys, numba, numpy as np\n"
+        "assert numba.config.DISABLE_JIT\n"
+        "sys.path.insert(0, sys.argv[2])\n"
+        "from test_kernels import _drive_states\n"
+        f"np.savez(sys.argv[1], **{{eid: _drive_states(eid) for eid in {ids!r}}})\n"
+    )
+    out = tmp_path / "interpreted.npz"
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    here = os.path.dirname(__file__)
+    subprocess.run([sys.executable, "-c", script, str(out), here], env=env, check=True, timeout=600)
+    interpreted = np.load(out)
+    for eid in ids:
+        np.testing.assert_array_equal(interpreted[eid], _drive_states(eid))
+
+
+def test_bad_actions_raise_and_change_nothing():
+    env = gym.make("SlipSteerRover-v0").unwrapped
+    env.reset(seed=0)
+    env.step(np.array([0.5, 0.1], np.float32))
+    before = env.core.y.copy(), env.core.prev_action.copy(), env.core.steps.copy()
+    with pytest.raises(ValueError, match=r"not finite at index \(1,\)"):
+        env.step(np.array([0.0, np.nan], np.float32))
+    with pytest.raises(ValueError, match=r"shape \(2,\), got \(3,\)"):
+        env.step(np.zeros(3, np.float32))
+    with pytest.raises(ValueError, match=r"shape \(2,\), got \(1, 2\)"):
+        env.step(np.zeros((1, 2), np.float32))  # a batch of one is not an action
+    after = env.core.y, env.core.prev_action, env.core.steps
+    for x, y in zip(before, after, strict=True):
+        np.testing.assert_array_equal(x, y)
+    vec = gym.make_vec("SlipSteerRover-v0", num_envs=3, vectorization_mode="vector_entry_point")
     vec.reset(seed=0)
     act = np.zeros((3, 2), np.float32)
     act[2, 0] = np.inf
     with pytest.raises(ValueError, match=r"not finite at index \(2, 0\)"):
         vec.step(act)
+    with pytest.raises(ValueError, match=r"shape \(3, 2\), got \(2,\)"):
+        vec.step(np.zeros(2, np.float32))
 
 
-def test_backend_selection(monkeypatch):
-    assert gym.make("SlipSteerRover-v0").unwrapped.core.backend == "numba"  # auto
+def test_backend_selection():
+    assert gym.make("SlipSteerRover-v0", backend="numba").unwrapped.cfg.backend == "numba"
     with pytest.raises(ValueError, match="backend"):
         gym.make("SlipSteerRover-v0", backend="cuda")
-    monkeypatch.setattr(core_module, "numba_available", lambda: False)
-    assert gym.make("SlipSteerRover-v0").unwrapped.core.backend == "numpy"
-    with pytest.raises(ImportError, match="numba"):
-        gym.make("SlipSteerRover-v0", backend="numba")
+    # the removed second implementation: the error says how to run the one step as Python
+    for name in ("numpy", "python"):
+        with pytest.raises(ValueError, match="NUMBA_DISABLE_JIT"):
+            gym.make("SlipSteerRover-v0", backend=name)
 
 
 def test_a_large_batch_spread_over_threads_equals_single_envs():
     # the same rovers as rows of one batch split over numba's threads and alone: rows of
     # full SIMD blocks, and the last block of SIMD_MIN - 1 rovers that goes rover by rover
-    n = 4 * core_module.PARALLEL_MIN_ENVS + L.SIMD_MIN - 1
+    n = 4 * _compiled.PARALLEL_MIN_ENVS + L.SIMD_MIN - 1
     assert n % L.BLOCK == L.SIMD_MIN - 1  # the layout this test is about
-    big = _vector("SlipSteerRover-v0", "numba", n)
+    big = gym.make_vec("SlipSteerRover-v0", num_envs=n, vectorization_mode="vector_entry_point")
     big.reset(seed=0)
     rows = [*range(8), *range(n - L.SIMD_MIN + 1, n)]
-    singles = [gym.make("SlipSteerRover-v0", backend="numba").unwrapped for _ in rows]
+    singles = [gym.make("SlipSteerRover-v0").unwrapped for _ in rows]
     for i, env in zip(rows, singles, strict=True):
         env.reset(seed=i)
     done = np.zeros(len(singles), dtype=bool)
@@ -200,23 +277,21 @@ def test_a_large_batch_spread_over_threads_equals_single_envs():
 
 
 def test_a_coasting_rover_leaves_no_subnormal_floats():
-    # coasting to rest, speeds decay exponentially towards 0; both backends flush values
+    # coasting to rest, speeds decay exponentially towards 0; the kernel flushes values
     # below FLUSH_BELOW to exactly 0 instead of running into subnormal (slow) floats
-    for backend in ("numpy", "numba"):
-        env = gym.make("SlipSteerRover-v0", backend=backend, task="straight").unwrapped
-        env.reset(seed=0, options={"initial_state": [0, 0, 0, 0.3, 0, 0]})
-        for _ in range(900):
-            env.step(np.zeros(2, np.float32))
-        y = np.abs(env.core.y)
-        assert not np.any((y > 0) & (y < 1e-100))
-        assert np.all(y[0, 3:6] == 0.0)  # at rest exactly
+    env = gym.make("SlipSteerRover-v0", task="straight").unwrapped
+    env.reset(seed=0, options={"initial_state": [0, 0, 0, 0.3, 0, 0]})
+    for _ in range(900):
+        env.step(np.zeros(2, np.float32))
+    y = np.abs(env.core.y)
+    assert not np.any((y > 0) & (y < 1e-100))
+    assert np.all(y[0, 3:6] == 0.0)  # at rest exactly
 
 
 def test_ctrl_c_during_compilation_is_held_back_until_it_ends():
     # numba's compiler is not safe against a KeyboardInterrupt mid-compilation (a later call
     # then fails with "no compiled object yet", or the interrupt is lost): the core compiles
-    # inside _sigint_deferred, which delivers the interrupt when the block is done
-    import os
+    # inside sigint_deferred, which delivers the interrupt when the block is done
     import signal
 
     # Python's own handler, installed here: a shell starting this run in the background may
@@ -225,10 +300,18 @@ def test_ctrl_c_during_compilation_is_held_back_until_it_ends():
     try:
         reached_end = False
         with pytest.raises(KeyboardInterrupt):
-            with core_module._sigint_deferred():
+            with _compiled.sigint_deferred():
                 os.kill(os.getpid(), signal.SIGINT)
                 reached_end = True
         assert reached_end
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+def test_every_registered_id_steps_through_the_kernel():
+    for env_id in rover_gym.ENV_IDS:
+        env = gym.make(env_id)
+        env.reset(seed=0)
+        obs, reward, *_ = env.step(env.action_space.sample())
+        assert obs.dtype == np.float32 and isinstance(reward, float)

@@ -29,7 +29,7 @@ def test_layouts_follow_the_public_names():
 
 def test_the_core_sizes_its_arrays_from_the_layouts():
     core = gym.make("SlipSteerRover-v0").unwrapped.core
-    assert core.params.table.shape[1] == len(layout.Rover)
+    assert core.table.shape[1] == len(layout.Rover)
     assert core._cfg_f.shape == (len(layout.Cfg),) and core._cfg_i.shape == (len(layout.ICfg),)
     assert core._geom.shape == (len(layout.Geom), core.n_wheels)
     obs, flags, wheel, scalar = core._new_outputs()

@@ -47,10 +47,9 @@ def _expected_terms(info, previous_progress, action, previous_action):
     }
 
 
-@pytest.mark.parametrize("backend", ["numpy", "numba"])
 @pytest.mark.parametrize("env_id", ["SlipSteerRover-v0", "ConventionalSteerRoverSlope-v0"])
-def test_every_reward_term_follows_its_formula_at_non_default_weights(env_id, backend):
-    env = gym.make(env_id, backend=backend, **KWARGS)
+def test_every_reward_term_follows_its_formula_at_non_default_weights(env_id):
+    env = gym.make(env_id, **KWARGS)
     env.reset(seed=4)
     rng = np.random.default_rng(0)
     shape = env.action_space.shape

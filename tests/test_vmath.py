@@ -7,7 +7,7 @@ import pytest
 pytest.importorskip("numba")
 from numba import njit  # noqa: E402
 
-from rover_gym.envs import _vmath  # noqa: E402
+from rover_gym import _vmath  # noqa: E402
 
 TOL = 2 * np.finfo(float).eps  # 4.4e-16, relative (absolute for sin, cos): the kernels need 1e-9
 

@@ -154,8 +154,14 @@ class EnvConfig:
             and 0.0 <= self.rolling_resistance < self.vehicle.mu_x_max
         ):
             raise ValueError("rolling_resistance must lie in [0, mu_x)")
-        if self.backend not in ("auto", "numba", "numpy"):
-            raise ValueError(f"backend must be 'auto', 'numba' or 'numpy', got {self.backend!r}")
+        if self.backend in ("numpy", "python"):
+            raise ValueError(
+                f"backend={self.backend!r}: the env step has one implementation, compiled by "
+                "numba ('auto' or 'numba'); to run it as Python (in a debugger), set "
+                "NUMBA_DISABLE_JIT=1 before importing rover_gym"
+            )
+        if self.backend not in ("auto", "numba"):
+            raise ValueError(f"backend must be 'auto' or 'numba', got {self.backend!r}")
         if self.render_mode not in (None, "human", "rgb_array"):
             raise ValueError(
                 f"render_mode must be None, 'human' or 'rgb_array', got {self.render_mode!r}"

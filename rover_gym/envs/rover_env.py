@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .config import EnvConfig
-from .core import RoverCore, _row_info  # noqa: F401  (_row_info: used by sb3.py)
+from .core import RoverCore
 
 __all__ = ["RoverEnv", "SlipSteerRoverEnv", "ConventionalSteerRoverEnv", "ENV_KWARGS"]
 
@@ -55,7 +55,7 @@ _DOC_COMMON = """
     | ``lookahead`` | (0, 1, 2, 4, 8) | path curvature look-ahead distances (m) |
     | ``reward_weights`` | see Rewards | dict overriding the weights |
     | ``initial_offset`` | (0.25, 0.1, 1.0) | reset: uniform lateral offset (m), heading offset (rad), speed fraction of target |
-    | ``backend`` | ``"auto"`` | ``"numba"`` (compiled step kernel, the default when numba is installed) or ``"numpy"`` (the reference implementation, held equal to it in the tests) |
+    | ``backend`` | ``"auto"`` | ``"auto"`` or ``"numba"``: the env step has one implementation, compiled by numba; ``NUMBA_DISABLE_JIT=1`` (set before the import) runs the same functions as Python, for a debugger |
 
     ## Observation Space
 
@@ -198,13 +198,7 @@ class RoverEnv(ActionScales, gym.Env):
         return obs, dict(self._last_info)
 
     def step(self, action):
-        if self.core.backend == "numba":  # no batched info to build for one rover
-            obs, reward, terminated, truncated, self._last_info = self.core.step_one(action)
-        else:
-            obs, reward, terminated, truncated, info = self.core.step(action)
-            self._last_info = self.core.row_info(info, 0)
-            obs, reward = obs[0], float(reward[0])
-            terminated, truncated = bool(terminated[0]), bool(truncated[0])
+        obs, reward, terminated, truncated, self._last_info = self.core.step_one(action)
         if self.render_mode == "human":
             self.render()
         return obs, reward, terminated, truncated, self._last_info

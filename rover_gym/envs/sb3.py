@@ -54,13 +54,9 @@ class RoverSB3VecEnv(VecEnv):
         self._actions = np.asarray(actions)
 
     def step_wait(self):
-        if self.core.backend == "numba":  # no batched info to build first
-            obs, reward, terminated, truncated = self.core._step_compiled(self._actions)
-            info = None
-        else:
-            obs, reward, terminated, truncated, info = self.core.step(self._actions)
+        obs, reward, terminated, truncated = self.core.step_batch(self._actions)
         dones = terminated | truncated
-        infos = self.core.row_infos(info)
+        infos = self.core.row_infos()
         for i in np.flatnonzero(dones):
             infos[i]["terminal_observation"] = obs[i].copy()
             infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])

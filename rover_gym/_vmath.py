@@ -1,4 +1,4 @@
-"""Elementary functions the compiled kernels can vectorise (numba; private).
+"""Elementary functions the compiled physics can vectorise (numba; private).
 
 LLVM cannot vectorise a loop that calls the C library's ``atan``, ``exp``, ``expm1``,
 ``tanh``, ``sin`` or ``cos`` (numba's pip wheels have no vector math library), and the first
@@ -7,29 +7,68 @@ Cephes Math Library algorithms (S. L. Moshier, netlib.org/cephes: atan.c, exp.c,
 tanh.c, sin.c), written without calls and with their branches as selects, so that a loop
 over rovers compiles to SIMD code. Accuracy against numpy is tested in
 ``tests/test_vmath.py`` (within twice the double epsilon over the ranges the physics uses;
-NaN and infinities propagate as in numpy; exp flushes subnormal results to 0).
+NaN and infinities propagate as in numpy; exp flushes subnormal results to 0). ``sign`` and
+``clip`` are numpy's ``np.sign`` and ``np.minimum(np.maximum(x, lo), hi)`` for scalars.
+
+With ``NUMBA_DISABLE_JIT=1`` everything here runs as plain Python (the bit pattern move of
+``exp`` goes through :mod:`struct`), so the whole compiled env step can be stepped through
+in a debugger.
 """
 
 from __future__ import annotations
 
 import math
+import struct
 
+import numba
 from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-__all__ = ["atan", "exp", "expm1", "sincos", "tanh"]
+__all__ = ["atan", "exp", "expm1", "sincos", "tanh", "sign", "clip", "at"]
+
+if numba.config.DISABLE_JIT:
+
+    def _float_from_bits(bits):
+        """The float64 whose IEEE-754 bit pattern is the int64 ``bits``."""
+        return struct.unpack("<d", struct.pack("<q", bits))[0]
+
+else:
+
+    @intrinsic
+    def _float_from_bits(typingctx, bits):
+        """The float64 whose IEEE-754 bit pattern is the int64 ``bits`` (a register move)."""
+        sig = types.float64(types.int64)
+
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], ir.DoubleType())
+
+        return sig, codegen
 
 
-@intrinsic
-def _float_from_bits(typingctx, bits):
-    """The float64 whose IEEE-754 bit pattern is the int64 ``bits`` (a register move)."""
-    sig = types.float64(types.int64)
+@njit(cache=True, error_model="numpy", inline="always")
+def sign(x):
+    """np.sign of a scalar: 1.0, -1.0, or x itself for 0 and NaN."""
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    return x
 
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], ir.DoubleType())
 
-    return sig, codegen
+@njit(cache=True, error_model="numpy", inline="always")
+def at(a, i):
+    """Element i of a 1-D array of the loop's size, or its only element (a broadcast
+    argument of size 1, see :func:`rover_gym._jit.flat_broadcast`)."""
+    return a[i] if a.shape[0] > 1 else a[0]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def clip(x, lo, hi):
+    """np.minimum(np.maximum(x, lo), hi) of scalars, NaN-propagating like numpy (Python's
+    max and min keep their first argument unless another compares greater or smaller,
+    so a NaN x stays NaN; numba lowers them to selects, without branches)."""
+    return min(max(x, lo), hi)
 
 
 # exp.c: exp(x) = 2^n exp(r), |r| <= ln2 / 2, exp(r) = 1 + 2 r P(r^2) / (Q(r^2) - r P(r^2))
@@ -61,7 +100,9 @@ def _exp_pade(r):
 def exp(x):
     """e**x (Cephes exp.c); 0 below -708.39 (where e**x is subnormal), inf above 709.8,
     NaN for NaN."""
-    xc = min(max(x, _EXP_LO), _EXP_HI)
+    # the limits first: max keeps its first argument unless x compares greater, so a NaN x
+    # gives a finite xc (the result is x itself, below), and int() below never sees NaN
+    xc = min(max(_EXP_LO, x), _EXP_HI)
     t = _LOG2E * xc + 0.5
     k = int(t)  # n = floor(t), without the libm call that would stop vectorisation
     k = k - 1 if k > t else k

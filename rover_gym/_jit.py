@@ -1,0 +1,79 @@
+"""Plumbing of the compiled (numba) functions of the package (private).
+
+The physics is written once, as scalar functions compiled by numba (``inline="always"``):
+the env step kernel and the batched functions of the physics library call the same ones.
+numba caches each compiled function on disk keyed on its own source file only, but a cached
+function has the scalar physics of other files inlined into it: a change to ``tires.py``
+leaves the cached env kernel stale. Every module with cached functions therefore compiles in
+:data:`FINGERPRINT`, a digest of every compiled source file, and calls :func:`check_cache`
+when it is imported: a mismatch flushes that module's cache so everything recompiles.
+"""
+
+from __future__ import annotations
+
+import zlib
+from pathlib import Path
+
+__all__ = ["COMPILED_SOURCES", "FINGERPRINT", "JIT_OPTIONS", "check_cache"]
+
+COMPILED_SOURCES = (
+    "_jit.py",
+    "_vmath.py",
+    "tires.py",
+    "drives.py",
+    "steering.py",
+    "dynamics.py",
+    "steady_state.py",
+    "tasks.py",
+    "envs/layout.py",
+    "envs/kernels.py",
+)
+# numpy's error model: a division by zero gives inf or NaN instead of raising (as numpy
+# does), which also lets LLVM drop the zero checks (1.7x faster kernels)
+JIT_OPTIONS = {"cache": True, "error_model": "numpy"}
+
+
+def _fingerprint() -> int:
+    root = Path(__file__).resolve().parent
+    digest = 0
+    for name in COMPILED_SOURCES:
+        try:
+            digest = zlib.crc32((root / name).read_bytes(), digest)
+        except OSError:  # a source-less install: the cache keys alone decide
+            digest = zlib.crc32(name.encode(), digest)
+    return digest
+
+
+FINGERPRINT = _fingerprint()
+
+
+def check_cache(namespace: dict, compiled_fingerprint) -> None:
+    """Flush the on-disk cache of every compiled function in ``namespace`` (a module's
+    globals) when ``compiled_fingerprint()``, a cached function of that module returning
+    :data:`FINGERPRINT`, was compiled from other sources than the current ones."""
+    if compiled_fingerprint() == FINGERPRINT:
+        return
+    for value in list(namespace.values()):
+        cache = getattr(value, "_cache", None)
+        if cache is not None and hasattr(cache, "flush"):
+            cache.flush()
+    compiled_fingerprint.recompile()
+
+
+def flat_broadcast(*values):
+    """``(shape, flats)`` for the elementwise compiled loops of the batched functions: the
+    values as float64 arrays, each raveled to a contiguous 1-D array of the broadcast size,
+    or of size 1 where it is a scalar or of size 1 (the loops read it as ``a[i % a.size]``,
+    without a broadcast copy). ``out.reshape(shape)[()]`` then gives an array, or a numpy
+    scalar for scalar arguments, as a numpy ufunc would."""
+    import numpy as np
+
+    arrays = [np.asarray(v, dtype=np.float64) for v in values]
+    shape = np.broadcast_shapes(*(a.shape for a in arrays))
+    flats = []
+    for a in arrays:
+        if a.shape == shape or a.size == 1:
+            flats.append(a.ravel())  # a view where a is contiguous
+        else:
+            flats.append(np.broadcast_to(a, shape).ravel())  # a copy
+    return shape, flats
