@@ -30,8 +30,9 @@ _base: &ppo_base
   env_kwargs: {}
 SlipSteerRover-v0:
   # tuned: tight_3M (3M steps, cross-track reward weight 4). Training-path RMS e: tight_3M
-  # 0.044 m, wide_3M 0.049, wide_tight_3M 0.091, smooth_3M 0.143, base_1M 0.145, base_3M
-  # 0.152; held-out 0.041 m (linear feedforward 0.096, steady-state feedforward 0.031).
+  # 0.044 m, wide_3M 0.049, wide_tight_3M 0.091, base_1M 0.145, base_3M 0.152; held-out
+  # 0.041 m (linear feedforward 0.096, steady-state feedforward 0.031). smooth_3M (control-
+  # rate weight 1), retrained after the control-rate fix: 0.062 m, base_3M beside it 0.089.
   <<: *ppo_base
   n_timesteps: 3000000
   env_kwargs:
@@ -51,12 +52,17 @@ SlipSteerRoverSlope-v0:
     reward_weights: {cross_track: 4.0}
     target_speed_range: [0.2, 2.5]
 ConventionalSteerRover-v0:
-  # tuned: wide_3M (3M steps, 128x128 MLP). Training-path RMS e: wide_3M 0.063 m,
-  # wide_smooth_3M (control-rate weight 1) 0.123; held-out 0.075 m at 16.4 J/m drive and
-  # 1.5 J/m sliding (pure pursuit 0.016 m, linear feedforward 0.024 m, PID 0.145 m).
+  # tuned: wide_smooth_3M (3M steps, 128x128 MLP, control-rate reward weight 1), the two
+  # retrained side by side after the control-rate fix (before it the kernel weighted that
+  # term by the control period): training-path RMS e wide_smooth_3M 0.113 m, wide_3M 0.149;
+  # held-out 0.116 m at 15.0 J/m drive and 0.11 J/m sliding (wide_3M 0.203 m, 0.65 J/m;
+  # pure pursuit 0.016 m, linear feedforward 0.024 m, PID 0.145 m). One seed each: wide_3M
+  # ranged over 0.088-0.149 m in three seeds.
   <<: *ppo_base
   n_timesteps: 3000000
   policy_kwargs: {net_arch: [128, 128], activation_fn: tanh, log_std_init: -1.0, ortho_init: true}
+  env_kwargs:
+    reward_weights: {control_rate: 1.0}
 ConventionalSteerRoverSlope-v0:
   # tuned: wide_tight_3M (3M steps, 128x128 MLP, cross-track reward weight 4), with the env
   # kernel of commit a4f769e. Training-path RMS e: wide_tight_3M 0.038 m, tight_3M 0.073,
