@@ -85,7 +85,7 @@ def _validate(args) -> dict:
     """Check the arguments before any work; returns the parsed env kwargs."""
     import rover_gym
     from rover_gym.envs.config import EnvConfig
-    from rover_gym.envs.rover_env import ENV_KWARGS
+    from rover_gym.envs.rover_env import ENV_KWARGS, steering_of
 
     if args.env not in rover_gym.ENV_IDS:
         _fail(f"--env must be one of {', '.join(rover_gym.ENV_IDS)}, got {args.env!r}")
@@ -132,25 +132,12 @@ def _validate(args) -> dict:
         import gymnasium as gym
 
         try:
-            steering = "slip" if args.env.startswith("Slip") else "conventional"
-            EnvConfig.build(steering, **{**gym.spec(args.env).kwargs, **env_kwargs})
+            EnvConfig.build(steering_of(args.env), **{**gym.spec(args.env).kwargs, **env_kwargs})
         except (TypeError, ValueError) as exc:
             _fail(f"--env-kwargs: {exc}")
     # last: made only once every other argument is good, and before any work
     make_output_folder("--output", _run_folder(args), _fail)
     return env_kwargs
-
-
-def _controllers_for(env_id: str) -> list[str]:
-    if env_id.startswith("Slip"):
-        return ["linear_feedforward_pure", "linear_feedforward", "steady_state_feedforward", "pid"]
-    return [
-        "kinematic_ackermann",
-        "linear_feedforward_pure",
-        "linear_feedforward",
-        "steady_state_feedforward",
-        "pid",
-    ]
 
 
 def evaluate(
@@ -166,13 +153,15 @@ def evaluate(
     (seeds seed .. seed + episodes - 1) and on held-out paths (seeds from EVAL_SEED)."""
     import gymnasium as gym
 
-    from agents import make_controller
+    from agents import controllers_for, make_controller
     from agents.evaluation import TABLE_METRICS, markdown_table, run_episode, summarise, write_csv
+    from rover_gym.envs.rover_env import steering_of
 
     groups = {"training paths": seed, "held-out paths": EVAL_SEED}
     env = gym.make(env_id, **env_kwargs)
     policies = [("agent", agent)] if agent is not None else []
-    policies += [(name, make_controller(name, env)) for name in _controllers_for(env_id)]
+    steering = steering_of(env_id)
+    policies += [(name, make_controller(name, env)) for name in controllers_for(steering)]
     rows = []
     for group, first in groups.items():
         for name, policy in policies:

@@ -6,7 +6,9 @@ from .controllers import (
     KinematicAckermann,
     LinearFeedforward,
     PIDController,
+    PureLinearFeedforward,
     SteadyStateFeedforward,
+    controllers_for,
     make_controller,
 )
 
@@ -16,6 +18,8 @@ __all__ = [
     "KinematicAckermann",
     "LinearFeedforward",
     "PIDController",
+    "PureLinearFeedforward",
     "SteadyStateFeedforward",
+    "controllers_for",
     "make_controller",
 ]

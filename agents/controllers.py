@@ -34,7 +34,7 @@ import math
 import numpy as np
 
 from rover_gym import linear, steady_state, steering
-from rover_gym.envs.core import _GRAVITY_OBS_SCALE, R_REF
+from rover_gym.envs.layout import ObsSource
 
 __all__ = [
     "Controller",
@@ -42,8 +42,10 @@ __all__ = [
     "LinearFeedforward",
     "SteadyStateFeedforward",
     "PIDController",
+    "PureLinearFeedforward",
     "CONTROLLERS",
     "make_controller",
+    "controllers_for",
 ]
 
 
@@ -72,10 +74,15 @@ class Controller:
         self.max_differential_force = base.max_differential_force
         self.max_steer_angle = base.max_steer_angle
         self.kp_speed, self.ki_speed = speed_gains
-        k = len(cfg.lookahead)
-        self._idx = {"kappa": slice(6, 6 + k), "gravity": slice(6 + k, 8 + k)}
-        # with target_speed_range the episode's target speed is the last observation element
-        self._speed_in_obs = cfg.target_speed_range is not None
+        # the observation decoded by name through the env's layout (units of each element)
+        self._layout = base.observation_layout
+        self._action_size = base.action_layout.size
+        self._at = {
+            name: self._layout.index(name)
+            for name in ("u", "v", "r", "cross_track", "heading_error", "speed_error",
+                         "gravity_x", "gravity_y")
+        }  # fmt: skip
+        self._kappa = self._layout.indices(ObsSource.CURVATURE)
         self._memory = None
 
     # ------------------------------------------------------------------ interface
@@ -107,26 +114,30 @@ class Controller:
         return self.predict(obs)[0]
 
     def _action_dim(self) -> int:
-        return 3 if self.mode == "conventional" and self.steer_mode == "two_angle" else 2
+        return self._action_size
 
     # ------------------------------------------------------------------ observation
 
     def _decode(self, o: np.ndarray) -> dict:
-        cfg = self.cfg
-        v_ref = float(o[-1]) if self._speed_in_obs else cfg.target_speed
+        """The observation's physical values (the layout's units) and what follows from
+        them; the episode's target speed is read from the observation when it holds it."""
+        at = self._at
+        values = self._layout.decode(o, self.cfg.target_speed)
+        v_ref = float(self._layout.decode_target_speed(o, self.cfg.target_speed))
         g = self.vehicle.gravity
-        gx, gy = o[self._idx["gravity"]] * _GRAVITY_OBS_SCALE  # -sin(slope) sin/cos(psi)
-        u, v = o[0] * v_ref, o[1] * v_ref
+        gx, gy = values[at["gravity_x"]], values[at["gravity_y"]]  # -sin(slope) sin/cos(psi)
+        u, v = values[at["u"]], values[at["v"]]
+        heading = values[at["heading_error"]]
         return {
             "target_speed": v_ref,
             "u": u,
             "v": v,
-            "r": o[2] * v_ref / R_REF,
-            "speed": (1.0 + o[5]) * v_ref,
-            "cross_track": o[3] * cfg.max_cross_track,
-            "heading_error": o[4],
-            "course_error": o[4] + math.atan2(v, max(abs(u), 1e-6)),
-            "kappa": o[self._idx["kappa"]] / R_REF,
+            "r": values[at["r"]],
+            "speed": v_ref + values[at["speed_error"]],
+            "cross_track": values[at["cross_track"]],
+            "heading_error": heading,
+            "course_error": heading + math.atan2(v, max(abs(u), 1e-6)),
+            "kappa": values[self._kappa],
             "gravity_body": (gx * g, gy * g),  # m/s^2 along body x, y
             "sin_slope": math.hypot(gx, gy),
             "slope_heading": math.atan2(-gx, -gy),  # psi measured in the slope frame
@@ -450,13 +461,36 @@ class PIDController(Controller):
         return np.concatenate([[self._drive(d, state)], steer])
 
 
+class PureLinearFeedforward(LinearFeedforward):
+    """:class:`LinearFeedforward` without the path feedback: the pure feedforward of eqs. 39
+    and 49 that the paper analyses."""
+
+    name = "linear_feedforward_pure"
+
+    def __init__(self, env, **kwargs):
+        kwargs.setdefault("feedback", False)
+        super().__init__(env, **kwargs)
+
+
+# in the order of the evaluation tables
 CONTROLLERS = {
-    "kinematic_ackermann": KinematicAckermann,
-    "linear_feedforward": LinearFeedforward,
-    "linear_feedforward_pure": lambda env, **kw: LinearFeedforward(env, feedback=False, **kw),
-    "steady_state_feedforward": SteadyStateFeedforward,
-    "pid": PIDController,
+    cls.name: cls
+    for cls in (
+        KinematicAckermann,
+        PureLinearFeedforward,
+        LinearFeedforward,
+        SteadyStateFeedforward,
+        PIDController,
+    )
 }
+
+
+def controllers_for(steering: str) -> list[str]:
+    """The names of the controllers that drive ``steering`` (``"slip"`` or
+    ``"conventional"``: their :attr:`Controller.modes`), in :data:`CONTROLLERS` order."""
+    if steering not in ("slip", "conventional"):
+        raise ValueError(f"steering must be 'slip' or 'conventional', got {steering!r}")
+    return [name for name, cls in CONTROLLERS.items() if steering in cls.modes]
 
 
 def make_controller(name: str, env, **kwargs) -> Controller:

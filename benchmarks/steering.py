@@ -33,16 +33,6 @@ from rover_gym._cli import ArgumentParser
 
 __all__ = ["Scenario", "SCENARIOS", "scenarios", "run_benchmark", "kinematic_prediction", "main"]
 
-_CONTROLLERS = {
-    "slip": ["linear_feedforward_pure", "linear_feedforward", "steady_state_feedforward", "pid"],
-    "conventional": [
-        "kinematic_ackermann",
-        "linear_feedforward_pure",
-        "linear_feedforward",
-        "steady_state_feedforward",
-        "pid",
-    ],
-}
 _ENV_IDS = {"slip": "SlipSteerRover-v0", "conventional": "ConventionalSteerRover-v0"}
 
 
@@ -110,7 +100,7 @@ def run_benchmark(grid, model_path=None, progress=print, record: bool = True):
     import gymnasium as gym
 
     import rover_gym  # noqa: F401
-    from agents import make_controller
+    from agents import controllers_for, make_controller
     from agents.evaluation import run_episode, summarise
 
     agents = {}
@@ -135,7 +125,7 @@ def run_benchmark(grid, model_path=None, progress=print, record: bool = True):
             env.reset(seed=scenario.seeds[0])
             steps = int(1.5 * _path_length(env) / (speed * env.unwrapped.cfg.control_dt)) + 200
             env = gym.make(env_id, max_episode_steps=steps, **kwargs)
-            policies = [(name, make_controller(name, env), env) for name in _CONTROLLERS[mode]]
+            policies = [(name, make_controller(name, env), env) for name in controllers_for(mode)]
             if mode in agents:
                 agent, reads_speed = agents[mode]
                 agent_env = env
@@ -195,7 +185,12 @@ def _agent_reads_target_speed(model_path: str) -> bool:
 
 
 def _agent_is_slip(model_path: str) -> bool:
-    return _run_config(model_path).get("env", "Slip").startswith("Slip")
+    """Whether the model was trained on a slip-steering id (its run's config.yml; a model
+    without one is taken for the default id, SlipSteerRover-v0)."""
+    import rover_gym  # noqa: F401  (registers the ids)
+    from rover_gym.envs.rover_env import steering_of
+
+    return steering_of(_run_config(model_path).get("env", "SlipSteerRover-v0")) == "slip"
 
 
 def kinematic_prediction(

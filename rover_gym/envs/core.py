@@ -29,20 +29,20 @@ from .layout import (
     REWARD_COLUMNS,
     SCALAR_INFO,
     WHEEL_INFO,
+    ActionLayout,
     Cfg,
     Flag,
     Geom,
     ICfg,
     Mode,
+    ObservationLayout,
     Rover,
     ScalarOut,
     WheelOut,
 )
 
-__all__ = ["RoverCore", "R_REF"]
+__all__ = ["RoverCore"]
 
-R_REF = 5.0  # m: reference radius that scales yaw rate and curvature in the observation
-_GRAVITY_OBS_SCALE = 0.25  # the slope's gravity components are divided by g times this
 _STEER_MODES = {"ackermann": Mode.ACKERMANN, "two_angle": Mode.TWO_ANGLE, "front": Mode.FRONT}
 _SCALAR_ROWS = tuple(ScalarOut[name.upper()] for name in SCALAR_INFO)
 _ROW_KEYS = ("state", "reward_terms", *WHEEL_INFO, *SCALAR_INFO, "success", "sim_unstable")
@@ -130,23 +130,17 @@ class RoverCore:
         self.target_speed[:] = cfg.target_speed
         self.steps = np.zeros(num_envs, dtype=np.int64)
         self.rngs = [seeding.np_random(None)[0] for _ in range(num_envs)]
-        self.max_steer_angle = float(cfg.max_steer_angle)
+        self.action_layout = ActionLayout.of(cfg)
+        self.obs_layout = ObservationLayout.of(cfg, self.action_layout)
+        self.action_dim = self.action_layout.size
+        self.obs_dim = self.obs_layout.size
         self.max_drive_power = (
             cfg.max_drive_power
             if cfg.max_drive_power is not None
             else float(veh.mu_x_max * veh.wheel_loads().max() * 0.5 * cfg.max_wheel_speed)
         )
-        if cfg.steering == "slip":
-            self.action_dim = 2
-        else:
-            self.action_dim = 3 if cfg.steer_mode == "two_angle" else 2
         self.prev_action = np.zeros((num_envs, self.action_dim))
         self.control_angles = np.zeros((num_envs, 2))  # delta_1, delta_n (conventional)
-        self.obs_dim = 6 + len(cfg.lookahead) + 2 + self.action_dim
-        if cfg.steering == "conventional":
-            self.obs_dim += 2
-        if cfg.target_speed_range is not None:
-            self.obs_dim += 1
         # task
         if cfg.task != "random":
             path = tasks.make_path(cfg.task, **cfg.path_kwargs())
@@ -160,6 +154,7 @@ class RoverCore:
         self.progress = np.zeros(num_envs)
         self._geom, self._cfg_f, self._cfg_i = self._configuration()
         self._lookahead = np.array(cfg.lookahead, dtype=float)
+        self._obs_codes, self._obs_scales = self.obs_layout.codes(), self.obs_layout.scales()
         self._out = None  # the outputs of the last step (the info hands out views of them)
         self._one = None  # step_one's reused per-rover outputs and flags
         self._kernel = StepKernel(num_envs)
@@ -171,12 +166,17 @@ class RoverCore:
     def max_drive_force(self) -> float:
         """Drive force per wheel (N) at a drive action of 1: mu_x F_z of the least loaded
         wheel on flat ground (so that every wheel can deliver it)."""
-        return float(self.nominal.mu_x_max * self.nominal.wheel_loads().min())
+        return self.action_layout.scale("drive")
 
     @property
     def max_differential_force(self) -> float:
         """dF_x per wheel (N) at a differential action of 1: the same friction limit."""
         return self.max_drive_force
+
+    @property
+    def max_steer_angle(self) -> float:
+        """Control angle delta (rad) at a steering action of 1."""
+        return float(self.cfg.max_steer_angle)
 
     # ------------------------------------------------------------------ configuration
 
@@ -226,15 +226,12 @@ class RoverCore:
         f[Cfg.M0], f[Cfg.C1] = veh.aligning_m0, veh.aligning_c1
         for col, name in zip(REWARD_COLUMNS, tasks.REWARD_TERMS, strict=True):
             f[col] = cfg.reward_weights[name]
-        f[Cfg.R_REF] = R_REF
-        f[Cfg.GRAVITY_OBS_SCALE] = _GRAVITY_OBS_SCALE
         i = np.zeros(len(ICfg), dtype=np.int64)
         i[ICfg.MODE] = Mode.SLIP if cfg.steering == "slip" else _STEER_MODES[cfg.steer_mode]
         i[ICfg.SUBSTEPS] = cfg.substeps
         i[ICfg.INTERACTION] = int(cfg.interaction)
         i[ICfg.MAX_STEPS] = -1 if cfg.max_episode_steps is None else cfg.max_episode_steps
         i[ICfg.BACK], i[ICfg.AHEAD] = tasks.PATH_SEARCH_BACK, tasks.PATH_SEARCH_AHEAD
-        i[ICfg.SPEED_OBS] = int(cfg.target_speed_range is not None)
         return geom, f, i
 
     def _compile(self) -> None:
@@ -437,26 +434,8 @@ class RoverCore:
 
     def _model(self) -> tuple:
         return (self.table, self.flat_loads, self._geom, self._cfg_f, self._cfg_i,
-                self._lookahead)  # fmt: skip
+                self._lookahead, self._obs_codes, self._obs_scales)  # fmt: skip
 
     def _paths(self) -> tuple:
         p = self.paths  # rebuilt per call: set() may widen (replace) the arrays
         return (p.x, p.y, p.heading, p.curvature, p.n_points)
-
-    # ------------------------------------------------------------------ layout
-
-    def observation_names(self) -> list[str]:
-        names = ["u", "v", "r", "cross_track", "heading_error", "speed_error"]
-        names += [f"curvature_{d:g}m" for d in self.cfg.lookahead]
-        names += ["gravity_x", "gravity_y"]
-        if self.cfg.steering == "slip":
-            names += ["prev_drive", "prev_differential"]
-        elif self.cfg.steer_mode == "two_angle":
-            names += ["prev_drive", "prev_delta_front", "prev_delta_rear"]
-        else:
-            names += ["prev_drive", "prev_steer"]
-        if self.cfg.steering == "conventional":
-            names += ["delta_front", "delta_rear"]
-        if self.cfg.target_speed_range is not None:
-            names += ["target_speed"]
-        return names

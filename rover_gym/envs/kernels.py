@@ -58,6 +58,9 @@ from .layout import (
     ICfg,
     Lane,
     Mode,
+    ObsCode,
+    ObsScale,
+    ObsSource,
     Rover,
     ScalarOut,
     WheelOut,
@@ -219,38 +222,42 @@ def _put(obs, i, j, x):
 
 
 @njit(**JIT_OPTIONS)
-def _observe_one(i, y, rover, prev_action, control_angles, pk, length, cfg, icfg, lookahead,
-                 cross, err, progress, obs):  # fmt: skip
-    """Observation row i (RoverCore.observe), float32, NaN -> 0, clipped to [-10, 10]."""
+def _observe_one(i, y, rover, prev_action, control_angles, pk, length, cfg, codes, scales,
+                 lookahead, cross, err, progress, obs):  # fmt: skip
+    """Observation row i, element by element as the observation layout's tables say
+    (:class:`.layout.ObservationLayout`: the source of each element, its argument, factor
+    and divisor), float32, NaN -> 0, clipped to [-10, 10]."""
     v_ref = rover[i, Rover.TARGET_SPEED]
     u, v, r, psi = y[i, 3], y[i, 4], y[i, 5], y[i, 2]
-    speed = math.hypot(u, v)
     sin_slope = math.sin(rover[i, Rover.SLOPE])
-    scale = cfg[Cfg.GRAVITY_OBS_SCALE]
-    _put(obs, i, 0, u / v_ref)
-    _put(obs, i, 1, v / v_ref)
-    _put(obs, i, 2, r * cfg[Cfg.R_REF] / v_ref)
-    _put(obs, i, 3, cross / cfg[Cfg.MAX_CROSS_TRACK])
-    _put(obs, i, 4, err)
-    _put(obs, i, 5, (speed - v_ref) / v_ref)
-    k = 6
-    for d in lookahead:
-        _put(
-            obs, i, k, curvature_at(pk[i], cfg[Cfg.SPACING], length, progress + d) * cfg[Cfg.R_REF]
-        )
-        k += 1
-    _put(obs, i, k, -sin_slope * math.sin(psi) / scale)
-    _put(obs, i, k + 1, -sin_slope * math.cos(psi) / scale)
-    k += 2
-    for a in range(prev_action.shape[1]):
-        _put(obs, i, k, prev_action[i, a])
-        k += 1
-    if icfg[ICfg.MODE] != Mode.SLIP:
-        _put(obs, i, k, control_angles[i, 0] / cfg[Cfg.MAX_STEER])
-        _put(obs, i, k + 1, control_angles[i, 1] / cfg[Cfg.MAX_STEER])
-        k += 2
-    if icfg[ICfg.SPEED_OBS] != 0:
-        _put(obs, i, k, v_ref)
+    for k in range(codes.shape[1]):
+        source, arg = codes[ObsCode.SOURCE, k], codes[ObsCode.ARG, k]
+        if source == ObsSource.U:
+            x = u
+        elif source == ObsSource.V:
+            x = v
+        elif source == ObsSource.R:
+            x = r
+        elif source == ObsSource.CROSS_TRACK:
+            x = cross
+        elif source == ObsSource.HEADING_ERROR:
+            x = err
+        elif source == ObsSource.SPEED_ERROR:
+            x = math.hypot(u, v) - v_ref
+        elif source == ObsSource.CURVATURE:
+            x = curvature_at(pk[i], cfg[Cfg.SPACING], length, progress + lookahead[arg])
+        elif source == ObsSource.GRAVITY_X:
+            x = -sin_slope * math.sin(psi)
+        elif source == ObsSource.GRAVITY_Y:
+            x = -sin_slope * math.cos(psi)
+        elif source == ObsSource.PREV_ACTION:
+            x = prev_action[i, arg]
+        elif source == ObsSource.CONTROL_ANGLE:
+            x = control_angles[i, arg]
+        else:  # ObsSource.TARGET_SPEED
+            x = v_ref
+        divisor = v_ref if codes[ObsCode.BY_SPEED, k] != 0 else scales[ObsScale.DIVISOR, k]
+        _put(obs, i, k, x * scales[ObsScale.FACTOR, k] / divisor)
 
 
 @njit(**JIT_OPTIONS)
@@ -427,7 +434,7 @@ def _step_block(i0, action, state, model, paths, out):
     their observations. The RK4 substeps run on all the block's rovers at once (SIMD lanes
     from SIMD_MIN rovers on)."""
     y = state[0]
-    rover, flat_loads, geom, cfg, icfg, lookahead = model
+    rover, flat_loads, geom, cfg, icfg, lookahead, codes, scales = model
     nw = flat_loads.shape[1]
     dim = y.shape[1]
     n_act = action.shape[1]
@@ -474,7 +481,7 @@ def _step_block(i0, action, state, model, paths, out):
             i, b, state, model, paths, out, wheel, ys, act, unstable[b]
         )
         _observe_one(
-            i, y, rover, state[1], state[2], paths[3], length, cfg, icfg,
+            i, y, rover, state[1], state[2], paths[3], length, cfg, codes, scales,
             lookahead, cross, err, prog, out[0],
         )  # fmt: skip
 
@@ -496,8 +503,9 @@ def step_serial(action, state, model, paths, out):
 
     ``state`` = (y, prev_action, control_angles, steps, path_index, progress), updated in
     place; ``model`` = (rover table, flat loads, geometry, cfg floats, cfg ints, look-ahead
-    distances); ``paths`` = (x, y, heading, curvature, n_points); ``out`` = (obs, flags,
-    per-wheel outputs, per-rover outputs), written (layouts in :mod:`.layout`)."""
+    distances, observation codes and scales); ``paths`` = (x, y, heading, curvature,
+    n_points); ``out`` = (obs, flags, per-wheel outputs, per-rover outputs), written
+    (layouts in :mod:`.layout`)."""
     bad = first_nonfinite(action)
     if bad >= 0:
         return bad
@@ -522,13 +530,13 @@ def step_parallel(action, state, model, paths, out):
 def observe_rows(rows, state, model, paths, obs):
     """Observation of the given rows (after a reset), from their path errors at the hint."""
     y, prev_action, control_angles, steps, path_index, progress = state
-    rover, flat_loads, geom, cfg, icfg, lookahead = model
+    rover, flat_loads, geom, cfg, icfg, lookahead, codes, scales = model
     pk, n_points = paths[3], paths[4]
     for i in rows:
         _, prog, cross, err, _ = _path_errors(i, y, path_index, paths, cfg, icfg)
         length = (n_points[i] - 1) * cfg[Cfg.SPACING]
         _observe_one(
-            i, y, rover, prev_action, control_angles, pk, length, cfg, icfg,
+            i, y, rover, prev_action, control_angles, pk, length, cfg, codes, scales,
             lookahead, cross, err, prog, obs,
         )  # fmt: skip
 

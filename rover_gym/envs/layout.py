@@ -12,6 +12,10 @@ public list, so the two cannot drift apart.
 from __future__ import annotations
 
 import enum
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
 
 from ..tasks import REWARD_TERMS
 
@@ -34,6 +38,15 @@ __all__ = [
     "FLUSH_BELOW",
     "BLOCK",
     "SIMD_MIN",
+    "R_REF",
+    "GRAVITY_OBS_SCALE",
+    "ObsSource",
+    "ObsCode",
+    "ObsScale",
+    "ObsElement",
+    "ObservationLayout",
+    "ActionElement",
+    "ActionLayout",
 ]
 
 
@@ -73,15 +86,11 @@ Cfg = _layout(
         "M0",
         "C1",
         *REWARD_WEIGHT_NAMES,
-        "R_REF",
-        "GRAVITY_OBS_SCALE",
-        "ROLLING_SPEED_SCALE",
     ],
 )
 REWARD_COLUMNS = tuple(Cfg[name] for name in REWARD_WEIGHT_NAMES)
-# configuration integers (len(ICfg),); SPEED_OBS: 1 if the observation ends with the target
-# speed
-ICfg = _layout("ICfg", "MODE SUBSTEPS INTERACTION MAX_STEPS BACK AHEAD SPEED_OBS")
+# configuration integers (len(ICfg),)
+ICfg = _layout("ICfg", "MODE SUBSTEPS INTERACTION MAX_STEPS BACK AHEAD")
 Mode = _layout("Mode", "SLIP ACKERMANN TWO_ANGLE FRONT")
 # per-wheel outputs (len(WheelOut), N, 2n), one row per info key
 WHEEL_INFO = (
@@ -133,7 +142,32 @@ Work = _layout(
 Lane = _layout("Lane", "ACC_X ACC_Y ACC_YAW ACC_DRIVE ACC_ROLL ACC_SLIDE MASS INERTIA DAMPING DOWN")
 N_ACC = Lane.ACC_SLIDE + 1
 
-ENUMS = (Rover, Geom, Cfg, ICfg, Mode, WheelOut, ScalarOut, Flag, Work, Lane)
+# what an observation element is: its source (ObsSource), an argument (the look-ahead index,
+# the action index or the control angle's index) and whether it is divided by the episode's
+# target speed (then the divisor is not used)
+ObsSource = _layout(
+    "ObsSource",
+    "U V R CROSS_TRACK HEADING_ERROR SPEED_ERROR CURVATURE GRAVITY_X GRAVITY_Y PREV_ACTION "
+    "CONTROL_ANGLE TARGET_SPEED",
+)
+ObsCode = _layout("ObsCode", "SOURCE ARG BY_SPEED")  # rows of the (3, D) integer table
+ObsScale = _layout("ObsScale", "FACTOR DIVISOR")  # rows of the (2, D) float table
+
+ENUMS = (
+    Rover,
+    Geom,
+    Cfg,
+    ICfg,
+    Mode,
+    WheelOut,
+    ScalarOut,
+    Flag,
+    Work,
+    Lane,
+    ObsSource,
+    ObsCode,
+    ObsScale,
+)
 
 # after every control period the kernel sets state entries below this magnitude to zero: a
 # coasting rover's speed decays exponentially and subnormal floats (below 2.2e-308) make x86
@@ -149,3 +183,293 @@ def fingerprint() -> list:
     """Every name and value of the layouts (the kernels' cache guard compiles it in)."""
     out = [(cls.__name__, m.name, int(m)) for cls in ENUMS for m in cls]
     return out + [("FLUSH_BELOW", FLUSH_BELOW), ("BLOCK", BLOCK), ("SIMD_MIN", SIMD_MIN)]
+
+
+# ----------------------------------------------------------------------------- spaces
+# The observation and the action, defined once from the configuration: names, what each
+# element is and how it is scaled. The env's spaces, the kernel's observation (it reads the
+# codes and scales below), the controllers' decoding and the documentation all use these.
+
+R_REF = 5.0  # m: reference radius that scales yaw rate and curvature in the observation
+GRAVITY_OBS_SCALE = 0.25  # the slope's gravity components are divided by g times this
+OBS_LIMIT = 10.0  # observations are clipped to +-10 (NaN -> 0)
+
+
+@dataclass(frozen=True)
+class ObsElement:
+    """One observation element: ``value * factor / divisor`` (the divisor is the episode's
+    target speed where ``by_speed``) of the physical quantity ``source``."""
+
+    name: str
+    source: int
+    arg: int
+    factor: float
+    divisor: float
+    by_speed: bool
+    unit: str
+    meaning: str
+
+    @property
+    def scaling(self) -> str:
+        """The scaling in words, for the documentation."""
+        parts = []
+        if self.factor != 1.0:
+            parts.append(f"* {self.factor:g}")
+        if self.by_speed:
+            parts.append("/ target speed")
+        elif self.divisor != 1.0:
+            parts.append(f"/ {self.divisor:g}")
+        return " ".join(parts) or "as is"
+
+
+@dataclass(frozen=True)
+class ActionElement:
+    """One action element: ``action * scale`` in ``unit`` after clipping to [-1, 1]."""
+
+    name: str
+    scale: float
+    unit: str
+    meaning: str
+
+
+@dataclass(frozen=True)
+class ActionLayout:
+    """The action of an env: its elements in order (a [-1, 1] Box)."""
+
+    elements: tuple[ActionElement, ...]
+
+    @classmethod
+    def of(cls, cfg) -> ActionLayout:
+        """The action layout of an :class:`~rover_gym.envs.config.EnvConfig`."""
+        veh = cfg.vehicle
+        force = float(veh.mu_x_max * veh.wheel_loads().min())  # every wheel can deliver it
+        drive = ActionElement(
+            "drive", force, "N", "drive force of every wheel (mu_x F_z of the least loaded)"
+        )
+        if cfg.steering == "slip":
+            diff = ActionElement(
+                "differential",
+                force,
+                "N",
+                "dF_x: left wheels F_x - dF_x, right F_x + dF_x (eq. 44)",
+            )
+            return cls((drive, diff))
+        angle = float(cfg.max_steer_angle)
+        if cfg.steer_mode == "two_angle":
+            return cls(
+                (
+                    drive,
+                    ActionElement("delta_front", angle, "rad", "front control angle delta_1"),
+                    ActionElement("delta_rear", angle, "rad", "rear control angle delta_n"),
+                )
+            )
+        rear = "0 (front axle only)" if cfg.steer_mode == "front" else "-delta_1 (eq. 34)"
+        steer = ActionElement("steer", angle, "rad", f"control angle delta_1, delta_n = {rear}")
+        return cls((drive, steer))
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(e.name for e in self.elements)
+
+    @property
+    def size(self) -> int:
+        return len(self.elements)
+
+    def scale(self, name: str) -> float:
+        """The physical value of an action of 1 for element ``name``."""
+        return self.elements[self.names.index(name)].scale
+
+    def space(self):
+        from gymnasium import spaces
+
+        return spaces.Box(-1.0, 1.0, (self.size,), np.float32)
+
+
+@dataclass(frozen=True)
+class ObservationLayout:
+    """The observation of an env: its elements in order (a float32 Box of +-10)."""
+
+    elements: tuple[ObsElement, ...]
+
+    @classmethod
+    def of(cls, cfg, actions: ActionLayout) -> ObservationLayout:
+        """The observation layout of an :class:`~rover_gym.envs.config.EnvConfig` whose
+        action layout is ``actions``."""
+        src = ObsSource
+        elements = [
+            ObsElement("u", src.U, 0, 1.0, 1.0, True, "m/s", "body velocity along x"),
+            ObsElement("v", src.V, 0, 1.0, 1.0, True, "m/s", "body velocity along y"),
+            ObsElement("r", src.R, 0, R_REF, 1.0, True, "rad/s", "yaw rate"),
+            ObsElement(
+                "cross_track",
+                src.CROSS_TRACK,
+                0,
+                1.0,
+                cfg.max_cross_track,
+                False,
+                "m",
+                "cross-track error, positive with G left of the path",
+            ),  # fmt: skip
+            ObsElement(
+                "heading_error",
+                src.HEADING_ERROR,
+                0,
+                1.0,
+                1.0,
+                False,
+                "rad",
+                "psi minus the path heading",
+            ),  # fmt: skip
+            ObsElement(
+                "speed_error",
+                src.SPEED_ERROR,
+                0,
+                1.0,
+                1.0,
+                True,
+                "m/s",
+                "speed V minus the target speed",
+            ),  # fmt: skip
+        ]
+        for k, distance in enumerate(cfg.lookahead):
+            elements.append(
+                ObsElement(
+                    f"curvature_{distance:g}m",
+                    src.CURVATURE,
+                    k,
+                    R_REF,
+                    1.0,
+                    False,
+                    "1/m",
+                    f"path curvature {distance:g} m ahead of the closest point",
+                )  # fmt: skip
+            )
+        for name, source, axis in (
+            ("gravity_x", src.GRAVITY_X, "x"),
+            ("gravity_y", src.GRAVITY_Y, "y"),
+        ):
+            elements.append(
+                ObsElement(
+                    name,
+                    source,
+                    0,
+                    1.0,
+                    GRAVITY_OBS_SCALE,
+                    False,
+                    "g",
+                    f"the slope's gravity component along body {axis} (what an IMU sees)",
+                )  # fmt: skip
+            )
+        for k, action in enumerate(actions.elements):
+            elements.append(
+                ObsElement(
+                    f"prev_{action.name}",
+                    src.PREV_ACTION,
+                    k,
+                    1.0,
+                    1.0,
+                    False,
+                    "action",
+                    f"the previous action's {action.name} (as applied: clipped)",
+                )  # fmt: skip
+            )
+        if cfg.steering == "conventional":
+            for k, name in enumerate(("delta_front", "delta_rear")):
+                elements.append(
+                    ObsElement(
+                        name,
+                        src.CONTROL_ANGLE,
+                        k,
+                        1.0,
+                        cfg.max_steer_angle,
+                        False,
+                        "rad",
+                        f"the current control angle delta_{'1' if k == 0 else 'n'}",
+                    )  # fmt: skip
+                )
+        if cfg.target_speed_range is not None:
+            elements.append(
+                ObsElement(
+                    "target_speed",
+                    src.TARGET_SPEED,
+                    0,
+                    1.0,
+                    1.0,
+                    False,
+                    "m/s",
+                    "the episode's target speed",
+                )  # fmt: skip
+            )
+        return cls(tuple(elements))
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(e.name for e in self.elements)
+
+    @property
+    def size(self) -> int:
+        return len(self.elements)
+
+    def index(self, name: str) -> int:
+        """The position of element ``name``; ValueError naming the known ones otherwise."""
+        try:
+            return self.names.index(name)
+        except ValueError:
+            raise ValueError(
+                f"no observation element {name!r}; elements are {self.names}"
+            ) from None
+
+    def indices(self, source: int) -> np.ndarray:
+        """The positions of the elements of one source (e.g. every curvature), in order."""
+        return np.array([k for k, e in enumerate(self.elements) if e.source == source], dtype=int)
+
+    def space(self):
+        from gymnasium import spaces
+
+        return spaces.Box(-OBS_LIMIT, OBS_LIMIT, (self.size,), np.float32)
+
+    def codes(self) -> np.ndarray:
+        """The kernel's (len(ObsCode), D) integer table: source, argument, by speed."""
+        out = np.zeros((len(ObsCode), self.size), dtype=np.int64)
+        for k, e in enumerate(self.elements):
+            out[ObsCode.SOURCE, k], out[ObsCode.ARG, k] = e.source, e.arg
+            out[ObsCode.BY_SPEED, k] = int(e.by_speed)
+        return out
+
+    def scales(self) -> np.ndarray:
+        """The kernel's (len(ObsScale), D) float table: factor and divisor."""
+        return self._scales.copy()
+
+    @cached_property
+    def _scales(self) -> np.ndarray:
+        out = np.zeros((len(ObsScale), self.size))
+        for k, e in enumerate(self.elements):
+            out[ObsScale.FACTOR, k], out[ObsScale.DIVISOR, k] = e.factor, e.divisor
+        return out
+
+    @cached_property
+    def _by_speed(self) -> np.ndarray:
+        return np.array([e.by_speed for e in self.elements])
+
+    @cached_property
+    def _target_index(self) -> int | None:
+        held = self.indices(ObsSource.TARGET_SPEED)
+        return int(held[0]) if held.size else None
+
+    def decode_target_speed(self, obs, target_speed: float):
+        """The episode's target speed (m/s): the observation's element where it holds one
+        (``target_speed_range``), else ``target_speed``."""
+        obs = np.asarray(obs, dtype=np.float64)
+        if self._target_index is None:
+            return np.full(obs.shape[:-1], float(target_speed))
+        return obs[..., self._target_index]
+
+    def decode(self, obs, target_speed: float) -> np.ndarray:
+        """The physical values (units of each element) of observations (..., D): the
+        scaling undone (to float32 resolution, and not beyond the clipping at +-10).
+        ``target_speed`` (m/s) is the episode's where the observation does not hold it."""
+        obs = np.asarray(obs, dtype=np.float64)
+        speed = self.decode_target_speed(obs, target_speed)
+        scales = self._scales
+        divisor = np.where(self._by_speed, speed[..., None], scales[ObsScale.DIVISOR])
+        return obs * divisor / scales[ObsScale.FACTOR]

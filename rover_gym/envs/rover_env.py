@@ -5,13 +5,17 @@ from __future__ import annotations
 from dataclasses import fields
 
 import gymnasium as gym
-import numpy as np
-from gymnasium import spaces
 
 from .config import EnvConfig
 from .core import RoverCore
 
-__all__ = ["RoverEnv", "SlipSteerRoverEnv", "ConventionalSteerRoverEnv", "ENV_KWARGS"]
+__all__ = [
+    "RoverEnv",
+    "SlipSteerRoverEnv",
+    "ConventionalSteerRoverEnv",
+    "ENV_KWARGS",
+    "steering_of",
+]
 
 ENV_KWARGS = tuple(f.name for f in fields(EnvConfig) if f.name != "steering")
 
@@ -150,6 +154,21 @@ class ActionScales:
         """Control angle delta (rad) at a steering action of 1 (conventional steering)."""
         return self.core.max_steer_angle
 
+    @property
+    def observation_layout(self):
+        """The observation's elements: names, scaling, units (:class:`~rover_gym.envs.layout.ObservationLayout`)."""
+        return self.core.obs_layout
+
+    @property
+    def action_layout(self):
+        """The action's elements: names and physical scales (:class:`~rover_gym.envs.layout.ActionLayout`)."""
+        return self.core.action_layout
+
+    @property
+    def observation_names(self) -> list[str]:
+        """The observation elements' names, in order."""
+        return list(self.core.obs_layout.names)
+
 
 class RoverEnv(ActionScales, gym.Env):
     """A rover following a reference path (base class; use the registered ids)."""
@@ -161,8 +180,8 @@ class RoverEnv(ActionScales, gym.Env):
         self.core = RoverCore(self.cfg, 1)
         self.render_mode = self.cfg.render_mode
         self.metadata = dict(self.metadata, render_fps=int(round(1.0 / self.cfg.control_dt)))
-        self.action_space = spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)
-        self.observation_space = spaces.Box(-10.0, 10.0, (self.core.obs_dim,), np.float32)
+        self.action_space = self.core.action_layout.space()
+        self.observation_space = self.core.obs_layout.space()
         self._renderer = None
         self._last_info: dict = {}
 
@@ -175,10 +194,6 @@ class RoverEnv(ActionScales, gym.Env):
         """The episode's target speed (m/s): ``target_speed``, or the draw from
         ``target_speed_range``."""
         return float(self.core.target_speed[0])
-
-    @property
-    def observation_names(self) -> list[str]:
-        return self.core.observation_names()
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -225,6 +240,23 @@ class RoverEnv(ActionScales, gym.Env):
         return state
 
 
+def steering_of(env_id: str) -> str:
+    """The steering mode (``"slip"`` or ``"conventional"``) of a registered rover id, from
+    the class its registration names; ValueError for an id that is not a rover env."""
+    import importlib
+
+    try:
+        entry = gym.spec(env_id).entry_point
+    except gym.error.Error as exc:
+        raise ValueError(f"unknown env id {env_id!r}: {exc}") from None
+    module, _, name = entry.partition(":") if isinstance(entry, str) else ("", "", "")
+    cls = getattr(importlib.import_module(module), name, None) if module else entry
+    steering = getattr(cls, "steering", None)
+    if not (isinstance(cls, type) and issubclass(cls, RoverEnv)) or steering is None:
+        raise ValueError(f"{env_id!r} is not a rover_gym env")
+    return steering
+
+
 class SlipSteerRoverEnv(RoverEnv):
     __doc__ = (
         """Slip-steered rover (no steering mechanism) following a path (Genta 2010, section 4).
@@ -247,6 +279,8 @@ class SlipSteerRoverEnv(RoverEnv):
 """
         + _DOC_COMMON
     )
+
+    steering = "slip"
 
     def __init__(self, **kwargs):
         super().__init__("slip", **kwargs)
@@ -279,6 +313,8 @@ class ConventionalSteerRoverEnv(RoverEnv):
 """
         + _DOC_COMMON
     )
+
+    steering = "conventional"
 
     def __init__(self, **kwargs):
         super().__init__("conventional", **kwargs)

@@ -13,16 +13,9 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from .core import RoverCore
-from .rover_env import _build_config
+from .rover_env import _build_config, steering_of
 
 __all__ = ["RoverSB3VecEnv", "make_sb3_vec_env"]
-
-_STEERING = {
-    "SlipSteerRover-v0": "slip",
-    "SlipSteerRoverSlope-v0": "slip",
-    "ConventionalSteerRover-v0": "conventional",
-    "ConventionalSteerRoverSlope-v0": "conventional",
-}
 
 
 class RoverSB3VecEnv(VecEnv):
@@ -34,9 +27,7 @@ class RoverSB3VecEnv(VecEnv):
         cfg = _build_config(steering, dict(kwargs, max_episode_steps=max_episode_steps))
         self.core = RoverCore(cfg, num_envs)
         self.cfg = cfg
-        obs_space = gym.spaces.Box(-10.0, 10.0, (self.core.obs_dim,), np.float32)
-        act_space = gym.spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)
-        super().__init__(num_envs, obs_space, act_space)
+        super().__init__(num_envs, self.core.obs_layout.space(), self.core.action_layout.space())
         self._actions = None
         self.render_mode = None
 
@@ -90,13 +81,12 @@ def make_sb3_vec_env(
     env_id: str, num_envs: int, seed: int | None = None, **kwargs
 ) -> RoverSB3VecEnv:
     """The SB3 VecEnv for a registered rover id (its registered kwargs, then ``kwargs``)."""
-    if env_id not in _STEERING:
-        raise ValueError(f"unknown rover env id {env_id!r}; ids are {sorted(_STEERING)}")
+    steering = steering_of(env_id)
     spec = gym.spec(env_id)
     merged = dict(spec.kwargs)
     merged.update(kwargs)
     merged.setdefault("max_episode_steps", spec.max_episode_steps)
-    env = RoverSB3VecEnv(num_envs, _STEERING[env_id], **merged)
+    env = RoverSB3VecEnv(num_envs, steering, **merged)
     if seed is not None:
         env.seed(seed)
     return env

@@ -11,7 +11,6 @@ same trajectories.
 from __future__ import annotations
 
 import numpy as np
-from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
@@ -48,8 +47,8 @@ class RoverVectorEnv(ActionScales, VectorEnv):
         self.core = RoverCore(self.cfg, num_envs)
         self.num_envs = num_envs
         self.render_mode = self.cfg.render_mode
-        self.single_action_space = spaces.Box(-1.0, 1.0, (self.core.action_dim,), np.float32)
-        self.single_observation_space = spaces.Box(-10.0, 10.0, (self.core.obs_dim,), np.float32)
+        self.single_action_space = self.core.action_layout.space()
+        self.single_observation_space = self.core.obs_layout.space()
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self._autoreset = np.zeros(num_envs, dtype=bool)
