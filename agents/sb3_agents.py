@@ -28,7 +28,6 @@ __all__ = [
     "make_training_env",
     "normalize_options",
     "make_model",
-    "AtomicCheckpoint",
     "save_run",
     "load_agent",
     "package_versions",
@@ -194,29 +193,6 @@ def save_model_and_stats(model, folder: Path, stem: str = "model") -> None:
         atomic_write(folder / f"{stem}_vecnormalize.pkl", lambda p: env.save(p))
     meta = {"num_timesteps": int(model.num_timesteps)}
     write_text(folder / f"{stem}_meta.json", json.dumps(meta))
-
-
-class AtomicCheckpoint:
-    """SB3 callback factory: every ``every`` steps save the model and the VecNormalize
-    statistics atomically as ``checkpoint.zip`` / ``checkpoint_vecnormalize.pkl``."""
-
-    def __new__(cls, folder, every: int):
-        from stable_baselines3.common.callbacks import BaseCallback
-
-        class _Checkpoint(BaseCallback):
-            def __init__(self):
-                super().__init__()
-                self.folder = Path(folder)
-                self.every = max(int(every), 1)
-                self._last = 0
-
-            def _on_step(self) -> bool:
-                if self.num_timesteps - self._last >= self.every:
-                    self._last = self.num_timesteps
-                    save_model_and_stats(self.model, self.folder, "checkpoint")
-                return True
-
-        return _Checkpoint()
 
 
 def save_run(model, folder: Path) -> None:

@@ -18,7 +18,7 @@ TOOLS = [
     ["-m", "benchmarks.tune"],
     ["-m", "benchmarks.animate"],
     ["-m", "rover_gym.figures"],
-    ["-m", "rover_gym.steady_state"],
+    ["-m", "rover_gym.commands.steady"],
 ]
 
 

@@ -275,7 +275,7 @@ def test_result_to_dict_is_json():
 
 def _cli(*args):
     return subprocess.run(
-        [sys.executable, "-m", "rover_gym.steady_state", *args], capture_output=True, text=True
+        [sys.executable, "-m", "rover_gym.commands.steady", *args], capture_output=True, text=True
     )
 
 

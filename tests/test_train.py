@@ -232,6 +232,20 @@ def test_eval_only_prints_the_table(tmp_path):
     assert (out / "eval.csv").is_file() and (out / "eval.md").is_file()
 
 
+def test_eval_only_evaluates_on_the_env_id_and_algorithm_of_the_model_s_run(tmp_path):
+    # a SAC run of the conventional id: --eval-only without --env or --algo evaluates it
+    # there, with SAC (it used to take SlipSteerRover-v0, and to treat --algo ppo as unset)
+    hp = _hyperparams(tmp_path, "sac")
+    out = tmp_path / "conventional"
+    _train("--env", "ConventionalSteerRover-v0", "--algo", "sac", "--timesteps", "128",
+           "--hyperparams", str(hp), "--output", str(out), "--no-eval")  # fmt: skip
+    proc = _train("--eval-only", "--model", str(out / "model.zip"), "--eval-episodes", "1")
+    assert "\nConventionalSteerRover-v0" in proc.stdout and "kinematic_ackermann" in proc.stdout
+    # an explicit --algo is taken as given: a SAC model loaded as PPO fails to load
+    proc = _train("--eval-only", "--model", str(out / "model.zip"), "--algo", "ppo", check=False)
+    assert proc.returncode == 2 and "cannot load" in proc.stderr
+
+
 @pytest.mark.parametrize(
     "args",
     [

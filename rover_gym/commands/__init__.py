@@ -1,0 +1,1 @@
+"""The command-line tools of rover_gym (installed as console scripts)."""

@@ -1,0 +1,179 @@
+"""``rover-steady``: a steady state of the rover, or a sweep over speeds, as a table or JSON
+(the solvers of :mod:`rover_gym.steady_state`).
+
+    rover-steady --vehicle mer --mode slip --radius 5 --speed 1
+    rover-steady --vehicle lrv --radius 20 --sweep-speed 0.1:3:30 --json
+
+Exit status 0 when every steady state converged, 1 otherwise, 2 for bad arguments.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+
+from .._cli import ArgumentParser
+from ..steady_state import (
+    SteadyState,
+    dynamic_steady_state,
+    slip_slope_straight,
+    slip_steady_state,
+    sweep_speed,
+)
+from ..vehicles import get as get_vehicle
+
+__all__ = ["main"]
+
+
+def _parse_range(text: str) -> np.ndarray:
+    parts = text.split(":")
+    if len(parts) != 3:
+        raise ValueError("expected START:STOP:COUNT, e.g. 0.1:3:30")
+    start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
+    if (
+        not (math.isfinite(start) and math.isfinite(stop))
+        or count < 1
+        or start <= 0
+        or stop < start
+    ):
+        raise ValueError("need 0 < START <= STOP and COUNT >= 1")
+    return np.linspace(start, stop, count) if count > 1 else np.array([start])
+
+
+def _table_row(res: SteadyState) -> str:
+    dfx = "-" if res.dfx is None else f"{res.dfx:9.4f}"
+    stable = "-" if res.stable is None else ("yes" if res.stable else "NO")
+    radius = "inf" if not math.isfinite(res.radius) else f"{res.radius:10.4f}"
+    if not res.converged:
+        return f"{res.speed:8.4f}  (no steady state: {res.reason})"
+    return (
+        f"{res.speed:8.4f} {res.v:10.5f} {res.r:10.5f} {math.degrees(res.beta):9.4f} "
+        f"{radius:>10} {res.fx:9.4f} {dfx:>9} {stable:>6}"
+    )
+
+
+_HEADER = (
+    f"{'V m/s':>8} {'v m/s':>10} {'r rad/s':>10} {'beta deg':>9} {'R m':>10} "
+    f"{'Fx N':>9} {'dFx N':>9} {'stable':>6}"
+)
+
+
+def _print_single(res: SteadyState) -> None:
+    print(f"vehicle {res.vehicle}, mode {res.mode}, slope {math.degrees(res.slope):.4g} deg")
+    print(_HEADER)
+    print(_table_row(res))
+    if res.converged:
+        print(
+            "wheel  "
+            + " ".join(f"{i + 1}{j + 1:>10}" for i in range(len(res.alpha) // 2) for j in range(2))
+        )
+        print("alpha deg " + " ".join(f"{math.degrees(a):10.4f}" for a in res.alpha))
+        print("steer deg " + " ".join(f"{math.degrees(a):10.4f}" for a in res.steer))
+        print("Fy N      " + " ".join(f"{a:10.4f}" for a in res.fy))
+        eig = ", ".join(f"{e.real:.5g}{e.imag:+.5g}j" for e in res.eigenvalues)
+        print(f"eigenvalues (1/s): {eig}; iterations {res.iterations}, residual {res.residual:.2e}")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``rover-steady``: print a steady state or a sweep over speeds."""
+    parser = ArgumentParser(
+        prog="rover-steady",
+        description="Steady-state turning of a multi-wheel rover (Genta 2010).",
+    )
+    parser.add_argument("--vehicle", default="mer", help="preset: mer or lrv (default mer)")
+    parser.add_argument(
+        "--mode",
+        default="dynamic",
+        choices=["dynamic", "slip", "slip-slope"],
+        help="dynamic: steered wheels; slip: slip steering; slip-slope: eq. 52 straight traverse",
+    )
+    parser.add_argument(
+        "--radius",
+        type=float,
+        default=None,
+        help="kinematic radius (dynamic) or path radius (slip), m; signed",
+    )
+    parser.add_argument("--speed", type=float, default=None, help="speed V, m/s")
+    parser.add_argument(
+        "--sweep-speed",
+        default=None,
+        metavar="START:STOP:COUNT",
+        help="sweep speeds, e.g. 0.1:3:30",
+    )
+    parser.add_argument("--slope", type=float, default=0.0, help="side slope, degrees")
+    parser.add_argument("--heading", type=float, default=0.0, help="heading psi, degrees")
+    parser.add_argument(
+        "--locked",
+        action="store_true",
+        help="dynamic mode with all wheels locked straight (steer = 0)",
+    )
+    parser.add_argument(
+        "--no-interaction", action="store_true", help="neglect the Fx-Fy interaction"
+    )
+    parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    args = parser.parse_args(argv)
+    try:
+        vehicle = get_vehicle(args.vehicle)
+    except ValueError as exc:
+        parser.error(str(exc))
+    slope, heading = math.radians(args.slope), math.radians(args.heading)
+    interaction = not args.no_interaction
+    if args.mode != "slip-slope" and args.radius is None and not args.locked:
+        parser.error("--radius is required (or --locked for dynamic mode)")
+    if args.locked and args.mode != "dynamic":
+        parser.error("--locked applies to --mode dynamic only")
+    if (args.speed is None) == (args.sweep_speed is None) and args.mode != "slip-slope":
+        parser.error("give exactly one of --speed and --sweep-speed")
+    for name in ("radius", "speed", "slope", "heading"):
+        value = getattr(args, name)
+        if value is not None and not math.isfinite(value) and not (name == "radius"):
+            parser.error(f"--{name} must be finite")
+    kwargs = {"slope": slope, "heading": heading, "interaction": interaction}
+    steer = np.zeros(vehicle.n_wheels) if args.locked else None
+    try:
+        if args.mode == "slip-slope":
+            results = [slip_slope_straight(vehicle, slope, heading, speed=args.speed or 1.0)]
+            branch_end = None
+        elif args.sweep_speed is not None:
+            speeds = _parse_range(args.sweep_speed)
+            mode = "dynamic" if args.mode == "dynamic" else "slip"
+            if mode == "dynamic":
+                kwargs["steer"] = steer
+            sweep = sweep_speed(vehicle, mode, args.radius, speeds, **kwargs)
+            results, branch_end = sweep.results, sweep.branch_end
+        elif args.mode == "dynamic":
+            results = [
+                dynamic_steady_state(vehicle, args.radius, args.speed, steer=steer, **kwargs)
+            ]
+            branch_end = None
+        else:
+            results = [slip_steady_state(vehicle, args.radius, args.speed, **kwargs)]
+            branch_end = None
+    except ValueError as exc:
+        parser.error(str(exc))
+    if args.json:
+        if len(results) == 1 and args.sweep_speed is None:
+            print(json.dumps(results[0].to_dict()))
+        else:
+            print(json.dumps({"results": [r.to_dict() for r in results], "branch_end": branch_end}))
+    elif len(results) == 1 and args.sweep_speed is None:
+        _print_single(results[0])
+    else:
+        print(
+            f"vehicle {vehicle.name}, mode {args.mode}, radius {args.radius} m, "
+            f"slope {args.slope:g} deg"
+        )
+        print(_HEADER)
+        for res in results:
+            print(_table_row(res))
+        if branch_end is not None:
+            print(f"the steady-state branch ends at V = {branch_end:.6g} m/s")
+    return 0 if all(r.converged for r in results) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
