@@ -10,7 +10,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 
 import rover_gym  # noqa: F401  (registers the ids)
 from agents import CONTROLLERS, make_controller
-from rover_gym import linear, steady_state, steering
+from rover_gym import steady_state, steering
 
 FEEDBACK = {
     "SlipSteerRover-v0": ["linear_feedforward", "steady_state_feedforward", "pid"],
@@ -91,7 +91,13 @@ def test_state_is_carried_and_episode_start_clears_it():
     _, state = ctrl.predict(obs)
     _, state = ctrl.predict(obs, state=state)
     assert np.any(state != 0)
-    _, cleared = ctrl.predict(obs, state=state, episode_start=np.array([True]))
+    # a started episode begins from a zero state: the same action and state as a fresh
+    # controller's first step on the same observation
+    action, cleared = ctrl.predict(obs, state=state, episode_start=np.array([True]))
+    fresh_action, fresh = make_controller("pid", env).predict(obs)
+    np.testing.assert_array_equal(cleared, fresh)
+    np.testing.assert_array_equal(action, fresh_action)
+    assert not np.array_equal(cleared, ctrl.predict(obs, state=state)[1])
     batch = np.stack([obs, obs])
     actions, states = ctrl.predict(batch, state=np.zeros((2, 2)))
     assert actions.shape == (2, 2) and states.shape == (2, 2)
@@ -166,7 +172,6 @@ def test_pure_linear_feedforward_conventional_on_large_and_small_circles():
         "mer", None, speed, steer=steering.ackermann_angles(env.vehicle, delta, -delta)
     )
     assert got == pytest.approx(nonlinear.radius, rel=0.002)
-    # the linear gain promised 5 m; the understeering rover runs wide, as the nonlinear says
-    lin = 1.0 / (linear.linear_model(env.vehicle, speed).curvature_gain * delta)
-    assert lin == pytest.approx(5.0, rel=1e-3)
-    assert got > 1.02 * lin
+    # the linear gain was asked for 5 m; the understeering rover runs wide, as the nonlinear
+    # model says
+    assert got > 1.02 * 5.0

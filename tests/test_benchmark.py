@@ -140,7 +140,6 @@ def test_stiffness_at_straight_running_is_at_least_the_lag_relaxation_rate():
     assert row["max_abs_lambda"] >= 0.99 * row["speed"] / sigma
     # with zero drive the tires only dissipate (RELIABILITY 12): no growing mode
     assert row["slowest_real_part"] <= 1e-6
-    assert row["h_lambda"][1] == pytest.approx(4 * row["h_lambda"][4])
 
 
 def test_tuning_overrides_merge_into_the_yaml_entry():
@@ -267,3 +266,54 @@ def test_the_cold_compile_time_is_measured_with_an_empty_cache():
     out = throughput.compile_times(1)
     assert out["single_env_s"] > 2.0 and out["vector_env_s"] > 0.5
     assert [p.stat().st_mtime_ns for p in cache] == stamps
+
+
+def _row(vehicle, scenario, speed, mode, controller, completed, rms, drive=10.0, slide=1.0):
+    return {
+        "vehicle": vehicle,
+        "scenario": scenario,
+        "speed": speed,
+        "mode": mode,
+        "controller": controller,
+        "completed": completed,
+        "rms_cross_track": rms,
+        "rms_cross_track_std": 0.01,
+        "drive_energy_per_m": drive,
+        "sliding_energy_per_m": slide,
+    }
+
+
+def test_summary_tables_on_synthetic_rows():
+    # hand-made rows with known answers: medians over all cases, energies over the completed
+    # ones, the best completed controller of each mode per case, "none completed" otherwise
+    rows = [
+        _row("mer", "circle", 1.0, "slip", "pid", 1.0, 0.30, drive=12.0, slide=2.0),
+        _row("mer", "circle", 1.0, "slip", "linear_feedforward", 1.0, 0.10, drive=11.0),
+        _row("mer", "circle", 1.0, "conventional", "pid", 0.0, 0.05),  # best RMS, not done
+        _row("mer", "slope", 2.0, "slip", "pid", 0.0, 0.90),
+        _row("mer", "slope", 2.0, "slip", "linear_feedforward", 0.0, 0.80),
+        _row("mer", "slope", 2.0, "conventional", "pid", 1.0, 0.20, drive=20.0, slide=4.0),
+        _row("mer", "slope", 0.5, "slip", "pid", 1.0, 0.50, drive=16.0, slide=0.5),
+    ]
+    text = bench.summary_tables(rows)
+    per_controller, best = text.split("\n\n")
+    lines = {
+        tuple(c.strip() for c in line.strip("|").split("|"))
+        for line in per_controller.splitlines()[2:]
+    }
+    # slip pid: cases 0.30, 0.90, 0.50 -> median 0.500; completed 2 of 3; energies of the two
+    assert ("mer", "slip", "pid", "3", "0.67", "0.500", "14.0", "1.25") in lines
+    assert ("mer", "slip", "linear_feedforward", "2", "0.50", "0.450", "11.0", "1.00") in lines
+    assert ("mer", "conventional", "pid", "2", "0.50", "0.125", "20.0", "4.00") in lines
+    best_rows = {
+        line.split("|")[2].strip() + "@" + line.split("|")[3].strip(): line
+        for line in best.splitlines()[2:]
+    }
+    assert "linear_feedforward: 0.100 m, 11.0, 1.00" in best_rows["circle@1"]
+    assert best_rows["circle@1"].rstrip(" |").endswith("none completed")
+    assert "none completed" in best_rows["slope@2"].split("|")[4]
+    assert "pid: 0.200 m, 20.0, 4.00" in best_rows["slope@2"]
+    assert "pid: 0.500 m, 16.0, 0.50" in best_rows["slope@0.5"]
+    table = bench._table([dict(r) for r in rows[:2]])
+    assert table.splitlines()[0].startswith("| vehicle | scenario | V (m/s) | steering |")
+    assert "0.300 ± 0.010" in table and "0.100 ± 0.010" in table

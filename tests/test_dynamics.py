@@ -149,7 +149,16 @@ def test_wheel_outputs_shapes_and_consistency():
     w = dynamics.wheel_forces(MER, state, steer, 2.0)
     for name in ("alpha", "fx", "fy", "mz", "fz", "wheel_speed", "slip_speed"):
         assert getattr(w, name).shape == (7, 6)
-    np.testing.assert_array_equal(w.alpha, dynamics.wheel_slip_angles(MER, state, steer))
+    # eqs. 1, 2 and 26 wheel by wheel, as _reference_derivatives transcribes them
+    _, _, _, u, v, r = state[0]
+    for k in range(MER.n_wheels):
+        x, y, d = MER.wheel_x[k], MER.wheel_y[k], steer[k]
+        vx, vy = u - r * y, v + r * x
+        vl = vx * math.cos(d) + vy * math.sin(d)
+        vt = -vx * math.sin(d) + vy * math.cos(d)
+        assert w.wheel_speed[0, k] == pytest.approx(vl, rel=1e-14, abs=1e-15)
+        assert w.slip_speed[0, k] == pytest.approx(vt, rel=1e-14, abs=1e-15)
+        assert w.alpha[3, k] == pytest.approx(math.atan2(vt, abs(vl)), rel=1e-14, abs=1e-15)
 
 
 @pytest.mark.parametrize(

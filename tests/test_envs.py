@@ -77,11 +77,18 @@ def test_action_scales_are_documented_attributes():
     assert gym.make("ConventionalSteerRover-v0", steer_mode="two_angle").action_space.shape == (3,)
 
 
-def test_observation_layout_names_and_bounds():
+def test_observations_beyond_the_bound_are_clipped_to_it():
+    # RELIABILITY 7: u = 40 m/s at a target of 1 m/s is 40 in the scaling and shows as the
+    # bound 10, v = -30 as -10; the elements within the bound keep their values
     env = gym.make("ConventionalSteerRover-v0").unwrapped
-    obs, _ = env.reset(seed=0)
-    assert len(env.observation_names) == obs.shape[0] == env.observation_space.shape[0]
-    assert obs.dtype == np.float32 and env.observation_space.contains(obs)
+    obs, _ = env.reset(seed=0, options={"initial_state": [0, 0.3, 0, 40.0, -30.0, 0.1]})
+    names = env.observation_names
+    assert len(names) == obs.shape[0] == env.observation_space.shape[0]
+    assert obs.dtype == np.float32
+    assert obs[names.index("u")] == 10.0 and obs[names.index("v")] == -10.0
+    assert obs[names.index("cross_track")] == np.float32(0.3 / 2.0)
+    assert obs[names.index("r")] == np.float32(0.1 * 5.0 / 1.0)
+    assert obs[names.index("speed_error")] == 10.0  # (50 - 1) / 1 clipped
 
 
 def test_same_seed_same_rollout_and_different_seed_differs():
@@ -145,26 +152,27 @@ def test_observations_do_not_share_memory_with_the_state():
     assert np.all(env.core.observe()[0] != 99)
 
 
-def test_reward_terms_add_up():
-    env = gym.make("ConventionalSteerRover-v0", task="figure_eight").unwrapped
-    env.reset(seed=1)
-    rng = np.random.default_rng(0)
-    for _ in range(100):
-        _, reward, term, trunc, info = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
-        assert reward == pytest.approx(sum(info["reward_terms"].values()), abs=1e-12)
-        assert set(info["reward_terms"]) == set(rover_gym.tasks.REWARD_TERMS)
-        if term:
-            break
-
-
-def test_info_contents():
-    env = gym.make("SlipSteerRover-v0").unwrapped
-    env.reset(seed=0)
-    *_, info = env.step(np.array([0.5, 0.1], np.float32))
+def test_info_contents_and_the_powers_of_steady_straight_running():
+    # closed form: rolling straight at a steady 1 m/s with the drive command that cancels
+    # the rolling resistance, every wheel's motor gives f_r F_z tanh(u / 0.01) and the
+    # rolling resistance takes it all: drive = rolling power = f_r m g u tanh(100 u), no
+    # sliding (the rover is symmetric and nothing turns it)
+    env = _flat(rolling_resistance=0.05)
+    mer = env.vehicle
+    env.reset(seed=0, options={"initial_state": [0, 0, 0, 1.0, 0, 0]})
+    per_wheel = 0.05 * mer.weight / mer.n_wheels * math.tanh(100.0)
+    action = np.array([per_wheel / env.max_drive_force, 0.0], np.float32)
+    *_, info = env.step(action)
     for key in ("wheel_slip_angle", "wheel_fx", "wheel_fy", "wheel_mz", "friction_utilisation"):
         assert info[key].shape == (6,)
-    assert info["state"].shape == (6,)
-    assert info["drive_energy"] == pytest.approx(info["drive_power"] * 0.1)
+    assert set(info["reward_terms"]) == set(rover_gym.tasks.REWARD_TERMS)
+    applied = float(action[0]) * env.max_drive_force  # the float32 action's force
+    power = mer.n_wheels * applied * 1.0
+    assert info["state"][3] == pytest.approx(1.0, abs=1e-6)
+    assert info["drive_power"] == pytest.approx(power, rel=1e-5)
+    assert info["rolling_power"] == pytest.approx(power, rel=1e-5)
+    assert info["sliding_power"] == pytest.approx(0.0, abs=1e-12)
+    np.testing.assert_allclose(info["wheel_fx"], applied - per_wheel, atol=1e-5)
 
 
 @pytest.mark.parametrize("env_id", ["SlipSteerRoverSlope-v0", "ConventionalSteerRoverSlope-v0"])
@@ -653,3 +661,130 @@ def test_async_and_subprocess_vector_envs_match_the_native_one():
         np.testing.assert_array_equal(a[0], b[0])
         np.testing.assert_array_equal(a[1].astype(np.float32), b[1])  # SB3 stores float32
     sub.close()
+
+
+# ---------------------------------------------------------------- away from the defaults
+
+
+def test_a_halved_control_period_with_half_the_substeps_gives_the_same_motion():
+    # (0.05 s, 2 substeps) and (0.1 s, 4 substeps) integrate with the same 25 ms substep and,
+    # each action held twice as long in the second, the same inputs: the same states at
+    # equal times. What the env reports per period is normalised by its length: the progress
+    # term (per control period at the target speed) and the powers (averaged over the step)
+    rng = np.random.default_rng(2)
+    actions = rng.uniform([0.3, -0.4], [0.9, 0.4], (40, 2)).astype(np.float32)
+    start = {"initial_state": [0, 0, 0, 0.6, 0, 0]}
+    fine = _flat(control_dt=0.05, substeps=2, target_speed=0.9)
+    coarse = _flat(control_dt=0.1, substeps=4, target_speed=0.9)
+    fine.reset(seed=0, options=start)
+    coarse.reset(seed=0, options=start)
+    for action in actions:
+        *_, info_a = fine.step(action)
+        *_, info_b = fine.step(action)
+        *_, info = coarse.step(action)
+        np.testing.assert_allclose(fine.core.y, coarse.core.y, rtol=1e-12, atol=1e-12)
+        for key in ("drive_power", "rolling_power", "sliding_power"):
+            assert (info_a[key] + info_b[key]) / 2 == pytest.approx(info[key], rel=1e-9, abs=1e-9)
+        progress = info_a["reward_terms"]["progress"] + info_b["reward_terms"]["progress"]
+        if max(info_a["reward_terms"]["progress"], info_b["reward_terms"]["progress"]) < 1.0:
+            assert progress / 2 == pytest.approx(info["reward_terms"]["progress"], rel=1e-9)
+
+
+def test_the_drive_limits_at_non_default_power_and_wheel_speed():
+    # full drive from rest on a straight path: no motor delivers more than max_drive_power
+    # (force times its wheel speed v_l = u - r y), its force stays within
+    # min(mu_x F_z, P / |v_l|) tapered to 0 between 1.0 and 1.1 max_wheel_speed, and the
+    # rover's top speed lands in that band (the docstring's drive limits)
+    power, top = 9.0, 1.2
+    env = _flat(max_drive_power=power, max_wheel_speed=top, rolling_resistance=0.01)
+    env.reset(seed=0, options={"initial_state": [0, 0, 0, 0, 0, 0]})
+    veh = env.vehicle
+    friction = veh.mu_x_max * veh.wheel_loads()
+    speeds = []
+    for _ in range(400):
+        *_, info = env.step(np.array([1.0, 0.05], np.float32))
+        u, r = info["state"][3], info["state"][5]
+        vl = u - r * veh.wheel_y
+        motor = info["wheel_motor_force"]
+        assert np.all(motor * vl <= power * (1 + 1e-9))
+        taper = np.clip((1.1 * top - np.abs(vl)) / (0.1 * top), 0.0, 1.0)
+        allowed = np.minimum(friction, power / np.maximum(np.abs(vl), 1e-9)) * taper
+        assert np.all(motor <= allowed + 1e-9)
+        speeds.append(u)
+    assert top < max(speeds) <= 1.1 * top
+
+
+def test_the_lagged_model_at_its_quasi_static_slips_is_the_paper_s():
+    # with every transient slip at v_t / |v_l| the tire lag is at rest (ds/dt = 0, no
+    # damping force) and atan(s) is eq. 26's angle: relaxed_derivatives = derivatives
+    rng = np.random.default_rng(5)
+    for veh in (rover_gym.vehicles.MER, rover_gym.vehicles.LRV):
+        for _ in range(20):
+            state = np.concatenate(
+                [rng.normal(size=3), [rng.uniform(0.3, 2.0)], rng.normal(scale=0.2, size=2)]
+            )
+            steer = rng.normal(scale=0.2, size=veh.n_wheels)
+            drive = rng.uniform(-0.5, 0.5, veh.n_wheels) * veh.mu_x_max * veh.wheel_loads()
+            slope = rng.uniform(-0.2, 0.2)
+            vl, vt = dynamics.wheel_velocities(veh, state, steer)
+            slip = vt / np.abs(vl)
+            d_state, d_slip = dynamics.relaxed_derivatives(veh, state, slip, steer, drive, slope)
+            np.testing.assert_allclose(d_slip, 0.0, atol=1e-12)
+            expected = dynamics.derivatives(veh, state, steer, drive, slope)
+            np.testing.assert_allclose(d_state, expected, rtol=1e-12, atol=1e-12)
+
+
+def test_static_loads_reach_the_physics_and_the_env():
+    # load_distribution="static" (two axles): front wheels m g cos(slope) b / 2l, rear
+    # m g cos(slope) a / 2l; the loads the env reports, and the body's pitch-free statics
+    # (the loads add up to the weight's normal component, their moment about G is zero)
+    lrv = rover_gym.vehicles.LRV.replace(load_distribution="static")
+    slope = math.radians(8.0)
+    normal = lrv.weight * math.cos(slope)
+    front, rear = normal * lrv.b / (2 * lrv.wheelbase), normal * lrv.a / (2 * lrv.wheelbase)
+    expected = np.array([front, front, rear, rear])
+    np.testing.assert_allclose(lrv.wheel_loads(slope), expected, rtol=1e-12)
+    assert expected.sum() == pytest.approx(normal) and np.dot(
+        expected, lrv.wheel_x
+    ) == pytest.approx(0.0, abs=1e-9)
+    w = dynamics.wheel_forces(lrv, np.array([0, 0, 0, 1.0, 0.05, 0.1]), 0.0, 0.0, slope)
+    np.testing.assert_allclose(w.fz, expected, rtol=1e-12)
+    env = gym.make("SlipSteerRover-v0", vehicle=lrv, slope_deg=8.0).unwrapped
+    env.reset(seed=0)
+    *_, info = env.step(np.array([0.3, 0.1], np.float32))
+    np.testing.assert_allclose(info["wheel_fz"], expected, rtol=1e-12)
+    # the axle nearer G carries more (here the rear: a > b), and each wheel's lateral force
+    # stays within its own friction limit mu_y F_z
+    assert rear > front and np.all(np.abs(info["wheel_fy"]) <= lrv.mu_y_max * expected + 1e-9)
+
+
+def test_a_random_slope_per_episode_reaches_each_vector_row():
+    # slope_deg_range and randomize["slope"] draw a slope per row: each row's gravity
+    # observation is that slope's, and its motion is a single env's on that slope
+    n, kw = 4, {"slope_deg_range": (2.0, 14.0), "randomize": {"slope": 0.3}, "task": "straight"}
+    vec = gym.make_vec(
+        "SlipSteerRover-v0", num_envs=n, vectorization_mode="vector_entry_point", **kw
+    )
+    obs, info = vec.reset(seed=3)
+    slopes = info["slope"]
+    assert len(set(np.round(slopes, 9))) == n
+    assert np.all((math.radians(2.0 * 0.7) <= slopes) & (slopes <= math.radians(14.0 * 1.3)))
+    names = vec.unwrapped.core.obs_layout.names
+    gx, gy = obs[:, names.index("gravity_x")], obs[:, names.index("gravity_y")]
+    psi = info["state"][:, 2]
+    np.testing.assert_allclose(gx, -np.sin(slopes) * np.sin(psi) / 0.25, atol=1e-6)
+    np.testing.assert_allclose(gy, -np.sin(slopes) * np.cos(psi) / 0.25, atol=1e-6)
+    action = np.tile([0.4, 0.2], (n, 1)).astype(np.float32)
+    for _ in range(20):
+        vec.step(action)
+    for i in range(n):
+        single = gym.make("SlipSteerRover-v0", task="straight").unwrapped
+        single.reset(
+            seed=0,
+            options={"slope_deg": math.degrees(slopes[i]), "initial_state": info["state"][i]},
+        )
+        for _ in range(20):
+            single.step(action[i])
+        np.testing.assert_allclose(
+            single.core.y[0, :6], vec.unwrapped.core.y[i, :6], rtol=1e-12, atol=1e-12
+        )

@@ -43,7 +43,10 @@ def test_kinematic_angles_meet_the_linearized_line_on_large_radii(n, vehicle):
     f = fig(n)
     panel = f.panels[0]
     wheels = [s for s in panel.series if s.label.startswith("wheel")]
-    assert len(wheels) == (4 if vehicle is MER else 4)  # MER's central wheels do not steer
+    # an axle at x = (a - b) / 2 does not steer under the minimum-radius law (K_i = 0,
+    # eq. 23): the Mars rover's central axle; every other axle's two wheels are drawn
+    steered = [x for x in vehicle.axle_x if abs(x - (vehicle.a - vehicle.b) / 2) > 1e-9]
+    assert len(wheels) == 2 * len(steered)
     line = panel.get("linearized monotrack")
     front = [s for s in wheels if s.label.startswith("wheel 1")]
     for s in front:

@@ -2,6 +2,7 @@
 
 import csv
 import json
+from pathlib import Path
 
 import pytest
 
@@ -9,15 +10,28 @@ from agents.evaluation import write_csv
 from rover_gym._io import atomic_write, write_json
 
 
-def test_write_json_never_leaves_a_partial_file(tmp_path):
+def test_write_json_never_leaves_a_partial_file(tmp_path, monkeypatch):
     target = tmp_path / "out.json"
     write_json(target, {"a": [1.0, 2.5]})
     assert json.loads(target.read_text()) == {"a": [1.0, 2.5]}
-    with pytest.raises(TypeError):  # not serialisable half-way through: the old file stays
+    assert target.stat().st_mode & 0o777 == 0o644
+    with pytest.raises(TypeError):  # serialised in full first: nothing is written at all
         write_json(target, {"a": 1.0, "b": object()})
     assert json.loads(target.read_text()) == {"a": [1.0, 2.5]}
-    assert [p.name for p in tmp_path.iterdir()] == ["out.json"]  # no temporary left
-    assert target.stat().st_mode & 0o777 == 0o644
+    # a failure while the file is being written (half of it on disk): the old file stays
+    # and no temporary is left
+    real_write = Path.write_text
+
+    def half_then_fail(self, text, *args, **kwargs):
+        real_write(self, text[: len(text) // 2])
+        raise OSError("disk full")
+
+    monkeypatch.setattr(Path, "write_text", half_then_fail)
+    with pytest.raises(OSError, match="disk full"):
+        write_json(target, {"a": [3.0], "b": 4})
+    monkeypatch.undo()
+    assert json.loads(target.read_text()) == {"a": [1.0, 2.5]}
+    assert [p.name for p in tmp_path.iterdir()] == ["out.json"]
 
 
 def test_a_write_that_fails_midway_keeps_the_old_file(tmp_path):

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from rover_gym import kinematics, steering
+from rover_gym import dynamics, kinematics, steering
 from rover_gym.vehicles import LRV, MER
 
 
@@ -13,10 +13,25 @@ from rover_gym.vehicles import LRV, MER
 def test_steady_state_velocities_and_radius(vehicle):
     d1, dn = 0.25, -0.1
     ss = kinematics.kinematic_steady_state(vehicle, d1, dn, speed=1.3)
-    assert math.hypot(ss.u, ss.v) == pytest.approx(1.3)  # eqs. 17: V is the speed of G
-    v, r = kinematics.constraint_velocities(vehicle, ss.u, d1, dn)  # eq. 5
-    assert (ss.v, ss.r) == pytest.approx((float(v), float(r)))
-    assert ss.radius == pytest.approx(float(steering.kinematic_radius(vehicle, d1, dn)))  # eq. 19
+    # geometry, not eqs. 17-19: with the Ackermann angles (eq. 6) the normals to all wheel
+    # mid-planes meet in the instantaneous centre C; intersect those of the front-left and
+    # the rear-right wheel, then G moves at V = |r| |GC| perpendicular to GC
+    steer = steering.ackermann_angles(vehicle, d1, dn)
+    p0 = np.array([vehicle.wheel_x[0], vehicle.wheel_y[0]])
+    p1 = np.array([vehicle.wheel_x[-1], vehicle.wheel_y[-1]])
+    n0 = np.array([-math.sin(steer[0]), math.cos(steer[0])])
+    n1 = np.array([-math.sin(steer[-1]), math.cos(steer[-1])])
+    t = np.linalg.solve(np.stack([n0, -n1], axis=1), p1 - p0)
+    centre = p0 + t[0] * n0
+    distance = float(np.hypot(*centre))
+    assert abs(ss.radius) == pytest.approx(distance, rel=1e-12)
+    assert math.copysign(1.0, ss.radius) == math.copysign(1.0, centre[1])  # left turn: C left
+    assert abs(ss.r) * distance == pytest.approx(1.3, rel=1e-12)
+    assert ss.u * centre[0] + ss.v * centre[1] == pytest.approx(0.0, abs=1e-12)
+    # and every wheel then rolls without sideslip (the velocities of eq. 5 at speed u)
+    v, r = kinematics.constraint_velocities(vehicle, ss.u, d1, dn)
+    alpha = dynamics.wheel_slip_angles(vehicle, np.array([0, 0, 0, ss.u, v, r]), steer)
+    np.testing.assert_allclose(alpha, 0.0, atol=1e-12)
     # sideslip and radius do not depend on the speed in kinematic steering (section 5.1.2)
     slow = kinematics.kinematic_steady_state(vehicle, d1, dn, speed=0.01)
     assert slow.beta == pytest.approx(ss.beta) and slow.radius == pytest.approx(ss.radius)

@@ -5,20 +5,50 @@ import math
 import numpy as np
 import pytest
 
-from rover_gym import linear, steady_state
+from rover_gym import dynamics, linear, steady_state
 from rover_gym.vehicles import LRV, MER
 
 
-def test_derivatives_of_stability_by_hand_for_the_lunar_buggy():
-    # eq. 32 by hand: C_i = 2 * 5000, M_a = 2 * 5000 * 2 / (0.6 * 660 * 1.62 / 4), x = [1.2, -1.1]
-    lm = linear.linear_model(LRV, 2.0)
-    c, ma = 10000.0, 2 * 5000 * 2 / (0.6 * 660 * 1.62 / 4)
-    assert lm.Y_beta == pytest.approx(-2 * c)
-    assert lm.Y_r == pytest.approx(-(1.2 - 1.1) * c / 2.0)
-    assert lm.N_beta == pytest.approx(2 * ma - (1.2 - 1.1) * c)
-    assert lm.N_r == pytest.approx(((1.2 - 1.1) * ma - (1.44 + 1.21) * c) / 2.0)
-    assert lm.Y_delta == pytest.approx(c * (1 - 1))  # K = [1, -1]
-    assert lm.N_delta == pytest.approx((1.2 * c - ma) - (-1.1 * c - ma))
+@pytest.mark.parametrize("vehicle", [MER, LRV], ids=["mer", "lrv"])
+def test_derivatives_of_stability_are_the_nonlinear_model_linearised(vehicle):
+    # second method: central differences of the nonlinear equations of motion
+    # (dynamics.derivatives, eq. 27 with the exponential tire law, no drive) at straight
+    # running, against the analytic eq. 32. Y and N are the lateral force sum and the yaw
+    # moment, m (dv/dt + u r) and J dr/dt; beta = v / V, each axle steers by K_i delta.
+    speed = 1.7
+    lm = linear.linear_model(vehicle, speed)
+    gains = np.repeat(np.asarray(lm.steer_gains), 2)  # per wheel
+
+    def forces(v=0.0, r=0.0, delta=0.0):
+        state = np.array([0.0, 0.0, 0.0, speed, v, r])
+        rates = dynamics.derivatives(vehicle, state, gains * delta, 0.0)
+        return vehicle.mass * (rates[4] + speed * r), vehicle.yaw_inertia * rates[5]
+
+    # the law's second-order term, C^2 alpha |alpha| / (2 mu_y F_z), is not smooth at 0: it
+    # leaves the central difference an error of that size times h, under 1e-3 N at 1e-9
+    h = 1e-9
+
+    def slope(**step):
+        (y_plus, n_plus), (y_minus, n_minus) = (
+            forces(**step),
+            forces(**{k: -x for k, x in step.items()}),
+        )
+        width = 2 * next(iter(step.values()))
+        return (y_plus - y_minus) / width, (n_plus - n_minus) / width
+
+    y_v, n_v = slope(v=h * speed)
+    y_r, n_r = slope(r=h)
+    y_d, n_d = slope(delta=h)
+    scale = vehicle.cornering_stiffness * vehicle.n_wheels
+    for analytic, numeric in (
+        (lm.Y_beta, y_v * speed),
+        (lm.N_beta, n_v * speed),
+        (lm.Y_r, y_r),
+        (lm.N_r, n_r),
+        (lm.Y_delta, y_d),
+        (lm.N_delta, n_d),
+    ):
+        assert analytic == pytest.approx(numeric, rel=1e-6, abs=1e-6 * scale)
 
 
 def test_curvature_gain_tends_to_the_kinematic_value():

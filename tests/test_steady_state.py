@@ -42,7 +42,11 @@ def test_eq_52_matches_the_general_solver_with_dfx_free():
             assert closed.converged and newton.converged
             assert newton.dfx == pytest.approx(closed.dfx, rel=1e-9)
             assert newton.v == pytest.approx(closed.v, rel=1e-9)
-            assert newton.fx == pytest.approx(closed.fx, rel=1e-9, abs=1e-12)
+            # along the track, straight and steady: the drive forces balance the weight's
+            # component, sum F_x = m g sin(slope) sin(psi) (eq. 27's first line with r = 0)
+            along = vehicle.weight * math.sin(slope_deg * DEG) * math.sin(heading)
+            for res in (closed, newton):
+                assert res.fx * vehicle.n_wheels == pytest.approx(along, rel=1e-9, abs=1e-9)
             np.testing.assert_allclose(newton.alpha, closed.alpha, rtol=1e-9)
 
 
@@ -196,8 +200,13 @@ def test_paper_sweeps_converge_or_report_the_branch_end(vehicle, mode):
             assert all("branch" in r.reason for r in sweep.results[n:])
         for res in sweep.results:
             if res.converged:
-                assert res.residual <= 1e-9
                 assert np.all(np.isfinite(res.alpha)) and isinstance(res.stable, bool)
+                # a steady state of the equations of motion, by the physics library rather
+                # than the solver's own residual: du/dt = dv/dt = dr/dt = 0
+                state = np.array([0.0, 0.0, res.heading, res.u, res.v, res.r])
+                rates = dynamics.derivatives(vehicle, state, res.steer, res.drive, res.slope)
+                g, length = vehicle.gravity, vehicle.wheelbase
+                assert np.abs(rates[3:5]).max() <= 1e-8 * g and abs(rates[5]) <= 1e-8 * g / length
 
 
 def test_branch_end_of_the_oversteering_buggy_is_a_fold():

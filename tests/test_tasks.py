@@ -12,7 +12,17 @@ def test_circle_is_a_true_circle_and_closes():
     path = tasks.circle(radius=7.0)
     # exact arcs: every sample lies on the circle centred at (0, R)
     np.testing.assert_allclose(np.hypot(path.x, path.y - 7.0), 7.0, atol=1e-9)
-    assert path.heading[-1] == pytest.approx(2 * math.pi * path.length / (2 * math.pi * 7.0))
+    # geometry of that circle: the point at heading h is (R sin h, R (1 - cos h)), so the
+    # heading is the angle the radius to the point has swept, and the end of the path, an
+    # arc of its length L (the lap rounded to whole samples), is at angle L / R
+    swept = np.unwrap(np.arctan2(path.x, 7.0 - path.y))
+    np.testing.assert_allclose(path.heading, swept, atol=1e-9)
+    angle = path.length / 7.0
+    end = (7.0 * math.sin(angle), 7.0 * (1 - math.cos(angle)))
+    assert (path.x[-1], path.y[-1]) == pytest.approx(end, abs=1e-9)
+    # every chord of a circle of radius R over an arc ds is 2 R sin(ds / 2R)
+    chords = np.hypot(np.diff(path.x), np.diff(path.y))
+    np.testing.assert_allclose(chords, 2 * 7.0 * math.sin(path.spacing / 14.0), rtol=1e-9)
     right = tasks.circle(radius=7.0, direction=-1)
     assert right.y[50] < 0
 
@@ -23,8 +33,11 @@ def test_paths_start_at_the_origin_heading_x():
         path = tasks.make_path(name, rng=rng)
         assert (path.x[0], path.y[0], path.heading[0]) == (0.0, 0.0, 0.0)
         assert path.length > 5.0
-        steps = np.hypot(np.diff(path.x), np.diff(path.y))
-        assert np.all(steps <= path.spacing + 1e-12)  # chords never exceed the arc length
+        # the headings are the directions of travel: each chord points along the mean of
+        # the headings at its ends (exact for the arcs, to first order in the curvature)
+        chord = np.arctan2(np.diff(path.y), np.diff(path.x))
+        mean = 0.5 * (path.heading[1:] + path.heading[:-1])
+        np.testing.assert_allclose(np.angle(np.exp(1j * (chord - mean))), 0.0, atol=1e-9)
 
 
 def test_figure_eight_and_traverse_turn_geometry():
@@ -45,7 +58,11 @@ def test_random_paths_are_seeded_and_bounded():
     np.testing.assert_array_equal(a.curvature, b.curvature)
     assert not np.array_equal(a.curvature, c.curvature)
     assert np.abs(a.curvature).max() <= 1 / 5.0 + 1e-12
-    assert a.curvature[0] == 0.0
+    # it ramps in over the first 3 m from straight: the heading turned by then is at most the
+    # integral of a ramp from 0 to the peak curvature, 3 m x 0.2 / 2 = 0.3 rad
+    for path in (a, c):
+        at_3m = int(round(3.0 / path.spacing))
+        assert abs(path.heading[at_3m]) <= 0.5 * 3.0 / 5.0 + 1e-12
 
 
 def test_cross_track_and_heading_error_signs():
@@ -88,29 +105,25 @@ def test_path_batch_widens_for_longer_paths():
     np.testing.assert_allclose(batch.x[1, -1], 3.0)  # padding repeats the end
 
 
-def test_reward_terms_signs():
+def test_reward_terms_follow_their_formulas_with_distinct_weights():
+    # weights all distinct and none 1: a term that ignores its weight, or reads another's,
+    # gives another value; expected values computed by hand from the docstring's formulas
+    weights = dict(zip(tasks.REWARD_TERMS, (0.7, 2.3, 0.35, 0.55, 0.031, 0.27), strict=True))
     terms = tasks.reward_terms(
-        {k: 1.0 for k in tasks.REWARD_TERMS},
-        np.array([1.0]),
-        np.array([0.5]),
-        np.array([0.1]),
-        np.array([0.2]),
-        np.array([[0.3, -0.4]]),
-        np.array([[0.1, 0.1]]),
+        weights,
+        np.array([0.8, 1.5]),
+        np.array([0.5, 0.0]),
+        np.array([0.1, -0.2]),
+        np.array([0.2, 0.0]),
+        np.array([[0.3, -0.4], [1.0, 0.0]]),
+        np.array([[0.1, 0.3], [0.0, -2.0]]),
     )
-    assert terms["progress"][0] == 1.0
-    assert all(terms[k][0] < 0 for k in tasks.REWARD_TERMS if k != "progress")
-    assert terms["control_effort"][0] == pytest.approx(-(0.09 + 0.16) / 2)
-    faster = tasks.reward_terms(
-        {k: 1.0 for k in tasks.REWARD_TERMS},
-        np.array([1.5]),
-        np.array([0.0]),
-        np.array([0.0]),
-        np.array([0.0]),
-        np.array([[0.0, 0.0]]),
-        np.array([[0.0, 0.0]]),
-    )
-    assert faster["progress"][0] == 1.0  # capped at the target speed
+    np.testing.assert_allclose(terms["progress"], [0.7 * 0.8, 0.7])  # capped at 1 per step
+    np.testing.assert_allclose(terms["cross_track"], [-2.3 * 0.25, 0.0])
+    np.testing.assert_allclose(terms["heading"], [-0.35 * 0.01, -0.35 * 0.04])
+    np.testing.assert_allclose(terms["speed"], [-0.55 * 0.04, 0.0])
+    np.testing.assert_allclose(terms["control_effort"], [-0.031 * 0.125, -0.031 * 0.5])
+    np.testing.assert_allclose(terms["control_rate"], [-0.27 * 0.05, -0.27 * 2.0])
 
 
 def test_bad_input():

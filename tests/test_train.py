@@ -337,3 +337,61 @@ def test_available_cores_follows_the_affinity_mask():
         [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True
     )
     assert out.stdout.strip() == "1"
+
+
+def test_evaluation_uses_the_saved_statistics_and_never_updates_them(tmp_path):
+    # the agent rows of --eval-only and of the benchmark are run_episode with the model and
+    # the VecNormalize statistics saved beside it, frozen: normalising by hand with the
+    # pickled statistics gives the same actions, and evaluating leaves them unchanged
+    import csv
+
+    from agents.evaluation import run_episode, summarise
+    from agents.training import EVAL_SEED
+    from benchmarks import steering as bench
+
+    hp = _hyperparams(tmp_path, "ppo")
+    out = tmp_path / "run"
+    _train("--timesteps", "256", "--hyperparams", str(hp), "--output", str(out), "--no-eval")
+    with open(out / "model_vecnormalize.pkl", "rb") as fh:
+        saved = pickle.load(fh)
+    agent = sb3_agents.load_agent(out / "model.zip")
+    env = gym.make("SlipSteerRover-v0")
+    obs, _ = env.reset(seed=EVAL_SEED)
+    by_hand = np.clip(
+        (obs - saved.obs_rms.mean) / np.sqrt(saved.obs_rms.var + saved.epsilon),
+        -saved.clip_obs,
+        saved.clip_obs,
+    ).astype(np.float32)
+    np.testing.assert_array_equal(
+        agent.predict(obs)[0], agent.model.predict(by_hand, deterministic=True)[0]
+    )
+    count = agent.vecnormalize.obs_rms.count
+    episodes = [run_episode(env, agent, seed=EVAL_SEED + k) for k in range(2)]
+    assert agent.vecnormalize.obs_rms.count == count  # frozen during evaluation
+    np.testing.assert_array_equal(agent.vecnormalize.obs_rms.mean, saved.obs_rms.mean)
+    expected = summarise(episodes)
+    # --eval-only's agent row on the held-out paths
+    _train("--eval-only", "--model", str(out / "model.zip"), "--eval-episodes", "2")
+    with open(out / "eval.csv", newline="") as fh:
+        row = next(
+            r
+            for r in csv.DictReader(fh)
+            if r["policy"] == "agent" and r["group"] == "held-out paths"
+        )
+    for key in ("rms_cross_track", "max_cross_track", "peak_friction", "completed"):
+        assert float(row[key]) == pytest.approx(expected[key], rel=1e-12), key
+    # the benchmark's agent row of one case: the same policy over the scenario's seeds, in
+    # the env the benchmark builds (its episode length: 1.5 path lengths at the speed + 200)
+    grid = [t for t in bench.scenarios(names={"traverse_10deg"}, vehicles=("mer",)) if t[2] == 1.0]
+    rows, _ = bench.run_benchmark(
+        grid, str(out / "model.zip"), progress=lambda m: None, record=False
+    )
+    (got,) = [r for r in rows if r["controller"] == "agent"]
+    vehicle, scenario, speed = grid[0]
+    kwargs = dict(scenario.env_kwargs, vehicle=vehicle, target_speed=speed)
+    steps = int(1.5 * scenario.env_kwargs["path_length"] / (speed * 0.1)) + 200
+    case_env = gym.make("SlipSteerRover-v0", max_episode_steps=steps, **kwargs)
+    case = summarise([run_episode(case_env, agent, seed=s) for s in scenario.seeds])
+    for key in ("rms_cross_track", "max_cross_track", "peak_friction", "completed"):
+        assert got[key] == pytest.approx(case[key], rel=1e-12), key
+    assert agent.vecnormalize.obs_rms.count == count

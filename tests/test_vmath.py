@@ -1,13 +1,11 @@
-"""The kernels' vectorisable elementary functions (rover_gym.envs._vmath) against numpy's
+"""The kernels' vectorisable elementary functions (rover_gym._vmath) against numpy's
 (the C library's): an independent implementation of the same functions."""
 
 import numpy as np
 import pytest
+from numba import njit
 
-pytest.importorskip("numba")
-from numba import njit  # noqa: E402
-
-from rover_gym import _vmath  # noqa: E402
+from rover_gym import _vmath
 
 TOL = 2 * np.finfo(float).eps  # 4.4e-16, relative (absolute for sin, cos): the kernels need 1e-9
 
