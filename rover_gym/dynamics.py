@@ -45,6 +45,7 @@ __all__ = [
     "wheel_velocities",
     "wheel_slip_angles",
     "wheel_forces",
+    "wheel_force_sums",
     "kinetic_energy",
     "relaxed_derivatives",
     "relaxed_rhs",
@@ -282,6 +283,20 @@ def _lagged_rows(state, slip, steer, command, fz, weight_down, geom, par, wheel_
 
 
 @njit(**JIT_OPTIONS)
+def _force_sums_rows(steer, fx, fy, mz, geom, out):
+    """Rows of :func:`wheel_force_sums` into ``out`` (M, 3)."""
+    for i in range(steer.shape[0]):
+        sum_x = sum_y = sum_n = 0.0
+        for w in range(geom.shape[1]):
+            c, s = math.cos(steer[i, w]), math.sin(steer[i, w])
+            body_x, body_y = body_force(fx[i, w], fy[i, w], c, s, True)
+            sum_x += body_x
+            sum_y += body_y
+            sum_n += yaw_moment(body_x, body_y, mz[i, w], geom[0, w], geom[1, w])
+        out[i, 0], out[i, 1], out[i, 2] = sum_x, sum_y, sum_n
+
+
+@njit(**JIT_OPTIONS)
 def _slip_limit_loop(mu_y, fz, stiffness, out):
     for i in range(out.size):
         out[i] = wheel_constants(at(fz, i), at(mu_y, i), 1.0, at(stiffness, i), 0.0)[2]
@@ -453,6 +468,26 @@ def wheel_slip_angles(vehicle: VehicleParams, state, steer=0.0) -> np.ndarray:
     rolls backwards.
     """
     return wheel_forces(vehicle, state, steer, 0.0).alpha
+
+
+def wheel_force_sums(vehicle: VehicleParams, steer, fx, fy=0.0, mz=0.0) -> np.ndarray:
+    """``[X, Y, N]`` (..., 3): the sums over the wheels of the body-frame forces and of the yaw
+    moment about G (eq. 27) of wheel forces ``fx`` along and ``fy`` across the mid-planes and
+    aligning moments ``mz``, each (..., 2n) or broadcastable, at steering angles ``steer``."""
+    n = vehicle.n_wheels
+    arrays = [
+        _check_wheels(name, a, n)
+        for name, a in (("steer", steer), ("fx", fx), ("fy", fy), ("mz", mz))
+    ]
+    lead = np.broadcast_shapes(*(a.shape[:-1] for a in arrays if a.ndim > 0))
+    m = math.prod(lead)
+    rows = [
+        np.ascontiguousarray(np.broadcast_to(a, (*lead, n)), dtype=float).reshape(m, n)
+        for a in arrays
+    ]
+    out = np.empty((m, 3))
+    _force_sums_rows(*rows, vehicle.wheel_xy, out)
+    return out.reshape(*lead, 3)
 
 
 def critical_lag_damping(vehicle, relaxation_length: float, ratio: float = 1.0):

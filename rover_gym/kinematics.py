@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .dynamics import wheel_force_sums
 from .steering import ackermann_angles
 from .vehicles import VehicleParams
 
@@ -81,11 +82,8 @@ def kinematic_derivatives(
     kv, kr = constraint_velocities(vehicle, 1.0, d1, dn)
     v, r = u * kv, u * kr
     steer = ackermann_angles(vehicle, d1, dn)
-    c, s = np.cos(steer), np.sin(steer)
-    fx = np.broadcast_to(drive, np.broadcast_shapes(drive.shape, steer.shape))
-    force_x = (fx * c).sum(-1)
-    force_y = (fx * s).sum(-1)
-    moment = (vehicle.wheel_x * fx * s - vehicle.wheel_y * fx * c).sum(-1)
+    sums = wheel_force_sums(vehicle, steer, drive)  # eq. 27's drive-force terms
+    force_x, force_y, moment = sums[..., 0], sums[..., 1], sums[..., 2]
     weight_down = vehicle.weight * math.sin(slope)
     m, jz, a, b = vehicle.mass, vehicle.yaw_inertia, vehicle.a, vehicle.b
     c1, s1, cn, sn = np.cos(d1), np.sin(d1), np.cos(dn), np.sin(dn)
@@ -174,19 +172,15 @@ def kinematic_steady_state(
     r = speed * (t1 - tn) / norm  # eq. 18
     radius = speed / r if r != 0.0 else math.inf  # eq. 19
     steer = ackermann_angles(vehicle, d1, dn)
-    c, s = np.cos(steer), np.sin(steer)
+    unit = wheel_force_sums(vehicle, steer, 1.0)  # eq. 27's terms of a unit drive force
     weight_down = vehicle.weight * math.sin(float(slope))
     m = vehicle.mass
     # eq. 20, unknowns [F_x, lambda_1, lambda_2]
     mat = np.array(
         [
-            [c.sum(), -math.sin(d1), -math.sin(dn)],
-            [s.sum(), math.cos(d1), math.cos(dn)],
-            [
-                (vehicle.wheel_x * s - vehicle.wheel_y * c).sum(),
-                vehicle.a * math.cos(d1),
-                -vehicle.b * math.cos(dn),
-            ],
+            [unit[0], -math.sin(d1), -math.sin(dn)],
+            [unit[1], math.cos(d1), math.cos(dn)],
+            [unit[2], vehicle.a * math.cos(d1), -vehicle.b * math.cos(dn)],
         ]
     )
     rhs = np.array(

@@ -486,6 +486,28 @@ def dynamic_steady_state(
             )
         )
     guesses.append(_dynamic_guess(vehicle, speed, steer, kin_radius, weight_down, heading))
+
+    def solve_at(v_, guess):  # continuation in speed from a low-speed solution, where the
+        return dynamic_steady_state(  # kinematic guess is good
+            vehicle, radius, v_, slope, heading, None if kin_radius is not None else steer,
+            interaction, guess, False,
+        )  # fmt: skip
+
+    def start_of(res):
+        return np.array(
+            [res.v / res.speed, res.r / res.speed, res.fx * vehicle.n_wheels / vehicle.weight]
+        )
+
+    return _solve(
+        fun, guesses, valid, finish, (solve_at, speed) if continuation else None, start_of,
+        lambda reason: _explain_failure(vehicle, speed, kin_radius, slope, reason),
+    )  # fmt: skip
+
+
+def _solve(fun, guesses, valid, finish, continuation, start_of, explain):
+    """Newton from each guess in turn; then, if ``continuation`` (``solve_at(v, guess)``),
+    from the solution :func:`_continue_in_speed` reaches below this speed (``start_of(res)``
+    its unknowns); else the best attempt, unconverged, with ``explain(reason)``."""
     best = None
     for z0 in guesses:
         z, ok, iters, norm, reason = _newton(fun, z0, valid)
@@ -493,41 +515,14 @@ def dynamic_steady_state(
             return finish(z, ok, iters, norm, reason)
         if best is None or norm < best[3]:
             best = (z, ok, iters, norm, reason)
-    # continuation in speed from a low-speed solution, where the kinematic guess is good
-    result = None
-    if continuation:
-        result = _continue_in_speed(
-            lambda v_, guess: dynamic_steady_state(
-                vehicle,
-                radius,
-                v_,
-                slope,
-                heading,
-                None if kin_radius is not None else steer,
-                interaction,
-                guess,
-                False,
-            ),
-            speed,
-        )
-    if result is not None:
-        z, ok, iters, norm, reason = _newton(
-            fun,
-            np.array(
-                [
-                    result.v / result.speed,
-                    result.r / result.speed,
-                    result.fx * vehicle.n_wheels / vehicle.weight,
-                ]
-            ),
-            valid,
-        )
-        if ok:
-            return finish(z, ok, iters, norm, reason)
+    if continuation is not None:
+        result = _continue_in_speed(*continuation)
+        if result is not None:
+            z, ok, iters, norm, reason = _newton(fun, start_of(result), valid)
+            if ok:
+                return finish(z, ok, iters, norm, reason)
     z, ok, iters, norm, reason = best
-    return finish(
-        z, False, iters, norm, _explain_failure(vehicle, speed, kin_radius, slope, reason)
-    )
+    return finish(z, False, iters, norm, explain(reason))
 
 
 def _continue_in_speed(solve_at: Callable, speed: float, start: float = 0.05, steps: int = 40):
@@ -777,29 +772,15 @@ def slip_steady_state(
         cap = 0.8 * float(np.min(drive_limit))
         linear_guess[1] = float(np.clip(linear_guess[1], -cap, cap))
     guesses.append(linear_guess)
-    best = None
-    for z0 in guesses:
-        z, ok, iters, norm, reason = _newton(fun, z0, valid)
-        if ok:
-            return finish(z, ok, iters, norm, reason)
-        if best is None or norm < best[3]:
-            best = (z, ok, iters, norm, reason)
-    result = None
-    if continuation:
-        result = _continue_in_speed(
-            lambda v_, guess: slip_steady_state(
-                vehicle, radius, v_, interaction, slope, heading, guess, False
-            ),
-            speed,
-        )
-    if result is not None:
-        z, ok, iters, norm, reason = _newton(
-            fun, np.array([result.v / result.speed, result.dfx / f_unit]), valid
-        )
-        if ok:
-            return finish(z, ok, iters, norm, reason)
-    z, ok, iters, norm, reason = best
-    return finish(z, False, iters, norm, _explain_failure(vehicle, speed, radius, slope, reason))
+
+    def solve_at(v_, guess):
+        return slip_steady_state(vehicle, radius, v_, interaction, slope, heading, guess, False)
+
+    return _solve(
+        fun, guesses, valid, finish, (solve_at, speed) if continuation else None,
+        lambda res: np.array([res.v / res.speed, res.dfx / f_unit]),
+        lambda reason: _explain_failure(vehicle, speed, radius, slope, reason),
+    )  # fmt: skip
 
 
 def _slip_result(vehicle, speed, r, fz, slope, heading, interaction, z, ok, iters, norm, reason):

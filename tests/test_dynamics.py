@@ -184,3 +184,21 @@ def test_bad_input_raises_value_error(kwargs, match):
     args.update(kwargs)
     with pytest.raises(ValueError, match=match):
         dynamics.derivatives(MER, args["state"], args["steer"], args["drive"], slope=args["slope"])
+
+
+def test_wheel_force_sums_are_eq_27s_projections():
+    # by hand: each wheel's forces along (F_x) and across (F_y) its mid-plane, rotated by
+    # its steering angle into the body frame, and their moment about G with M_z
+    rng = np.random.default_rng(11)
+    for veh in (MER, LRV):
+        n = veh.n_wheels
+        steer, fx, fy, mz = (rng.normal(size=(3, n)) for _ in range(4))
+        got = dynamics.wheel_force_sums(veh, steer, fx, fy, mz)
+        bx = fx * np.cos(steer) - fy * np.sin(steer)
+        by = fx * np.sin(steer) + fy * np.cos(steer)
+        expected = np.stack(
+            [bx.sum(-1), by.sum(-1), (veh.wheel_x * by - veh.wheel_y * bx + mz).sum(-1)], -1
+        )
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
+    # scalars broadcast: a unit drive force on straight wheels pushes along x only
+    np.testing.assert_allclose(dynamics.wheel_force_sums(MER, 0.0, 1.0), [6.0, 0.0, 0.0])

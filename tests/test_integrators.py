@@ -34,12 +34,12 @@ def test_euler_is_first_order_and_substeps_split_the_interval():
     assert _error(integrators.euler, 20) / _error(integrators.euler, 40) == pytest.approx(
         2.0, rel=0.1
     )
-    # rk4 with k substeps over dt equals k single steps of dt / k
-    x = np.ones_like(LAM)
-    direct = x
-    for _ in range(4):
-        direct = integrators.rk4_step(_f, direct, LAM, 0.25)
-    np.testing.assert_array_equal(integrators.rk4(_f, x, LAM, 1.0, substeps=4), direct)
+    # rk4 with 4 substeps over dt = 1: on dx/dt = lambda x each RK4 step of h multiplies x
+    # by its stability polynomial R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24, z = h lambda
+    z = LAM / 4
+    polynomial = 1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24
+    got = integrators.rk4(_f, np.ones_like(LAM), LAM, 1.0, substeps=4)
+    np.testing.assert_allclose(got, polynomial**4, rtol=1e-14)
 
 
 def test_substeps_must_be_positive():
