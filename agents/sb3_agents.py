@@ -29,6 +29,7 @@ __all__ = [
     "normalize_options",
     "make_model",
     "save_run",
+    "run_config",
     "load_agent",
     "package_versions",
     "code_fingerprint",
@@ -200,6 +201,16 @@ def save_run(model, folder: Path) -> None:
     save_model_and_stats(model, folder, "model")
 
 
+def run_config(model: str | os.PathLike) -> dict:
+    """The ``config.yml`` a training run wrote beside its models ({} where there is none):
+    ``model`` is a model file or its run folder."""
+    folder = Path(model)
+    if not folder.is_dir():
+        folder = folder.parent
+    config = folder / "config.yml"
+    return (yaml.safe_load(config.read_text()) or {}) if config.is_file() else {}
+
+
 def load_agent(path: str | os.PathLike, algo: str | None = None, device: str = "cpu"):
     """Load a saved model (``.zip``) with the VecNormalize statistics saved beside it.
 
@@ -216,8 +227,7 @@ def load_agent(path: str | os.PathLike, algo: str | None = None, device: str = "
     if not path.is_file():
         raise ValueError(f"no model at {path}")
     if algo is None:
-        config = path.parent / "config.yml"
-        algo = yaml.safe_load(config.read_text()).get("algo", "ppo") if config.is_file() else "ppo"
+        algo = run_config(path).get("algo", "ppo")
     model = _algo_class(algo).load(path, device=device)
     stats = path.with_name(path.stem + "_vecnormalize.pkl")
     vecnormalize = None

@@ -87,20 +87,14 @@ def _model_folder(model: str) -> Path:
     return Path(model).parent if Path(model).is_file() else Path(model)
 
 
-def _run_config(model: str) -> dict:
-    """The ``config.yml`` of ``--model``'s run folder ({} without one)."""
-    import yaml
-
-    config = _model_folder(model) / "config.yml"
-    return (yaml.safe_load(config.read_text()) or {}) if config.is_file() else {}
-
-
 def _resolve(args) -> dict:
     """Fill in --env and --algo: for --eval-only from the model's run where not given, else
     the defaults; returns the run's config.yml for --eval-only ({} otherwise)."""
     config = {}
     if args.eval_only and args.model and Path(args.model).exists():
-        config = _run_config(args.model)
+        from .sb3_agents import run_config
+
+        config = run_config(args.model)
     args.env = args.env or config.get("env") or DEFAULT_ENV
     args.algo = args.algo or config.get("algo") or DEFAULT_ALGO
     return config

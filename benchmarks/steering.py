@@ -170,17 +170,11 @@ def run_benchmark(grid, model_path=None, progress=print, record: bool = True):
     return rows, traces
 
 
-def _run_config(model_path: str) -> dict:
-    """The ``config.yml`` train.py wrote beside the model ({} when there is none)."""
-    import yaml
-
-    config = Path(model_path).parent / "config.yml"
-    return (yaml.safe_load(config.read_text()) or {}) if config.is_file() else {}
-
-
 def _agent_reads_target_speed(model_path: str) -> bool:
     """Whether the model was trained with ``target_speed_range`` (the speed observed)."""
-    env_kwargs = _run_config(model_path).get("env_kwargs") or {}
+    from agents.sb3_agents import run_config
+
+    env_kwargs = run_config(model_path).get("env_kwargs") or {}
     return env_kwargs.get("target_speed_range") is not None
 
 
@@ -188,9 +182,10 @@ def _agent_is_slip(model_path: str) -> bool:
     """Whether the model was trained on a slip-steering id (its run's config.yml; a model
     without one is taken for the default id, SlipSteerRover-v0)."""
     import rover_gym  # noqa: F401  (registers the ids)
+    from agents.sb3_agents import run_config
     from rover_gym.envs.rover_env import steering_of
 
-    return steering_of(_run_config(model_path).get("env", "SlipSteerRover-v0")) == "slip"
+    return steering_of(run_config(model_path).get("env", "SlipSteerRover-v0")) == "slip"
 
 
 def kinematic_prediction(

@@ -233,8 +233,23 @@ class ActionElement:
 
 
 @dataclass(frozen=True)
-class ActionLayout:
-    """The action of an env: its elements in order (a [-1, 1] Box)."""
+class _Elements:
+    """A layout: its elements in order, each with a ``name``."""
+
+    elements: tuple
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(e.name for e in self.elements)
+
+    @property
+    def size(self) -> int:
+        return len(self.elements)
+
+
+@dataclass(frozen=True)
+class ActionLayout(_Elements):
+    """The action of an env: its elements (:class:`ActionElement`) in order, a [-1, 1] Box."""
 
     elements: tuple[ActionElement, ...]
 
@@ -248,10 +263,7 @@ class ActionLayout:
         )
         if cfg.steering == "slip":
             diff = ActionElement(
-                "differential",
-                force,
-                "N",
-                "dF_x: left wheels F_x - dF_x, right F_x + dF_x (eq. 44)",
+                "differential", force, "N", "dF_x: left wheels F_x - dF_x, right F_x + dF_x"
             )
             return cls((drive, diff))
         angle = float(cfg.max_steer_angle)
@@ -267,14 +279,6 @@ class ActionLayout:
         steer = ActionElement("steer", angle, "rad", f"control angle delta_1, delta_n = {rear}")
         return cls((drive, steer))
 
-    @property
-    def names(self) -> tuple[str, ...]:
-        return tuple(e.name for e in self.elements)
-
-    @property
-    def size(self) -> int:
-        return len(self.elements)
-
     def scale(self, name: str) -> float:
         """The physical value of an action of 1 for element ``name``."""
         return self.elements[self.names.index(name)].scale
@@ -285,9 +289,16 @@ class ActionLayout:
         return spaces.Box(-1.0, 1.0, (self.size,), np.float32)
 
 
+def _element(name, source, unit, meaning, arg=0, factor=1.0, divisor=1.0, by_speed=False):
+    return ObsElement(
+        name, int(source), arg, float(factor), float(divisor), by_speed, unit, meaning
+    )
+
+
 @dataclass(frozen=True)
-class ObservationLayout:
-    """The observation of an env: its elements in order (a float32 Box of +-10)."""
+class ObservationLayout(_Elements):
+    """The observation of an env: its elements (:class:`ObsElement`) in order, a float32 Box
+    of +-10."""
 
     elements: tuple[ObsElement, ...]
 
@@ -297,118 +308,54 @@ class ObservationLayout:
         action layout is ``actions``."""
         src = ObsSource
         elements = [
-            ObsElement("u", src.U, 0, 1.0, 1.0, True, "m/s", "body velocity along x"),
-            ObsElement("v", src.V, 0, 1.0, 1.0, True, "m/s", "body velocity along y"),
-            ObsElement("r", src.R, 0, R_REF, 1.0, True, "rad/s", "yaw rate"),
-            ObsElement(
+            _element("u", src.U, "m/s", "body velocity along x", by_speed=True),
+            _element("v", src.V, "m/s", "body velocity along y", by_speed=True),
+            _element("r", src.R, "rad/s", "yaw rate", factor=R_REF, by_speed=True),
+            _element(
                 "cross_track",
                 src.CROSS_TRACK,
-                0,
-                1.0,
-                cfg.max_cross_track,
-                False,
                 "m",
                 "cross-track error, positive with G left of the path",
-            ),  # fmt: skip
-            ObsElement(
-                "heading_error",
-                src.HEADING_ERROR,
-                0,
-                1.0,
-                1.0,
-                False,
-                "rad",
-                "psi minus the path heading",
-            ),  # fmt: skip
-            ObsElement(
+                divisor=cfg.max_cross_track,
+            ),
+            _element("heading_error", src.HEADING_ERROR, "rad", "psi minus the path heading"),
+            _element(
                 "speed_error",
                 src.SPEED_ERROR,
-                0,
-                1.0,
-                1.0,
-                True,
                 "m/s",
                 "speed V minus the target speed",
-            ),  # fmt: skip
+                by_speed=True,
+            ),
         ]
         for k, distance in enumerate(cfg.lookahead):
+            meaning = f"path curvature {distance:g} m ahead of the closest point"
             elements.append(
-                ObsElement(
-                    f"curvature_{distance:g}m",
-                    src.CURVATURE,
-                    k,
-                    R_REF,
-                    1.0,
-                    False,
-                    "1/m",
-                    f"path curvature {distance:g} m ahead of the closest point",
-                )  # fmt: skip
+                _element(
+                    f"curvature_{distance:g}m", src.CURVATURE, "1/m", meaning, arg=k, factor=R_REF
+                )
             )
-        for name, source, axis in (
-            ("gravity_x", src.GRAVITY_X, "x"),
-            ("gravity_y", src.GRAVITY_Y, "y"),
-        ):
-            elements.append(
-                ObsElement(
-                    name,
-                    source,
-                    0,
-                    1.0,
-                    GRAVITY_OBS_SCALE,
-                    False,
-                    "g",
-                    f"the slope's gravity component along body {axis} (what an IMU sees)",
-                )  # fmt: skip
-            )
+        gravity = (("gravity_x", src.GRAVITY_X, "x"), ("gravity_y", src.GRAVITY_Y, "y"))
+        for name, source, axis in gravity:
+            meaning = f"the slope's gravity component along body {axis} (what an IMU sees)"
+            elements.append(_element(name, source, "g", meaning, divisor=GRAVITY_OBS_SCALE))
         for k, action in enumerate(actions.elements):
+            meaning = f"the previous action's {action.name} (as applied: clipped)"
             elements.append(
-                ObsElement(
-                    f"prev_{action.name}",
-                    src.PREV_ACTION,
-                    k,
-                    1.0,
-                    1.0,
-                    False,
-                    "action",
-                    f"the previous action's {action.name} (as applied: clipped)",
-                )  # fmt: skip
+                _element(f"prev_{action.name}", src.PREV_ACTION, "action", meaning, arg=k)
             )
         if cfg.steering == "conventional":
             for k, name in enumerate(("delta_front", "delta_rear")):
+                meaning = f"the current control angle delta_{'1' if k == 0 else 'n'}"
                 elements.append(
-                    ObsElement(
-                        name,
-                        src.CONTROL_ANGLE,
-                        k,
-                        1.0,
-                        cfg.max_steer_angle,
-                        False,
-                        "rad",
-                        f"the current control angle delta_{'1' if k == 0 else 'n'}",
-                    )  # fmt: skip
+                    _element(
+                        name, src.CONTROL_ANGLE, "rad", meaning, arg=k, divisor=cfg.max_steer_angle
+                    )
                 )
         if cfg.target_speed_range is not None:
             elements.append(
-                ObsElement(
-                    "target_speed",
-                    src.TARGET_SPEED,
-                    0,
-                    1.0,
-                    1.0,
-                    False,
-                    "m/s",
-                    "the episode's target speed",
-                )  # fmt: skip
+                _element("target_speed", src.TARGET_SPEED, "m/s", "the episode's target speed")
             )
         return cls(tuple(elements))
-
-    @property
-    def names(self) -> tuple[str, ...]:
-        return tuple(e.name for e in self.elements)
-
-    @property
-    def size(self) -> int:
-        return len(self.elements)
 
     def index(self, name: str) -> int:
         """The position of element ``name``; ValueError naming the known ones otherwise."""
