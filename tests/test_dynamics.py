@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+import rover_gym.drives
 from rover_gym import dynamics, steering
 from rover_gym.vehicles import LRV, MER
 
@@ -202,3 +203,20 @@ def test_wheel_force_sums_are_eq_27s_projections():
         np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
     # scalars broadcast: a unit drive force on straight wheels pushes along x only
     np.testing.assert_allclose(dynamics.wheel_force_sums(MER, 0.0, 1.0), [6.0, 0.0, 0.0])
+
+
+def test_bad_drive_limits_raise():
+    from rover_gym.drives import DriveLimits
+
+    state, slip = np.array([0, 0, 0, 1.0, 0, 0]), np.zeros(6)
+    with pytest.raises(TypeError, match="DriveLimits"):
+        dynamics.relaxed_derivatives(MER, state, slip, 0.0, 1.0, drives={"max_power": 10.0})
+    for kwargs, match in (
+        ({"max_power": 0.0, "max_wheel_speed": 1.0}, "max_power"),
+        ({"max_power": 5.0, "max_wheel_speed": math.inf}, "max_wheel_speed"),
+        ({"max_power": 5.0, "max_wheel_speed": 1.0, "rolling_resistance": -0.1}, "rolling"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            DriveLimits(**kwargs)
+    with pytest.raises(ValueError, match="finite"):
+        rover_gym.drives.drive_forces(np.nan, 1.0, 100.0, 0.6, DriveLimits(5.0, 1.0))
