@@ -190,20 +190,7 @@ class Controller:
         raise NotImplementedError
 
 
-def kinematic_steer_angle(vehicle, curvature: float, steer_mode: str = "ackermann") -> float:
-    """Front control angle delta_1 (rad) the kinematic model needs for a path curvature.
-
-    Minimum-radius law (eq. 34): tan(delta_1) = l |k| / sqrt(4 - (b - a)^2 k^2); front-axle
-    steering (eq. 19 with delta_n = 0): tan(delta_1) = l |k| / sqrt(1 - b^2 k^2).
-    """
-    k = float(curvature)
-    if k == 0.0:
-        return 0.0
-    if steer_mode == "front":
-        root = math.sqrt(max(1.0 - (vehicle.b * k) ** 2, 1e-9))
-    else:
-        root = math.sqrt(max(4.0 - ((vehicle.b - vehicle.a) * k) ** 2, 1e-9))
-    return math.copysign(math.atan(vehicle.wheelbase * abs(k) / root), k)
+kinematic_steer_angle = steering.kinematic_control_angle  # the kinematic law (eqs. 34, 19)
 
 
 def _steer_gains(vehicle, steer_mode: str) -> np.ndarray:

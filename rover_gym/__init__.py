@@ -10,6 +10,8 @@ Physics of G. Genta, "Conventional and slip steering for multi-wheel planetary r
 - :mod:`rover_gym.kinematics`: the non-holonomic model (eqs. 5, 15, 17-20)
 - :mod:`rover_gym.linear`: linearized model and gains (eqs. 31, 32, 39, 40, 49)
 - :mod:`rover_gym.steady_state`: Newton steady-state solvers (sections 3.3, 3.4, 4.2)
+- :mod:`rover_gym.feasibility`: whether the steady states along a path exist, their friction
+  margin and stability (the benchmark's certificate of a case)
 
 Importing the package registers the Gymnasium ids (idempotently) and loads nothing else:
 submodules load on first use.
@@ -35,6 +37,7 @@ _SUBMODULES = (
     "kinematics",
     "linear",
     "steady_state",
+    "feasibility",
 )
 
 __all__ = list(_SUBMODULES) + ["__version__", "ENV_IDS"]

@@ -83,6 +83,9 @@ class SteadyState:
         reason: why it did not converge ("" when it did).
         eigenvalues: of the linearized lateral-yaw equations about the solution (1/s).
         stable: all eigenvalues have negative real parts (None when not converged).
+        fz: normal load of every wheel (N), (2n,).
+        friction: friction utilisation of every wheel (2n,),
+            sqrt((F_x / mu_x F_z)^2 + (F_y / mu_y F_z)^2): 1 at the limit of its ellipse.
     """
 
     mode: str
@@ -109,6 +112,15 @@ class SteadyState:
     eigenvalues: np.ndarray = field(default_factory=lambda: np.full(2, np.nan + 0j))
     stable: bool | None = None
     vehicle: str = ""
+    fz: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    friction: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @property
+    def peak_friction(self) -> float:
+        """The largest friction utilisation of any wheel (NaN when not converged)."""
+        if not self.converged or self.friction.size == 0:
+            return math.nan
+        return float(np.max(self.friction))
 
     def to_dict(self) -> dict:
         """JSON-ready dict: angles in radians, eigenvalues as [real, imag] pairs, inf as None."""
@@ -144,6 +156,9 @@ class SteadyState:
             "reason": self.reason,
             "eigenvalues": [[num(e.real), num(e.imag)] for e in self.eigenvalues],
             "stable": self.stable,
+            "fz": [num(a) for a in self.fz],
+            "friction": [num(a) for a in self.friction],
+            "peak_friction": num(self.peak_friction),
         }
         return out
 
@@ -562,6 +577,14 @@ def _explain_failure(vehicle, speed, radius, slope, reason):
     return "; ".join(p for p in parts if p)
 
 
+def _friction(vehicle: VehicleParams, drive, fy, fz) -> np.ndarray:
+    """Friction utilisation of every wheel (:func:`rover_gym.tires.friction_utilisation`)."""
+    return np.array([
+        tires.friction_utilisation(float(x), float(y), vehicle.mu_x_max * z, vehicle.mu_y_max * z)
+        for x, y, z in zip(np.broadcast_to(drive, fz.shape), fy, fz, strict=True)
+    ])  # fmt: skip
+
+
 def _finish(
     mode,
     vehicle,
@@ -613,6 +636,8 @@ def _finish(
         eigenvalues=eig,
         stable=stable if ok else None,
         vehicle=vehicle.name,
+        fz=np.asarray(fz, dtype=float).copy(),
+        friction=_friction(vehicle, drive, wheel["fy"], np.asarray(fz, dtype=float)),
     )
 
 
@@ -895,6 +920,8 @@ def slip_slope_straight(
         eigenvalues=eig,
         stable=stable,
         vehicle=vehicle.name,
+        fz=fz.copy(),
+        friction=_friction(vehicle, drive, np.full(n_w, fy), fz),
     )
 
 

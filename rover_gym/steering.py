@@ -34,6 +34,9 @@ __all__ = [
     "kinematic_radius",
     "slip_drive_forces",
     "linear_steer_gains",
+    "control_steer",
+    "kinematic_control_angle",
+    "STEER_MODES",
 ]
 
 
@@ -134,6 +137,43 @@ def min_radius_steer(vehicle: VehicleParams, radius) -> np.ndarray:
     """Per-wheel Ackermann angles (rad), shape (..., 2n), of minimum-radius steering (eq. 34, 6)."""
     delta = min_radius_angle(vehicle, radius)
     return ackermann_angles(vehicle, delta, -delta)
+
+
+STEER_MODES = ("ackermann", "two_angle", "front")
+
+
+def control_steer(vehicle: VehicleParams, delta, steer_mode: str = "ackermann") -> np.ndarray:
+    """Per-wheel angles (rad), shape (..., 2n), for one control angle delta_1 (rad) as the
+    conventional-steering envs apply it: ``"ackermann"`` and ``"two_angle"`` (with its two
+    angles opposite) the minimum-radius law delta_n = -delta_1 (eqs. 34, 6), ``"front"`` the
+    front axle's wheels at eq. 6 with delta_n = 0 and the other axles unsteered."""
+    if steer_mode not in STEER_MODES:
+        raise ValueError(f"steer_mode must be one of {STEER_MODES}, got {steer_mode!r}")
+    delta = np.asarray(delta, dtype=float)
+    if steer_mode != "front":
+        return ackermann_angles(vehicle, delta, -delta)
+    angles = ackermann_angles(vehicle, delta, np.zeros_like(delta))
+    angles[..., 2:] = 0.0
+    return angles
+
+
+def kinematic_control_angle(vehicle: VehicleParams, curvature, steer_mode: str = "ackermann"):
+    """Control angle delta_1 (rad) that the kinematic model needs for a path curvature
+    (1/m, signed) of G under ``steer_mode`` (see :func:`control_steer`).
+
+    Minimum-radius law (eq. 34 with R = 1/k): tan(delta_1) = l |k| / sqrt(4 - (b - a)^2 k^2);
+    front-axle steering (eq. 19 with delta_n = 0): tan(delta_1) = l |k| / sqrt(1 - b^2 k^2).
+    Beyond the kinematic limit of the law the root is held at 1e-9 (delta_1 near 90 deg).
+    """
+    if steer_mode not in STEER_MODES:
+        raise ValueError(f"steer_mode must be one of {STEER_MODES}, got {steer_mode!r}")
+    k = _finite("curvature", curvature)
+    if steer_mode == "front":
+        root = np.sqrt(np.maximum(1.0 - (vehicle.b * k) ** 2, 1e-9))
+    else:
+        root = np.sqrt(np.maximum(4.0 - ((vehicle.b - vehicle.a) * k) ** 2, 1e-9))
+    out = np.sign(k) * np.arctan(vehicle.wheelbase * np.abs(k) / root)
+    return float(out) if out.ndim == 0 else out
 
 
 def kinematic_radius(vehicle: VehicleParams, delta_front, delta_rear) -> np.ndarray:

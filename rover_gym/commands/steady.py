@@ -3,6 +3,12 @@
 
     rover-steady --vehicle mer --mode slip --radius 5 --speed 1
     rover-steady --vehicle lrv --radius 20 --sweep-speed 0.1:3:30 --json
+    rover-steady --vehicle lrv --mode slip --certify traverse_turn --slope 10 --speed 1
+
+``--certify TASK`` prints the feasibility certificate (:mod:`rover_gym.feasibility`) of
+following the task's path at ``--speed`` across ``--slope`` (``--radius`` and
+``--path-length`` set the path as the env's kwargs do, ``--seed`` the random task's draw);
+``--mode dynamic`` certifies conventional steering.
 
 Exit status 0 when every steady state converged, 1 otherwise, 2 for bad arguments.
 """
@@ -17,6 +23,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from .._cli import ArgumentParser
+from ..envs.config import EnvConfig
+from ..feasibility import certify_task
 from ..steady_state import (
     SteadyState,
     dynamic_steady_state,
@@ -24,6 +32,8 @@ from ..steady_state import (
     slip_steady_state,
     sweep_speed,
 )
+from ..steering import STEER_MODES
+from ..tasks import TASKS
 from ..vehicles import get as get_vehicle
 
 __all__ = ["main"]
@@ -78,6 +88,42 @@ def _print_single(res: SteadyState) -> None:
         print(f"eigenvalues (1/s): {eig}; iterations {res.iterations}, residual {res.residual:.2e}")
 
 
+def _certify(parser, args) -> int:
+    """``--certify TASK``: the certificate as a line of text or JSON; exit 1 if infeasible."""
+    if args.mode == "slip-slope" or args.sweep_speed is not None or args.locked:
+        parser.error("--certify takes --mode dynamic or slip and one --speed")
+    if args.speed is None:
+        parser.error("--certify needs --speed")
+    steering = "conventional" if args.mode == "dynamic" else "slip"
+    cfg_kwargs = {"task": args.certify, "radius": args.radius, "path_length": args.path_length}
+    try:
+        path_kwargs = EnvConfig.build(steering, **cfg_kwargs).path_kwargs()
+        cert = certify_task(
+            args.vehicle, steering, args.certify, args.speed, args.slope, args.seed,
+            args.steer_mode, **path_kwargs,
+        )  # fmt: skip
+    except ValueError as exc:
+        parser.error(str(exc))
+    if args.json:
+        print(json.dumps(cert.to_dict()))
+    else:
+        where = cert.worst
+        print(
+            f"vehicle {cert.vehicle}, {steering} steering, {args.certify} at {cert.speed:g} m/s, "
+            f"slope {args.slope:g} deg: {cert.verdict}"
+        )
+        print(
+            f"points {cert.points}, peak friction {cert.peak_friction:.4f}, margin "
+            f"{cert.margin:.4f}, open-loop stable {cert.stable} ({cert.unstable_points} unstable)"
+        )
+        print(
+            f"{'first point without a steady state' if not cert.feasible else 'worst point'}: "
+            f"curvature {where['curvature']:.5g} 1/m, heading {math.degrees(where['heading']):.4g}"
+            f" deg{': ' + where['reason'] if where['reason'] else ''}"
+        )
+    return 0 if cert.feasible else 1
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``rover-steady``: print a steady state or a sweep over speeds."""
     parser = ArgumentParser(
@@ -114,8 +160,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--no-interaction", action="store_true", help="neglect the Fx-Fy interaction"
     )
+    parser.add_argument(
+        "--certify",
+        default=None,
+        metavar="TASK",
+        choices=list(TASKS),
+        help=f"feasibility certificate of a task's path ({', '.join(TASKS)}) at --speed",
+    )
+    parser.add_argument("--path-length", type=float, default=None, help="with --certify, m")
+    parser.add_argument("--seed", type=int, default=0, help="with --certify random: the draw")
+    parser.add_argument(
+        "--steer-mode", default="ackermann", choices=list(STEER_MODES), help="with --certify"
+    )
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
     args = parser.parse_args(argv)
+    if args.certify is not None:
+        return _certify(parser, args)
     try:
         vehicle = get_vehicle(args.vehicle)
     except ValueError as exc:

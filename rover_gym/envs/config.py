@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field
 
 from .. import tasks
+from ..steering import STEER_MODES
 from ..vehicles import VehicleParams
 from ..vehicles import get as get_vehicle
 
@@ -27,7 +28,6 @@ DEFAULT_RANDOMIZE = {
     "cornering_stiffness": 0.2,
     "slope": 0.3,
 }
-STEER_MODES = ("ackermann", "two_angle", "front")
 
 
 def _positive(name: str, value, allow_none: bool = False):

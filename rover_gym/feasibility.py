@@ -1,0 +1,326 @@
+"""Feasibility certificate of a path-following case: can the physics hold the path at all?
+
+A case is a rover, a steering mode, a path, a target speed and a side slope. Following the
+path at constant speed asks, at every point, for the steady state of the rover on a curve of
+the path's curvature at that point, with the slope's components at the path's heading there
+(quasi-steady: the heading changes slowly against the handling's time constants). The
+certificate solves that steady state at every distinct (curvature, heading) of the path:
+
+- slip steering: :func:`rover_gym.steady_state.slip_steady_state` (eqs. 45-48 on the sloped
+  curve; at zero curvature the straight traverse of eq. 52 with the Fx-Fy interaction);
+- conventional steering: the control angle delta_1 (under the env's ``steer_mode``) whose
+  dynamic steady state (:func:`rover_gym.steady_state.dynamic_steady_state`, eq. 33) has the
+  yaw rate r = V k, found by bracketing and Brent's method from the kinematic angle.
+
+and reports whether every point has one, the peak friction utilisation of the worst wheel
+over the path (1 = at the limit of its friction ellipse), the friction margin
+``1 - peak``, and whether every steady state is open-loop stable with its input held.
+
+Verdicts: ``"infeasible"`` (some point has no steady state: no controller can follow the
+path at that speed), ``"marginal"`` (a steady state everywhere, but a wheel above
+``1 - MARGIN`` of its friction somewhere: any disturbance or transient saturates it) and
+``"feasible"``. The certificate is about steady states: it knows nothing of transients
+between them, of the drive's power and wheel-speed limits, or of how a controller gets there.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+
+from . import tasks
+from .steady_state import SteadyState, dynamic_steady_state, slip_steady_state
+from .steering import STEER_MODES, control_steer, kinematic_control_angle
+from .vehicles import VehicleParams
+from .vehicles import get as get_vehicle
+
+__all__ = ["MARGIN", "Certificate", "curve_steady_state", "certify", "certify_task"]
+
+MARGIN = 0.2  # friction margin a "feasible" case keeps on every wheel (peak use <= 0.8)
+STEERINGS = ("slip", "conventional")
+
+
+def _check(vehicle, steering: str, speed, slope, steer_mode: str) -> tuple:
+    vehicle = get_vehicle(vehicle)
+    if steering not in STEERINGS:
+        raise ValueError(f"steering must be one of {STEERINGS}, got {steering!r}")
+    if steer_mode not in STEER_MODES:
+        raise ValueError(f"steer_mode must be one of {STEER_MODES}, got {steer_mode!r}")
+    if isinstance(speed, bool) or not isinstance(speed, (int, float, np.floating)):
+        raise ValueError(f"speed must be a number (m/s), got {speed!r}")
+    if not (math.isfinite(speed) and speed > 0.0):
+        raise ValueError(f"speed must be positive and finite (m/s), got {speed}")
+    slope = float(slope)
+    if not (math.isfinite(slope) and 0.0 <= abs(slope) < math.pi / 2):
+        raise ValueError(f"slope must be a finite angle below pi/2 rad, got {slope}")
+    return vehicle, float(speed), slope
+
+
+def curve_steady_state(
+    vehicle: VehicleParams | str,
+    steering: str,
+    curvature: float,
+    speed: float,
+    slope: float = 0.0,
+    heading: float = 0.0,
+    steer_mode: str = "ackermann",
+    max_steer_angle: float = math.radians(30.0),
+    interaction: bool = True,
+) -> SteadyState:
+    """The steady state of the rover on a curve of ``curvature`` (1/m, signed, positive
+    left; 0 straight) at ``speed`` (m/s), across a ``slope`` (rad) at ``heading`` (rad,
+    the yaw angle in the slope's frame: 0 along the contour line, pi/2 straight up).
+
+    Slip steering: :func:`~rover_gym.steady_state.slip_steady_state` with R = 1/k.
+    Conventional: the control angle delta_1 within ``max_steer_angle`` whose steady state has
+    r = V k (returned in ``steer``; ``converged=False`` with the reason when none does).
+    """
+    vehicle, speed, slope = _check(vehicle, steering, speed, slope, steer_mode)
+    k = float(curvature)
+    if not math.isfinite(k):
+        raise ValueError(f"curvature must be finite (1/m), got {curvature}")
+    if steering == "slip":
+
+        def slip_at(kappa: float, guess: SteadyState | None = None) -> SteadyState:
+            radius = math.inf if kappa == 0.0 else 1.0 / kappa
+            return slip_steady_state(
+                vehicle, radius, speed, interaction, slope, heading, guess, guess is None
+            )  # fmt: skip
+
+        res = slip_at(k)
+        beyond = speed * speed * abs(k) > vehicle.mu_y_max * vehicle.gravity * math.cos(slope)
+        if res.converged or k == 0.0 or beyond:
+            return res  # solved, or refused before Newton (beyond V^2/R = mu_y g cos(slope))
+        return _continue_in_curvature(slip_at, k, res)
+    target = speed * k
+    last: list[SteadyState] = []
+    solved: dict[float, SteadyState] = {}
+
+    def solve(delta: float) -> SteadyState:
+        if delta in solved:  # Brent's method re-evaluates the bracket's ends
+            return solved[delta]
+        guess = last[-1] if last and last[-1].converged else None
+        res = dynamic_steady_state(
+            vehicle, None, speed, slope, heading, control_steer(vehicle, delta, steer_mode),
+            interaction, initial_guess=guess,
+        )  # fmt: skip
+        last.append(res)
+        solved[delta] = res
+        return res
+
+    def excess(res: SteadyState) -> float:
+        return res.r - target if res.converged else math.nan
+
+    limit = float(max_steer_angle)
+    start = float(np.clip(kinematic_control_angle(vehicle, k, steer_mode), -limit, limit))
+    here = solve(start)
+    f_here = excess(here)
+    if f_here == 0.0:
+        return here
+    if not math.isfinite(f_here):  # walk from straight-ahead steering instead
+        start = 0.0
+        here = solve(start)
+        f_here = excess(here)
+        if not math.isfinite(f_here):
+            return replace(here, reason=f"no steady state with the wheels straight: {here.reason}")
+    # walk from the kinematic angle toward the root (the yaw rate grows with delta_1 on the
+    # branch a driver uses) until the sign changes
+    direction = -1.0 if f_here > 0.0 else 1.0
+    step = math.radians(0.5)
+    lo, f_lo = start, f_here
+    while True:
+        hi = float(np.clip(lo + direction * step, -limit, limit))
+        if hi == lo:
+            return replace(
+                here, converged=False, stable=None,
+                reason=f"no control angle within +-{math.degrees(limit):.3g} deg gives "
+                f"r = V k = {target:.4g} rad/s",
+            )  # fmt: skip
+        res = solve(hi)
+        f_hi = excess(res)
+        if not math.isfinite(f_hi):
+            return replace(
+                res, reason=f"the steady-state branch ends at delta_1 = {math.degrees(hi):.3g}"
+                f" deg before r = V k = {target:.4g} rad/s: {res.reason}",
+            )  # fmt: skip
+        if f_hi * f_lo <= 0.0:
+            break
+        lo, f_lo, step = hi, f_hi, step * 1.6
+    from scipy.optimize import brentq
+
+    delta = brentq(lambda d: excess(solve(d)), lo, hi, xtol=1e-12, rtol=1e-12)
+    return solve(delta)
+
+
+def _continue_in_curvature(solve_at, k: float, failed: SteadyState) -> SteadyState:
+    """Follow the branch of steady states from straight running (curvature 0) to ``k``,
+    each solve started from the previous one, halving the step where one fails; a branch
+    that ends before ``k`` is reported with the curvature where it ended."""
+    prev = solve_at(0.0)
+    if not prev.converged:
+        return failed
+    done, step = 0.0, k / 8.0
+    while done != k:
+        nxt = k if abs(done + step) >= abs(k) else done + step
+        res = solve_at(nxt, prev)
+        if res.converged:
+            prev, done, step = res, nxt, step * 1.5
+            continue
+        step *= 0.5
+        if abs(step) < 1e-3 * abs(k):
+            return replace(
+                failed, stable=None,
+                reason=f"the branch of steady states from straight running ends at curvature "
+                f"{done:.4g} 1/m (R = {1 / done if done else math.inf:.4g} m): {res.reason}",
+            )  # fmt: skip
+    return prev
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """What the steady states along a path say about a case.
+
+    Attributes:
+        vehicle, steering, speed, slope: the case (slope in rad).
+        verdict: ``"feasible"``, ``"marginal"`` or ``"infeasible"`` (see the module).
+        feasible: a steady state exists at every point of the path.
+        peak_friction: the largest friction utilisation of any wheel over the path's points
+            (over the points that have a steady state; NaN when none has).
+        margin: ``1 - peak_friction``.
+        stable: every steady state is open-loop stable with its input held (None when a
+            point has none).
+        points: the (curvature, heading) points solved.
+        worst: the point of the peak utilisation, or the first point without a steady
+            state: ``{"curvature", "heading", "reason"}``.
+        unstable_points: how many points are open-loop unstable.
+    """
+
+    vehicle: str
+    steering: str
+    speed: float
+    slope: float
+    verdict: str
+    feasible: bool
+    peak_friction: float
+    margin: float
+    stable: bool | None
+    points: int
+    worst: dict
+    unstable_points: int
+
+    def to_dict(self) -> dict:
+        """JSON-ready (NaN as None)."""
+        out = asdict(self)
+        for key in ("peak_friction", "margin"):
+            if not math.isfinite(out[key]):
+                out[key] = None
+        return out
+
+
+def _points(path: tasks.Path, slope: float, curvature_step: float, heading_step: float):
+    """The distinct (curvature, heading) points of ``path``: curvature in bins of
+    ``curvature_step`` keeping the sharpest sample of each bin, headings (only with a slope:
+    on flat ground the heading does not matter) in bins of ``heading_step``."""
+    kappa = np.asarray(path.curvature, dtype=float)
+    if slope == 0.0:
+        heading = np.zeros_like(kappa)
+        kappa_key = np.abs(kappa)  # left and right turns are mirror images on flat ground
+    else:
+        heading = np.asarray(tasks.wrap_angle(path.heading), dtype=float)
+        kappa_key = kappa
+    k_bin = np.round(kappa_key / curvature_step).astype(np.int64)
+    h_bin = np.round(heading / heading_step).astype(np.int64)
+    chosen: dict = {}
+    for i, key in enumerate(zip(k_bin.tolist(), h_bin.tolist(), strict=True)):
+        if key not in chosen or abs(kappa_key[i]) > abs(kappa_key[chosen[key]]):
+            chosen[key] = i
+    return [(float(kappa_key[i]), key[1] * heading_step) for key, i in sorted(chosen.items())]
+
+
+def certify(
+    vehicle: VehicleParams | str,
+    steering: str,
+    path: tasks.Path,
+    speed: float,
+    slope: float = 0.0,
+    steer_mode: str = "ackermann",
+    max_steer_angle: float = math.radians(30.0),
+    interaction: bool = True,
+    curvature_step: float = 0.002,
+    heading_step: float = math.radians(5.0),
+) -> Certificate:
+    """The feasibility certificate of following ``path`` at ``speed`` (m/s) across ``slope``
+    (rad; the path's x axis along the contour line, y up-slope, as in the envs).
+
+    Args:
+        vehicle: a :class:`~rover_gym.vehicles.VehicleParams` or preset name.
+        steering: ``"slip"`` or ``"conventional"``.
+        path: a :class:`rover_gym.tasks.Path`.
+        steer_mode, max_steer_angle: the conventional env's steering law and angle limit.
+        curvature_step, heading_step: bin widths (1/m, rad) that group the path's samples
+            into distinct points.
+    """
+    vehicle, speed, slope = _check(vehicle, steering, speed, slope, steer_mode)
+    if not isinstance(path, tasks.Path):
+        raise ValueError(f"path must be a rover_gym.tasks.Path, got {type(path).__name__}")
+    if not (curvature_step > 0 and heading_step > 0):
+        raise ValueError("curvature_step and heading_step must be positive")
+    points = _points(path, slope, curvature_step, heading_step)
+    peak, worst, failure, unstable = -math.inf, {}, None, 0
+    for k, heading in points:
+        res = curve_steady_state(
+            vehicle, steering, k, speed, slope, heading, steer_mode, max_steer_angle, interaction
+        )
+        if not res.converged:
+            if failure is None:
+                failure = {"curvature": k, "heading": heading, "reason": res.reason}
+            continue
+        unstable += not res.stable
+        if res.peak_friction > peak:
+            peak = res.peak_friction
+            worst = {"curvature": k, "heading": heading, "reason": ""}
+    feasible = failure is None
+    if not math.isfinite(peak):
+        peak = math.nan
+    if not feasible:
+        verdict = "infeasible"
+    elif peak > 1.0 - MARGIN:
+        verdict = "marginal"
+    else:
+        verdict = "feasible"
+    return Certificate(
+        vehicle=vehicle.name,
+        steering=steering,
+        speed=speed,
+        slope=slope,
+        verdict=verdict,
+        feasible=feasible,
+        peak_friction=peak,
+        margin=1.0 - peak,
+        stable=(unstable == 0) if feasible else None,
+        points=len(points),
+        worst=worst if feasible else failure,
+        unstable_points=unstable,
+    )
+
+
+def certify_task(
+    vehicle: VehicleParams | str,
+    steering: str,
+    task: str,
+    speed: float,
+    slope_deg: float = 0.0,
+    seed: int | None = 0,
+    steer_mode: str = "ackermann",
+    **path_kwargs,
+) -> Certificate:
+    """:func:`certify` on a named task's path (:func:`rover_gym.tasks.make_path`; the
+    ``random`` task draws its path as the env does at ``reset(seed=seed)`` with the default
+    configuration)."""
+    from gymnasium.utils import seeding
+
+    rng = seeding.np_random(seed)[0] if task == "random" else None
+    path = tasks.make_path(task, rng, **path_kwargs)
+    return certify(vehicle, steering, path, speed, math.radians(slope_deg), steer_mode)
