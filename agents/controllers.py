@@ -42,6 +42,7 @@ __all__ = [
     "LinearFeedforward",
     "SteadyStateFeedforward",
     "PIDController",
+    "LQRController",
     "PureLinearFeedforward",
     "CONTROLLERS",
     "make_controller",
@@ -168,10 +169,11 @@ class Controller:
             state[0] = float(np.clip(state[0] + error * cfg.control_dt, -5.0, 5.0))
         return float(np.clip(drive, -limit, limit))
 
-    def _slip_action(self, d: dict, state: np.ndarray, dfx: float) -> np.ndarray:
-        """[drive, differential] with the differential first: the drive gets what is left."""
-        differential = float(np.clip(dfx / self.max_differential_force, -1.0, 1.0))
-        return np.array([self._drive(d, state, 1.0 - abs(differential)), differential])
+    def _slip_action(self, d: dict, state: np.ndarray, dfx: float, budget: float = 1.0):
+        """[drive, differential] with the differential first, within ``budget`` (a share of
+        the action range): the drive gets what is left."""
+        differential = float(np.clip(dfx / self.max_differential_force, -budget, budget))
+        return np.array([self._drive(d, state, budget - abs(differential)), differential])
 
     # ------------------------------------------------------------------ curvature to action
 
@@ -320,22 +322,25 @@ class SteadyStateFeedforward(LinearFeedforward):
         if self.mode == "slip":
             self.curvatures = np.concatenate([[0.0], 1.0 / self.radii[::-1]])
             table = np.zeros((n_v, len(self.curvatures)))
+            beta = np.zeros_like(table)
+            self.slip_states = [[None] * len(self.curvatures) for _ in self.speeds]
             for i, speed in enumerate(self.speeds):
-                last = 0.0
+                last = (0.0, 0.0)
                 for j, k in enumerate(self.curvatures[1:], start=1):
                     res = steady_state.slip_steady_state(veh, 1.0 / k, speed)
-                    last = res.dfx if res.converged else last  # beyond friction: saturate
-                    table[i, j] = last
+                    last = (res.dfx, res.beta) if res.converged else last  # beyond: saturate
+                    table[i, j], beta[i, j] = last
+                    self.slip_states[i][j] = res if res.converged else None
+            self.beta_table = beta
             # keep the branch where more dF_x gives more curvature (the stable one, d(1/R)/d(dF_x)
             # > 0); past the peak of dF_x the steady states of a sharp turn are unstable
             self.table = np.maximum.accumulate(table, axis=1)
             slopes = np.radians(np.linspace(0.0, 25.0, 11))
             self.slope_grid = slopes
-            self.slope_dfx = np.array(
-                [
-                    steady_state.slip_slope_straight(veh, a).dfx or 0.0 if a > 0 else 0.0
-                    for a in slopes
-                ]
+            straight = [steady_state.slip_slope_straight(veh, a) for a in slopes[1:]]
+            self.slope_dfx = np.array([0.0] + [res.dfx or 0.0 for res in straight])
+            self.slope_beta = np.array(
+                [0.0] + [res.beta if res.converged else 0.0 for res in straight]
             )
         else:
             # delta_1 for each achievable steady curvature, per speed
@@ -346,69 +351,78 @@ class SteadyStateFeedforward(LinearFeedforward):
                 )
             self.curvatures = np.concatenate([[0.0], 1.0 / self.radii[::-1]])
             table = np.zeros((n_v, len(self.curvatures)))
+            beta = np.zeros_like(table)
             for i, speed in enumerate(self.speeds):
-                got_k, got_d = [0.0], [0.0]
+                got_k, got_d, got_b = [0.0], [0.0], [0.0]
                 for delta in deltas:
                     steer = self._wheel_angles(delta)
                     res = steady_state.dynamic_steady_state(veh, None, speed, steer=steer)
                     if res.converged and res.r > got_k[-1] * speed:
                         got_k.append(res.r / speed)
                         got_d.append(delta)
+                        got_b.append(res.beta)
                 table[i] = np.interp(self.curvatures, got_k, got_d, right=got_d[-1])
+                beta[i] = np.interp(self.curvatures, got_k, got_b, right=got_b[-1])
                 # beyond the last reachable curvature extrapolate with the kinematic slope
                 beyond = self.curvatures > got_k[-1]
                 table[i, beyond] = got_d[-1] + (self.curvatures[beyond] - got_k[-1]) * (
                     got_d[-1] / max(got_k[-1], 1e-9)
                 )
             self.table = table
+            self.beta_table = beta
             self.slope_grid = np.radians(np.linspace(0.0, 25.0, 11))
-            self.slope_delta = np.array([self._slope_delta(a) for a in self.slope_grid])
+            solved = [self._slope_delta(a) for a in self.slope_grid]
+            self.slope_delta = np.array([delta for delta, _ in solved])
+            self.slope_beta = np.nan_to_num(np.array([b for _, b in solved]))
 
     def _wheel_angles(self, delta: float) -> np.ndarray:
-        veh = self.vehicle
-        if self.steer_mode == "front":
-            angles = steering.ackermann_angles(veh, delta, 0.0)
-            angles[2:] = 0.0
-            return angles
-        return steering.ackermann_angles(veh, delta, -delta)
+        return steering.control_steer(self.vehicle, delta, self.steer_mode)
 
-    def _slope_delta(self, slope: float) -> float:
+    def _slope_delta(self, slope: float) -> tuple[float, float]:
         """Control angle that gives r = 0 across ``slope`` at the target speed (heading 0;
-        the middle of ``target_speed_range`` when the env draws one per episode)."""
+        the middle of ``target_speed_range`` when the env draws one per episode), and the
+        sideslip angle beta of that steady state (NaN, NaN where there is none)."""
         if slope == 0.0:
-            return 0.0
+            return 0.0, 0.0
         from scipy.optimize import brentq
 
         speed = self.cfg.target_speed
         if self.cfg.target_speed_range is not None:
             speed = 0.5 * sum(self.cfg.target_speed_range)
 
-        def yaw_rate(delta):
-            res = steady_state.dynamic_steady_state(
+        def solve(delta):
+            return steady_state.dynamic_steady_state(
                 self.vehicle, None, speed, slope=slope, steer=self._wheel_angles(delta)
             )
+
+        def yaw_rate(delta):
+            res = solve(delta)
             return res.r if res.converged else math.nan
 
         lo, hi = -0.3, 0.3
         f_lo, f_hi = yaw_rate(lo), yaw_rate(hi)
         if not (math.isfinite(f_lo) and math.isfinite(f_hi)) or f_lo * f_hi > 0:
-            return math.nan
-        return brentq(yaw_rate, lo, hi, xtol=1e-8)
+            return math.nan, math.nan
+        delta = brentq(yaw_rate, lo, hi, xtol=1e-8)
+        return delta, solve(delta).beta
 
-    def _lookup(self, curvature: float, speed: float) -> float:
+    def _lookup(self, curvature: float, speed: float, table=None) -> float:
+        """The tabulated steady-state input (or ``table``'s quantity, odd in the curvature)
+        at ``curvature`` and ``speed``, interpolated bilinearly."""
+        table = self.table if table is None else table
         sign = math.copysign(1.0, curvature)
         k = min(abs(curvature), self.curvatures[-1])
         v = float(np.clip(speed, self.speeds[0], self.speeds[-1]))
-        row = np.array(
-            [np.interp(k, self.curvatures, self.table[i]) for i in range(len(self.speeds))]
-        )
+        row = np.array([np.interp(k, self.curvatures, table[i]) for i in range(len(self.speeds))])
         return sign * float(np.interp(v, self.speeds, row))
 
-    def _slope_term(self, d) -> float:
+    def _slope_term(self, d, table=None) -> float:
+        """The straight traverse's input (or ``table``'s quantity) on the observed slope."""
         slope = math.asin(min(d["sin_slope"], 0.999))
         if slope == 0.0:
             return 0.0
-        table = self.slope_dfx if self.mode == "slip" else np.nan_to_num(self.slope_delta)
+        if table is None:
+            table = self.slope_dfx if self.mode == "slip" else np.nan_to_num(self.slope_delta)
         # eq. 52: the side force scales with cos(psi) of the heading in the slope frame
         return float(np.interp(slope, self.slope_grid, table)) * math.cos(d["slope_heading"])
 
@@ -448,6 +462,178 @@ class PIDController(Controller):
         return np.concatenate([[self._drive(d, state)], steer])
 
 
+def zero_order_hold(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """(A_d, B_d (n, 1)) of x[k+1] = A_d x[k] + B_d u[k] for dx/dt = A x + B u with u held
+    over each period ``dt``: the exact discretisation by the matrix exponential."""
+    from scipy.linalg import expm
+
+    n = a.shape[0]
+    block = np.zeros((n + 1, n + 1))
+    block[:n, :n], block[:n, n] = a * dt, b * dt
+    phi = expm(block)
+    return phi[:n, :n], phi[:n, n:]
+
+
+def discrete_lqr(a: np.ndarray, b: np.ndarray, q, r: float, dt: float) -> np.ndarray:
+    """The gain K of u[k] = -K x[k] minimising sum(x' Q x + r u^2) for dx/dt = A x + B u
+    sampled with :func:`zero_order_hold` (the discrete Riccati equation of
+    :mod:`scipy.linalg`)."""
+    from scipy.linalg import solve_discrete_are
+
+    ad, bd = zero_order_hold(a, b, dt)
+    q = np.diag(q) if np.ndim(q) == 1 else np.asarray(q)
+    p = solve_discrete_are(ad, bd, q, np.array([[r]]))
+    return np.linalg.solve(r + bd.T @ p @ bd, bd.T @ p @ ad)[0]
+
+
+class LQRController(SteadyStateFeedforward):
+    """Gain-scheduled linear-quadratic regulator with the steady-state feedforward.
+
+    The model: the lateral-yaw equations linearized (eqs. 31-32,
+    :meth:`rover_gym.linear.LinearModel.tracking_matrices`) with the cross-track error e,
+    the heading error and the integral of e as states; the input is the control angle
+    delta_1 (conventional) or dF_x (slip, M_ze = dF_x sum(t_i)). Conventional steering is
+    scheduled over speed on the model about straight running. Slip steering is scheduled
+    over speed and curvature: about a steady turn its lateral-yaw block is the turn's own
+    linearization (:func:`rover_gym.steady_state.linearize`), which differs from straight
+    running by much (the lunar buggy's slip turns are open-loop unstable with dF_x held).
+    The gains come from the discrete Riccati equation at the control period (zero-order
+    hold) at every point of the table, and are interpolated. The action is
+
+        u = u_ss(k, V) + u_slope - K(V, k) [beta - beta_ss, r - V k, e, e_psi + beta_ss, z]
+
+    with the nonlinear steady-state input u_ss and sideslip beta_ss of the path's
+    curvature k (the tables of :class:`SteadyStateFeedforward`) and the straight
+    traverse's input on the observed slope (eq. 52 or its steered analogue); the integral
+    z takes up what the feedforward misses (a slope's steady yaw moment, model errors).
+
+    Args:
+        weights: (beta rad, r rad/s, e m, e_psi rad, z m s, u) of Bryson's rule: the
+            deviation of each that costs as much as the others; u in N (slip) or rad.
+            Default, chosen on the benchmark's traverses, circles and random paths (both
+            presets, 0.2-2.5 m/s): slip (0.5, 0.5, 0.05, 0.1, 0.2, 0.2 max dF_x): dF_x
+            kept small, as every newton of it costs lateral grip on the friction ellipse;
+            conventional (0.05, 0.1, 0.05, 0.05, 0.05, 0.15 rad).
+        integral_limit: bound of |z| (m s), anti-windup.
+        grip_budget: slip steering: keep the lateral grip the path needs. The lateral
+            acceleration the tires must give, a_y = V^2 k - g_y (turn and slope, g_y the
+            observed gravity along body y), takes u_y = |a_y| / (mu_y g cos(slope)) of each
+            wheel's friction ellipse, which leaves sqrt(1 - u_y^2) of mu_x F_z for the
+            drive and the differential together: the differential is clipped to it and the
+            speed loop gets what remains (without it a start across a slope, drive and
+            differential at the friction limit, slides down the slope).
+    """
+
+    name = "lqr"
+
+    def __init__(
+        self, env, weights=None, integral_limit: float = 1.0, grip_budget: bool = True, **kwargs
+    ):
+        kwargs.setdefault("feedback", False)
+        super().__init__(env, **kwargs)
+        self.grip_budget = bool(grip_budget)
+        self.low_speed = 0.5
+        if weights is None:
+            if self.mode == "slip":
+                weights = (0.5, 0.5, 0.05, 0.1, 0.2, 0.2 * self.max_differential_force)
+            else:
+                weights = (0.05, 0.1, 0.05, 0.05, 0.05, 0.15)
+        weights = tuple(float(w) for w in weights)
+        if len(weights) != 6 or not all(math.isfinite(w) and w > 0 for w in weights):
+            raise ValueError(f"weights must be 6 positive numbers, got {weights}")
+        if not (math.isfinite(integral_limit) and integral_limit > 0):
+            raise ValueError(f"integral_limit must be positive, got {integral_limit}")
+        self.weights = weights
+        self.integral_limit = float(integral_limit)
+        inverse = 1.0 / np.square(weights)
+        self._q, self._r = inverse[:5], float(inverse[5])
+        # (speeds, curvatures, 5): the gains are even in the curvature (mirror symmetry)
+        n_k = len(self.curvatures) if self.mode == "slip" else 1
+        self.gain_table = np.empty((len(self.speeds), n_k, 5))
+        for i, speed in enumerate(self.speeds):
+            for j in range(n_k):
+                self.gain_table[i, j] = self.gain(speed, self._table_point(i, j))
+
+    def _table_point(self, i: int, j: int):
+        """The steady state of the table at speed i, curvature j (the nearest solved one
+        below it where the turn has none), or None for straight running."""
+        if self.mode != "slip":
+            return None
+        row = self.slip_states[i][: j + 1]
+        return next((res for res in reversed(row) if res is not None), None)
+
+    def model(self, speed: float, turn=None) -> tuple[np.ndarray, np.ndarray]:
+        """(A, B) of the tracking model at ``speed``: about straight running
+        (:meth:`LinearModel.tracking_matrices`), or about the slip-steering steady state
+        ``turn`` (its :func:`~rover_gym.steady_state.linearize`, in beta = v/V)."""
+        a, b = self._model(speed).tracking_matrices(self.mode)
+        if turn is not None:
+            a_vr, b_vr = steady_state.linearize(turn, self.vehicle)
+            v = turn.speed
+            a[:2, :2] = [[a_vr[0, 0], a_vr[0, 1] / v], [a_vr[1, 0] * v, a_vr[1, 1]]]
+            b[:2] = b_vr[0] / v, b_vr[1]
+        return a, b
+
+    def gain(self, speed: float, turn=None) -> np.ndarray:
+        """K (5,) of the Riccati solution for :meth:`model` at ``speed`` (and ``turn``)."""
+        a, b = self.model(speed, turn)
+        return discrete_lqr(a, b, self._q, self._r, self.cfg.control_dt)
+
+    def _gain_at(self, speed: float, curvature: float = 0.0) -> np.ndarray:
+        """The scheduled gain, bilinear in speed and |curvature| over the table."""
+        v = float(np.clip(speed, self.speeds[0], self.speeds[-1]))
+        table = self.gain_table
+        if table.shape[1] > 1:
+            k = min(abs(curvature), self.curvatures[-1])
+            by_speed = np.array([[np.interp(k, self.curvatures, table[i, :, c]) for c in
+                                  range(5)] for i in range(len(self.speeds))])  # fmt: skip
+        else:
+            by_speed = table[:, 0]
+        return np.array([np.interp(v, self.speeds, by_speed[:, c]) for c in range(5)])
+
+    def closed_loop_eigenvalues(
+        self, a: np.ndarray, b: np.ndarray, speed: float, curvature: float = 0.0
+    ) -> np.ndarray:
+        """Continuous-time equivalents log(z)/dt (1/s) of the eigenvalues z of the sampled
+        loop x[k+1] = (A_d - B_d K) x[k] for a model (A, B) of the tracking states and the
+        gain scheduled at ``speed`` and ``curvature``: all real parts negative when the loop
+        is stable."""
+        ad, bd = zero_order_hold(a, b, self.cfg.control_dt)
+        closed = ad - bd @ self._gain_at(speed, curvature)[None, :]
+        return np.log(np.linalg.eigvals(closed).astype(complex)) / self.cfg.control_dt
+
+    def _grip(self, d, speed: float, kappa: float) -> float:
+        """The share of mu_x F_z the drive and differential may take (see ``grip_budget``)."""
+        if not self.grip_budget:
+            return 1.0
+        g = self.vehicle.gravity
+        cos_slope = math.sqrt(max(1.0 - d["sin_slope"] ** 2, 0.0))
+        lateral = abs(speed * speed * kappa - d["gravity_body"][1])
+        use = min(lateral / (self.vehicle.mu_y_max * g * max(cos_slope, 1e-3)), 1.0)
+        return max(math.sqrt(1.0 - use * use), 0.2)
+
+    def _act(self, d, state):
+        # below half the target speed (a start from rest) the gains and the sideslip are
+        # those of half the target speed: the path-error gains grow as 1/V toward rest,
+        # where the rover cannot use them
+        floor = self.low_speed * d["target_speed"]
+        speed = max(d["speed"], floor, 0.05)
+        kappa = self._preview_curvature(d, self.preview)
+        command = self._lookup(kappa, speed) + self._slope_term(d)
+        beta_ss = self._lookup(kappa, speed, self.beta_table)
+        beta_ss += self._slope_term(d, self.slope_beta)
+        beta = math.atan2(d["v"], max(abs(d["u"]), floor, 1e-6))
+        e = d["cross_track"]
+        z = state[1]
+        x = np.array([beta - beta_ss, d["r"] - speed * kappa, e, d["heading_error"] + beta_ss, z])
+        command -= float(self._gain_at(speed, kappa) @ x)
+        state[1] = float(np.clip(z + e * self.cfg.control_dt, -self.integral_limit,
+                                 self.integral_limit))  # fmt: skip
+        if self.mode == "slip":
+            return self._slip_action(d, state, command, self._grip(d, speed, kappa))
+        return np.concatenate([[self._drive(d, state)], self._steer_action(command)])
+
+
 class PureLinearFeedforward(LinearFeedforward):
     """:class:`LinearFeedforward` without the path feedback: the pure feedforward of eqs. 39
     and 49 that the paper analyses."""
@@ -468,6 +654,7 @@ CONTROLLERS = {
         LinearFeedforward,
         SteadyStateFeedforward,
         PIDController,
+        LQRController,
     )
 }
 

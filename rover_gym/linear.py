@@ -106,6 +106,37 @@ class LinearModel:
             ]
         )
 
+    def input_matrix(self, steering: str = "conventional") -> np.ndarray:
+        """B of d[beta, r]/dt = A [beta, r] + B u (eq. 31): u = delta_1 (rad) for
+        ``"conventional"``, u = dF_x (N, M_ze = dF_x sum(t_i), section 4.3) for ``"slip"``."""
+        m_v = self.vehicle.mass * self.speed
+        jz = self.vehicle.yaw_inertia
+        if steering == "slip":
+            return np.array([0.0, sum(self.vehicle.track) / jz])
+        if steering == "conventional":
+            return np.array([self.Y_delta / m_v, self.N_delta / jz])
+        raise ValueError(f"steering must be 'slip' or 'conventional', got {steering!r}")
+
+    def tracking_matrices(self, steering: str = "conventional") -> tuple[np.ndarray, np.ndarray]:
+        """The lateral-yaw model (eq. 31) with the path errors and an integral, linearized
+        about straight running along the path: states ``[beta, r, e, e_psi, z]``,
+
+            de/dt = V (e_psi + beta),   de_psi/dt = r - V k,   dz/dt = e
+
+        with the cross-track error e (m, positive left of the path), the heading error
+        e_psi = psi - path heading (rad) and z the integral of e (m s). Returns (A (5, 5),
+        B (5,)) of dx/dt = A x + B u (u as :meth:`input_matrix`); about a curve of
+        curvature k the same holds for the deviations from its steady state.
+        """
+        a = np.zeros((5, 5))
+        a[:2, :2] = self.state_matrix()
+        a[2, 0] = a[2, 3] = self.speed
+        a[3, 1] = 1.0
+        a[4, 2] = 1.0
+        b = np.zeros(5)
+        b[:2] = self.input_matrix(steering)
+        return a, b
+
     def eigenvalues(self) -> np.ndarray:
         """Eigenvalues of :meth:`state_matrix` (1/s); stable when all real parts are negative."""
         return np.linalg.eigvals(self.state_matrix())

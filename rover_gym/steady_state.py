@@ -50,6 +50,7 @@ __all__ = [
     "slip_steady_state",
     "slip_slope_straight",
     "sweep_speed",
+    "linearize",
     "linear_model",
     "LinearModel",
 ]
@@ -259,20 +260,47 @@ def _forces_and_partials(vehicle, u, v, r, steer, drive, fz, interaction):
     return sums, d_uvr, d_drive, {"alpha": wheel[0], "fy": wheel[1], "mz": wheel[2]}
 
 
-def _stability(vehicle, u, v, r, steer, drive, fz, interaction):
-    """Eigenvalues of d[v, r]/dt linearized at fixed u and held controls (eq. 27)."""
-    _, d_uvr, _, _ = _forces_and_partials(vehicle, u, v, r, steer, drive, fz, interaction)
+def _lateral_jacobian(d_uvr, vehicle, u) -> np.ndarray:
+    """d[dv/dt, dr/dt]/d[v, r] at fixed u (eq. 27) from the force sums' partials."""
     m, jz = vehicle.mass, vehicle.yaw_inertia
-    jac = np.array(
+    return np.array(
         [
             [d_uvr[1, 1] / m, d_uvr[1, 2] / m - u],  # dv/dt = (Y - W cos psi)/m - u r
             [d_uvr[2, 1] / jz, d_uvr[2, 2] / jz],  # dr/dt = N / J_z
         ]
     )
-    eig = np.linalg.eigvals(jac)
+
+
+def _stability(vehicle, u, v, r, steer, drive, fz, interaction):
+    """Eigenvalues of d[v, r]/dt linearized at fixed u and held controls (eq. 27)."""
+    _, d_uvr, _, _ = _forces_and_partials(vehicle, u, v, r, steer, drive, fz, interaction)
+    eig = np.linalg.eigvals(_lateral_jacobian(d_uvr, vehicle, u))
     scale = max(1.0, float(np.max(np.abs(eig))))
     stable = bool(np.all(eig.real < -_STABILITY_TOL * scale))
     return eig.astype(complex), stable
+
+
+def linearize(res: SteadyState, vehicle: VehicleParams | str | None = None, interaction=True):
+    """The lateral-yaw equations linearized about a solved steady state (eq. 27, analytic).
+
+    Returns ``(A, B)``: ``A`` (2, 2) = d[dv/dt, dr/dt]/d[v, r] at fixed u with the inputs
+    held (its eigenvalues are ``res.eigenvalues``); ``B`` (2,) = d[dv/dt, dr/dt]/d(dF_x)
+    (per N of differential force, eq. 44) for a slip-steering state, None for a steered
+    one. ``vehicle`` defaults to the preset ``res.vehicle`` names; ``interaction`` must be
+    the one the state was solved with.
+    """
+    if not res.converged:
+        raise ValueError(f"the steady state did not converge: {res.reason}")
+    vehicle = get_vehicle(vehicle if vehicle is not None else res.vehicle)
+    _, d_uvr, d_drive, _ = _forces_and_partials(
+        vehicle, res.u, res.v, res.r, res.steer, res.drive, res.fz, interaction
+    )
+    a = _lateral_jacobian(d_uvr, vehicle, res.u)
+    if res.dfx is None:
+        return a, None
+    side = vehicle.wheel_side
+    b = (d_drive[1:] * side).sum(axis=1) / np.array([vehicle.mass, vehicle.yaw_inertia])
+    return a, b
 
 
 # --------------------------------------------------------------------------- Newton

@@ -13,12 +13,13 @@ from agents import CONTROLLERS, make_controller
 from rover_gym import steady_state, steering
 
 FEEDBACK = {
-    "SlipSteerRover-v0": ["linear_feedforward", "steady_state_feedforward", "pid"],
+    "SlipSteerRover-v0": ["linear_feedforward", "steady_state_feedforward", "pid", "lqr"],
     "ConventionalSteerRover-v0": [
         "kinematic_ackermann",
         "linear_feedforward",
         "steady_state_feedforward",
         "pid",
+        "lqr",
     ],
 }
 
@@ -50,7 +51,7 @@ def test_feedback_controllers_follow_the_20m_circle(env_id, name):
     np.testing.assert_array_equal(actions, actions2)  # deterministic
 
 
-@pytest.mark.parametrize("name", ["steady_state_feedforward", "pid"])
+@pytest.mark.parametrize("name", ["steady_state_feedforward", "pid", "lqr"])
 def test_controllers_drive_at_the_episode_target_speed_read_from_the_observation(name):
     # with target_speed_range the controllers read the episode's target from the observation
     # (its last element); their speed loop must settle there, checked against the env's draw
@@ -175,3 +176,157 @@ def test_pure_linear_feedforward_conventional_on_large_and_small_circles():
     # the linear gain was asked for 5 m; the understeering rover runs wide, as the nonlinear
     # model says
     assert got > 1.02 * 5.0
+
+
+# ---------------------------------------------------------------- lqr
+
+
+@pytest.mark.parametrize("vehicle", ["mer", "lrv"])
+@pytest.mark.parametrize("env_id", ["SlipSteerRover-v0", "ConventionalSteerRover-v0"])
+def test_lqr_closes_a_stable_loop_at_every_scheduled_speed(env_id, vehicle):
+    # the sampled loop of the model it was designed on: every eigenvalue inside the unit
+    # circle; and the Riccati gain is the optimum, so perturbing it raises the cost
+    env = gym.make(env_id, vehicle=vehicle)
+    ctrl = make_controller("lqr", env)
+    for speed in ctrl.speeds:
+        a, b = ctrl.model(speed)
+        assert np.all(ctrl.closed_loop_eigenvalues(a, b, speed).real < 0), speed
+    # the open loop (integral, heading) is not stable by itself: the feedback does it
+    a, b = ctrl.model(1.0)
+    assert np.max(np.linalg.eigvals(a).real) >= 0
+
+
+def _lqr_cost(ad, bd, gain, q, r, x0, steps=4000):
+    x, cost = x0.copy(), 0.0
+    for _ in range(steps):
+        u = -gain @ x
+        cost += x @ (q * x) + r * u * u
+        x = ad @ x + bd[:, 0] * u
+    return cost
+
+
+def test_lqr_gain_is_the_riccati_optimum():
+    # an independent route: the cost of the loop simulated from a start state is lowest at
+    # the Riccati gain (every gain changed by +-10% in turn costs more)
+    from agents.controllers import discrete_lqr, zero_order_hold
+    from rover_gym import linear
+    from rover_gym.vehicles import MER
+
+    a, b = linear.linear_model(MER, 1.0).tracking_matrices("slip")
+    q, r, dt = np.array([4.0, 4.0, 400.0, 100.0, 25.0]), 1 / 6.7**2, 0.1
+    gain = discrete_lqr(a, b, q, r, dt)
+    ad, bd = zero_order_hold(a, b, dt)
+    x0 = np.array([0.01, 0.02, 0.1, -0.05, 0.0])
+    best = _lqr_cost(ad, bd, gain, q, r, x0)
+    for i in range(5):
+        for scale in (0.9, 1.1):
+            other = gain.copy()
+            other[i] *= scale
+            assert _lqr_cost(ad, bd, other, q, r, x0) > best
+
+
+def test_lqr_stabilises_the_lunar_buggys_open_loop_unstable_slip_turns():
+    # the buggy's slip-steered steady turns of 8-15 m at 0.5-1.5 m/s are open-loop unstable
+    # with dF_x held (at 10 m and 1 m/s an eigenvalue of about +0.46 /s); the scheduled gain
+    # on the turn's own linearization (steady_state.linearize) closes a stable loop, at the
+    # table's points and between them (interpolated gains)
+    env = gym.make("SlipSteerRover-v0", vehicle="lrv")
+    ctrl = make_controller("lqr", env)
+    checked = 0
+    for radius in (8.0, 10.0, 12.0, 15.0):
+        for speed in (0.5, 1.0, 1.5, *ctrl.speeds[2:6]):
+            res = steady_state.slip_steady_state("lrv", radius, speed)
+            if not res.converged or res.stable:
+                continue
+            a, b = ctrl.model(speed, res)
+            assert np.max(np.linalg.eigvals(a[:2, :2]).real) > 0  # open loop: unstable
+            eig = ctrl.closed_loop_eigenvalues(a, b, speed, 1.0 / radius)
+            assert np.all(eig.real < 0), (radius, speed)
+            checked += 1
+    assert checked >= 6
+
+
+def test_linearize_matches_the_steady_state_eigenvalues_and_a_finite_difference():
+    # A's eigenvalues are the solver's stability; B against a central difference of eq. 27
+    from rover_gym import dynamics
+    from rover_gym.vehicles import LRV
+
+    res = steady_state.slip_steady_state(LRV, 10.0, 1.0)
+    a, b = steady_state.linearize(res)
+    np.testing.assert_allclose(np.sort(np.linalg.eigvals(a).real), np.sort(res.eigenvalues.real))
+    h = 1e-3
+    rates = []
+    for sign in (1, -1):
+        drive = steering.slip_drive_forces(LRV, res.fx, res.dfx + sign * h)
+        state = np.array([0, 0, 0, res.u, res.v, res.r])
+        rates.append(dynamics.derivatives(LRV, state, 0.0, drive)[4:])
+    np.testing.assert_allclose(b, (rates[0] - rates[1]) / (2 * h), rtol=1e-6)
+    dyn = steady_state.dynamic_steady_state(LRV, 10.0, 1.0)
+    assert steady_state.linearize(dyn)[1] is None
+    with pytest.raises(ValueError, match="converge"):
+        steady_state.linearize(steady_state.slip_steady_state(LRV, 1.0, 3.0))
+
+
+def _traverse(vehicle, slope_deg, options=None):
+    env = gym.make(
+        "SlipSteerRover-v0", task="straight", path_length=20.0, slope_deg=slope_deg,
+        vehicle=vehicle, target_speed=1.0, max_episode_steps=600,
+    )  # fmt: skip
+    ctrl = make_controller("lqr", env)
+    obs, _ = env.reset(seed=0, options=options)
+    errors, done = [], False
+    while not done:
+        obs, _, term, trunc, info = env.step(ctrl.predict(obs)[0])
+        errors.append(info["cross_track"])
+        done = term or trunc
+    return np.array(errors), info
+
+
+@pytest.mark.parametrize(
+    "vehicle, slope_deg", [("mer", 10.0), ("mer", 15.0), ("lrv", 10.0), ("lrv", 15.0)]
+)
+def test_lqr_holds_slip_steered_straight_traverses(vehicle, slope_deg):
+    # the cases the slip controllers failed: straight traverses, which eq. 52 holds with 1-2%
+    # of the drive force. Started on the path at speed (no crab angle yet), the transient
+    # to the steady traverse stays within 2 cm RMS
+    errors, info = _traverse(vehicle, slope_deg, {"initial_state": [0, 0, 0, 1.0, 0, 0]})
+    assert info["success"]
+    assert np.sqrt(np.mean(errors**2)) < 0.02
+    assert np.max(np.abs(errors[-50:])) < 0.01  # and it settles (the integral's work)
+    if (vehicle, slope_deg) != ("lrv", 15.0):
+        # from the env's own start (offset, heading error, speed from rest) within the
+        # benchmark's bar; the buggy on 15 degrees from rest is the benchmark's open case
+        errors, info = _traverse(vehicle, slope_deg)
+        assert info["success"] and np.sqrt(np.mean(errors**2)) < 0.05
+
+
+def test_lqr_integral_takes_up_what_the_feedforward_misses():
+    # without its slope feedforward (eq. 52's dF_x and crab angle zeroed) the LQR still
+    # settles on the path of a 10 degree traverse: the integral of e holds the slope's yaw
+    # moment; without the integral a steady offset remains (dF_x = -K_e e)
+    env = gym.make(
+        "SlipSteerRover-v0", task="straight", path_length=40.0, slope_deg=10.0, vehicle="mer",
+        target_speed=1.0, max_episode_steps=800,
+    )  # fmt: skip
+    finals = {}
+    for limit in (1.0, 1e-9):
+        ctrl = make_controller("lqr", env, integral_limit=limit)
+        ctrl.slope_dfx = np.zeros_like(ctrl.slope_dfx)
+        ctrl.slope_beta = np.zeros_like(ctrl.slope_beta)
+        obs, _ = env.reset(seed=0, options={"initial_state": [0, 0, 0, 1.0, 0, 0]})
+        done = False
+        while not done:
+            obs, _, term, trunc, info = env.step(ctrl.predict(obs)[0])
+            done = term or trunc
+        finals[limit] = abs(info["cross_track"])
+    assert finals[1.0] < 0.003
+    assert finals[1e-9] > 3 * finals[1.0]
+
+
+def test_lqr_refuses_bad_weights():
+    env = gym.make("SlipSteerRover-v0")
+    for weights in ((1.0,) * 5, (1, 1, 1, 1, 1, 0), (1, 1, 1, 1, 1, float("nan"))):
+        with pytest.raises(ValueError, match="weights"):
+            make_controller("lqr", env, weights=weights)
+    with pytest.raises(ValueError, match="integral_limit"):
+        make_controller("lqr", env, integral_limit=0.0)
