@@ -43,6 +43,7 @@ __all__ = [
     "SteadyStateFeedforward",
     "PIDController",
     "LQRController",
+    "MPPIController",
     "PureLinearFeedforward",
     "CONTROLLERS",
     "make_controller",
@@ -60,6 +61,7 @@ class Controller:
 
     name = "controller"
     modes: tuple[str, ...] = ("slip", "conventional")
+    privileged = False  # reads only the observation (True: the simulator's full state)
     state_size = 2  # speed integral, cross-track integral
 
     def __init__(self, env, speed_gains=(0.5, 0.3)):
@@ -634,6 +636,152 @@ class LQRController(SteadyStateFeedforward):
         return np.concatenate([[self._drive(d, state)], self._steer_action(command)])
 
 
+def _positive_int(name: str, value) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+class MPPIController(Controller):
+    """Model predictive path integral control on the env's own compiled step: the bound.
+
+    A privileged, model-based controller: it reads the env's full state (every wheel's
+    transient slip included) and its exact model, not the observation alone, so its results
+    are a bound on what the physics allows a controller, not a fair competitor of the
+    others (:attr:`privileged`; the benchmark reports it apart). At every step it copies the
+    rover's state into K rollouts (:class:`rover_gym.envs.rollout.Rollouts`), perturbs its
+    plan of H actions with Gaussian noise, rolls the K sequences out, and moves the plan to
+    the weighted mean of the sequences, weight exp(-(S - S_min) / (lambda (S_med - S_min)))
+    with S a sequence's cost and lambda the ``temperature`` (relative to the spread of the
+    batch's costs: the weights do not depend on the cost's units); it applies the plan's
+    first action and shifts the plan by one step.
+
+    The cost of a step (in place of the env's reward, whose tracking terms are scaled for
+    learning): ``cross_track e^2 + heading e_psi^2 + speed ((ds/dt - V_ref)/V_ref)^2 +
+    control_rate mean(da^2)`` with ds/dt the rate of progress along the path (so that
+    driving off backwards or sideways is no way to keep the speed); a rollout that leaves
+    the path (or whose integration fails) costs ``failure`` for each step left in the
+    horizon; one that reaches the path's end stops costing.
+
+    Args:
+        samples: K rollouts per step.
+        horizon: H steps of each (H control periods).
+        temperature: lambda, > 0.
+        noise: standard deviation of the perturbation of each action element (action units),
+            one number or one per element.
+        seed: of the perturbations; the generator restarts at every episode start, so that
+            an episode is reproducible.
+        cost_weights: overrides of :attr:`COST_WEIGHTS`.
+    """
+
+    name = "mppi"
+    privileged = True
+    COST_WEIGHTS = {
+        "cross_track": 400.0,  # 1/m^2: 5 cm costs 1
+        "heading": 4.0,  # 1/rad^2: small, the rover crabs on slopes
+        "speed": 25.0,  # 20% costs 1
+        "control_rate": 10.0,
+        "failure": 1000.0,
+    }
+
+    def __init__(
+        self, env, samples: int = 512, horizon: int = 30, temperature: float = 0.1,
+        noise=0.1, seed: int | None = 0, cost_weights: dict | None = None, **kwargs,
+    ):  # fmt: skip
+        super().__init__(env, **kwargs)
+        from rover_gym.envs.rollout import Rollouts
+
+        self.samples = _positive_int("samples", samples)
+        self.horizon = _positive_int("horizon", horizon)
+        if not (isinstance(temperature, (int, float)) and math.isfinite(temperature)):
+            raise ValueError(f"temperature must be a positive number, got {temperature!r}")
+        if temperature <= 0:
+            raise ValueError(f"temperature must be positive, got {temperature}")
+        self.temperature = float(temperature)
+        noise = np.broadcast_to(np.asarray(noise, dtype=float), (self._action_size,)).copy()
+        if not np.all(np.isfinite(noise) & (noise > 0)):
+            raise ValueError(f"noise must be positive and finite, got {noise}")
+        self.noise = noise
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
+            raise ValueError(f"seed must be an integer or None, got {seed!r}")
+        self.seed = seed
+        weights = dict(self.COST_WEIGHTS)
+        unknown = set(cost_weights or {}) - set(weights)
+        if unknown:
+            raise ValueError(f"unknown cost_weights {sorted(unknown)}; known: {sorted(weights)}")
+        weights.update(cost_weights or {})
+        if not all(math.isfinite(w) and w >= 0 for w in weights.values()):
+            raise ValueError(f"cost_weights must be non-negative, got {weights}")
+        self.cost_weights = weights
+        self._core = env.unwrapped.core
+        self._rollouts = Rollouts(env, self.samples)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the plans and restart the perturbations' generator."""
+        super().reset()
+        self._rng = np.random.default_rng(self.seed)
+        self._plans: dict[int, np.ndarray] = {}
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        """Actions for the env's rovers (observations of shape (obs_dim,) or (N, obs_dim)
+        of the env this controller was built on, in its row order)."""
+        obs = np.asarray(obs)
+        single = obs.ndim == 1
+        n = 1 if single else obs.shape[0]
+        if n != self._core.n:
+            raise ValueError(f"mppi steps the env it was built on: {self._core.n} rovers, got {n}")
+        if episode_start is not None and np.any(episode_start):
+            starts = np.asarray(episode_start, dtype=bool).reshape(n)
+            if starts.all():
+                self.reset()
+            for i in np.flatnonzero(starts):
+                self._plans.pop(int(i), None)
+        actions = np.stack([self.plan_step(i) for i in range(n)]).astype(np.float32)
+        state = np.zeros((n, self.state_size))  # the plans are kept here, not in the state
+        return (actions[0], state[0]) if single else (actions, state)
+
+    def costs(self, result, actions: np.ndarray, previous: np.ndarray) -> np.ndarray:
+        """The cost S (K,) of each rollout (see the class docstring)."""
+        w = self.cost_weights
+        target = self._rollouts.core.target_speed[:, None]
+        start = np.full((self.samples, 1), self._start_progress)
+        rate = np.diff(result.progress, axis=1, prepend=start) / self.cfg.control_dt
+        step = (
+            w["cross_track"] * result.cross_track**2
+            + w["heading"] * result.heading_error**2
+            + w["speed"] * ((rate - target) / target) ** 2
+        )
+        first = np.broadcast_to(previous, (actions.shape[0], 1, actions.shape[2]))
+        change = np.diff(actions, axis=1, prepend=first)
+        step += w["control_rate"] * np.mean(change**2, axis=2)
+        ended = np.concatenate([np.zeros((self.samples, 1), bool), result.terminated[:, :-1]], 1)
+        failed = result.terminated & ~result.success
+        step = np.where(ended, np.where(failed, w["failure"], 0.0), step)
+        return step.sum(axis=1)
+
+    def plan_step(self, row: int = 0) -> np.ndarray:
+        """One MPPI iteration for rover ``row`` of the env: the action to apply now."""
+        h, a = self.horizon, self._action_size
+        plan = self._plans.get(row)
+        if plan is None:
+            plan = np.zeros((h, a))
+        noise = self._rng.standard_normal((self.samples, h, a)) * self.noise
+        noise[0] = 0.0  # the plan itself is one of the samples
+        actions = np.clip(plan[None] + noise, -1.0, 1.0)
+        previous = self._core.prev_action[row].copy()
+        self._start_progress = float(self._core.progress[row])
+        self._rollouts.load(self._core, row)
+        cost = self.costs(self._rollouts.run(actions), actions, previous)
+        best = float(cost.min())
+        spread = max(float(np.median(cost)) - best, 1e-12)
+        weights = np.exp(-(cost - best) / (self.temperature * spread))
+        plan = np.tensordot(weights / weights.sum(), actions, axes=1)
+        self.last_plan = plan  # (H, A): the plan whose first action is applied now
+        self._plans[row] = np.concatenate([plan[1:], plan[-1:]])
+        return plan[0]
+
+
 class PureLinearFeedforward(LinearFeedforward):
     """:class:`LinearFeedforward` without the path feedback: the pure feedforward of eqs. 39
     and 49 that the paper analyses."""
@@ -655,6 +803,7 @@ CONTROLLERS = {
         SteadyStateFeedforward,
         PIDController,
         LQRController,
+        MPPIController,
     )
 }
 

@@ -1,0 +1,123 @@
+"""Batched rollouts from given full states: what model-predictive control steps through.
+
+:class:`Rollouts` holds a :class:`~rover_gym.envs.core.RoverCore` of K rovers built from an
+env's configuration. :meth:`Rollouts.load` copies the complete state of one rover of any
+core of that configuration (pose and velocities, every wheel's transient slip, the
+energies, the previous action and control angles, the step count, the path, the closest
+path segment and the progress on it, and the rover's own, possibly randomised, parameters)
+into all K rows; :meth:`Rollouts.run` steps the K rovers through K action sequences of
+horizon H with the env's own compiled step (the same function the env steps with, so a
+rollout of one sequence is the env's trajectory under it, bit for bit) and returns, per
+step, the reward, the info quantities a cost is made of and the episode ends. No env objects
+are created per call.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import tasks
+from .core import RoverCore
+from .layout import Flag, ScalarOut
+
+__all__ = ["Rollouts", "RolloutResult"]
+
+
+class RolloutResult:
+    """Per-step outputs of a batch of rollouts, arrays of shape (K, H).
+
+    Attributes:
+        reward: the env's reward of each step.
+        cross_track, heading_error, speed: the info quantities of each step (m, rad, m/s).
+        progress: arc length of the closest path point after each step (m).
+        terminated: the env would have ended the episode at or before this step (left the
+            path, reached its end, or the integration went unstable).
+        success: reached the end of the path at or before this step.
+        states: (K, H, 6) ``[X, Y, psi, u, v, r]`` after each step, when asked for.
+    """
+
+    def __init__(self, k: int, h: int, states: bool):
+        self.reward = np.empty((k, h))
+        self.cross_track = np.empty((k, h))
+        self.heading_error = np.empty((k, h))
+        self.speed = np.empty((k, h))
+        self.progress = np.empty((k, h))
+        self.terminated = np.zeros((k, h), dtype=bool)
+        self.success = np.zeros((k, h), dtype=bool)
+        self.states = np.empty((k, h, 6)) if states else None
+
+
+class Rollouts:
+    """K rovers of an env's configuration, stepped from loaded states.
+
+    Args:
+        env: the env (wrapped or not) whose configuration the rollouts use.
+        num_rollouts: K, at least 1.
+    """
+
+    def __init__(self, env, num_rollouts: int):
+        if isinstance(num_rollouts, bool) or not isinstance(num_rollouts, (int, np.integer)):
+            raise ValueError(f"num_rollouts must be a positive integer, got {num_rollouts!r}")
+        if num_rollouts < 1:
+            raise ValueError(f"num_rollouts must be a positive integer, got {num_rollouts}")
+        self.cfg = env.unwrapped.cfg
+        self.core = RoverCore(self.cfg, int(num_rollouts))
+        self.k = int(num_rollouts)
+        self.action_dim = self.core.action_dim
+        self._path_of = None  # (x, y) of the path last loaded
+
+    def load(self, source: RoverCore, row: int = 0) -> None:
+        """Copy the full state of rover ``row`` of ``source`` (a core of the same
+        configuration) into every rollout."""
+        if source.cfg != self.cfg:
+            raise ValueError("the source core has another configuration than the rollouts")
+        if not 0 <= row < source.n:
+            raise ValueError(f"row must lie in [0, {source.n}), got {row}")
+        dst = self.core
+        for name in ("y", "prev_action", "control_angles", "table", "flat_loads"):
+            getattr(dst, name)[:] = getattr(source, name)[row]
+        dst.steps[:] = source.steps[row]
+        dst.path_index[:] = source.path_index[row]
+        dst.progress[:] = source.progress[row]
+        dst.vehicles = [source.vehicles[row]] * self.k
+        n = int(source.paths.n_points[row])
+        x, y = source.paths.x[row, :n], source.paths.y[row, :n]
+        if (
+            self._path_of is None
+            or self._path_of[0].shape != x.shape
+            or not (np.array_equal(self._path_of[0], x) and np.array_equal(self._path_of[1], y))
+        ):
+            dst.paths = tasks.PathBatch.stack([source.paths.path(row)] * self.k)
+            self._path_of = (x.copy(), y.copy())
+
+    def run(self, actions, states: bool = False) -> RolloutResult:
+        """Step every rollout through its action sequence, ``actions`` of shape (K, H, A)
+        in the action space's units; returns a :class:`RolloutResult`. The loaded state is
+        consumed: load again before the next run."""
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.ndim != 3 or actions.shape[0] != self.k or actions.shape[2] != self.action_dim:
+            raise ValueError(
+                f"actions must have shape ({self.k}, H, {self.action_dim}), got {actions.shape}"
+            )
+        h = actions.shape[1]
+        if h < 1:
+            raise ValueError("actions must hold at least one step (H >= 1)")
+        out = RolloutResult(self.k, h, states)
+        ended = np.zeros(self.k, dtype=bool)
+        won = np.zeros(self.k, dtype=bool)
+        core = self.core
+        for t in range(h):
+            _, reward, terminated, _ = core.step_batch(np.ascontiguousarray(actions[:, t]))
+            _, scalar, flags = core._out
+            out.reward[:, t] = reward
+            out.cross_track[:, t] = scalar[ScalarOut.CROSS_TRACK]
+            out.heading_error[:, t] = scalar[ScalarOut.HEADING_ERROR]
+            out.speed[:, t] = scalar[ScalarOut.SPEED]
+            out.progress[:, t] = scalar[ScalarOut.PROGRESS]
+            won |= flags[Flag.SUCCESS] & ~ended
+            ended |= terminated
+            out.terminated[:, t] = ended
+            out.success[:, t] = won
+            if states:
+                out.states[:, t] = core.y[:, :6]
+        return out

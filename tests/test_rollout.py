@@ -1,0 +1,162 @@
+"""Batched rollouts from full states (rover_gym.envs.rollout) and the MPPI controller on them.
+
+The reference of a rollout is the env itself: a sequence of actions stepped by the env from
+the same state gives the same trajectory, rewards and episode ends, bit for bit.
+"""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import rover_gym  # noqa: F401  (registers the ids)
+from agents import make_controller
+from agents.evaluation import run_episode
+from rover_gym.envs.rollout import Rollouts
+
+
+def _env(env_id="SlipSteerRover-v0", **kwargs):
+    kwargs.setdefault("task", "random")
+    return gym.make(env_id, max_episode_steps=400, **kwargs)
+
+
+@pytest.mark.parametrize(
+    "env_id, kwargs",
+    [
+        ("SlipSteerRover-v0", {"randomize": True, "slope_deg": 8.0}),
+        ("ConventionalSteerRover-v0", {"steer_mode": "two_angle", "max_steer_rate": 0.5}),
+    ],
+)
+def test_a_rollout_is_the_env_stepped_with_the_same_actions(env_id, kwargs):
+    env = _env(env_id, **kwargs)
+    env.reset(seed=5)
+    rng = np.random.default_rng(1)
+    for _ in range(7):  # a state in mid-episode: slips, previous action, path index set
+        env.step(rng.uniform(-1, 1, env.action_space.shape))
+    rollouts = Rollouts(env, 4)
+    actions = rng.uniform(-1, 1, (4, 25, env.action_space.shape[0]))
+    rollouts.load(env.unwrapped.core)
+    result = rollouts.run(actions, states=True)
+    for k in (0, 3):  # replay two of the sequences on twins holding the env's full state
+        twin = _env(env_id, **kwargs)
+        twin.reset(seed=5)
+        tc, sc = twin.unwrapped.core, env.unwrapped.core
+        for name in ("y", "prev_action", "control_angles", "table", "flat_loads", "steps",
+                     "path_index", "progress"):  # fmt: skip
+            getattr(tc, name)[:] = getattr(sc, name)
+        tc.paths = sc.paths
+        for t in range(actions.shape[1]):
+            _, reward, terminated, _, info = twin.step(actions[k, t])
+            np.testing.assert_array_equal(result.states[k, t], info["state"])
+            assert result.reward[k, t] == reward
+            assert result.cross_track[k, t] == info["cross_track"]
+            assert result.progress[k, t] == info["progress"]
+            if terminated:
+                assert result.terminated[k, t]
+                break
+            assert not result.terminated[k, t]
+
+
+def test_rollouts_leave_the_source_alone_and_load_a_new_path():
+    env = _env()
+    env.reset(seed=1)
+    core = env.unwrapped.core
+    before = (core.y.copy(), core.steps.copy(), core.progress.copy())
+    rollouts = Rollouts(env, 3)
+    rollouts.load(core)
+    rollouts.run(np.zeros((3, 5, 2)))
+    np.testing.assert_array_equal(core.y, before[0])
+    np.testing.assert_array_equal(core.steps, before[1])
+    np.testing.assert_array_equal(core.progress, before[2])
+    first = rollouts.core.paths.x.copy()
+    env.reset(seed=2)  # another random path: loading follows it
+    rollouts.load(core)
+    assert not np.array_equal(rollouts.core.paths.x, first)
+    np.testing.assert_array_equal(rollouts.core.paths.x[2, : core.paths.n_points[0]],
+                                  core.paths.x[0, : core.paths.n_points[0]])  # fmt: skip
+
+
+def test_rollouts_refuse_bad_input():
+    env = _env()
+    env.reset(seed=0)
+    for k in (0, -1, 2.5, True):
+        with pytest.raises(ValueError, match="num_rollouts"):
+            Rollouts(env, k)
+    rollouts = Rollouts(env, 2)
+    with pytest.raises(ValueError, match="shape"):
+        rollouts.run(np.zeros((3, 4, 2)))
+    with pytest.raises(ValueError, match="H >= 1"):
+        rollouts.run(np.zeros((2, 0, 2)))
+    with pytest.raises(ValueError, match="row"):
+        rollouts.load(env.unwrapped.core, row=1)
+    other = _env(target_speed=2.0)
+    with pytest.raises(ValueError, match="configuration"):
+        rollouts.load(other.unwrapped.core)
+
+
+# ---------------------------------------------------------------- mppi
+
+
+def test_mppi_follows_a_circle_and_is_reproducible():
+    env = gym.make("SlipSteerRover-v0", task="circle", radius=20.0, max_episode_steps=150)
+    ctrl = make_controller("mppi", env, samples=64, horizon=15)
+    assert ctrl.privileged and not make_controller("pid", env).privileged
+    first = run_episode(env, ctrl, seed=3, record=True)
+    again = run_episode(env, ctrl, seed=3, record=True)
+    np.testing.assert_array_equal(first["states"], again["states"])  # seeded, deterministic
+    assert first["rms_cross_track"] < 0.1
+    assert first["max_cross_track"] < 0.3
+
+
+def test_mppi_lowers_the_cost_of_its_plan():
+    # one iteration moves the plan to the weighted mean of the samples: its rollout costs
+    # less than the zero plan it started from (an independent check of the update's sign)
+    env = _env(task="circle", radius=5.0)
+    env.reset(seed=0)
+    ctrl = make_controller("mppi", env, samples=256, horizon=20, seed=0)
+    zero = np.zeros((1, 20, 2))
+    rollouts = Rollouts(env, 1)
+    core = env.unwrapped.core
+    ctrl._start_progress = float(core.progress[0])
+
+    def cost(plan):
+        rollouts.load(core)
+        previous = core.prev_action[0].copy()
+        saved = ctrl._rollouts
+        ctrl._rollouts, ctrl.samples = rollouts, 1
+        try:
+            return float(ctrl.costs(rollouts.run(plan), plan, previous)[0])
+        finally:
+            ctrl._rollouts, ctrl.samples = saved, 256
+
+    ctrl.plan_step(0)
+    assert cost(ctrl.last_plan[None]) < cost(zero)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"samples": 0}, "samples"),
+        ({"samples": 2.5}, "samples"),
+        ({"horizon": 0}, "horizon"),
+        ({"temperature": 0.0}, "temperature"),
+        ({"temperature": -1.0}, "temperature"),
+        ({"temperature": float("nan")}, "temperature"),
+        ({"noise": 0.0}, "noise"),
+        ({"noise": (0.1, 0.2, 0.3)}, "noise|broadcast"),
+        ({"seed": 1.5}, "seed"),
+        ({"cost_weights": {"speeed": 1.0}}, "cost_weights"),
+        ({"cost_weights": {"speed": -1.0}}, "cost_weights"),
+    ],
+)
+def test_mppi_refuses_bad_arguments_naming_them(kwargs, match):
+    env = gym.make("SlipSteerRover-v0")
+    with pytest.raises(ValueError, match=match):
+        make_controller("mppi", env, **kwargs)
+
+
+def test_mppi_steps_only_the_env_it_was_built_on():
+    env = gym.make("SlipSteerRover-v0")
+    ctrl = make_controller("mppi", env, samples=4, horizon=2)
+    obs, _ = env.reset(seed=0)
+    with pytest.raises(ValueError, match="1 rovers"):
+        ctrl.predict(np.stack([obs, obs]))
