@@ -669,6 +669,9 @@ class MPPIController(Controller):
         temperature: lambda, > 0.
         noise: standard deviation of the perturbation of each action element (action units),
             one number or one per element.
+        smoothing: correlation of a perturbation from one step to the next, in [0, 1)
+            (an AR(1) process of the same variance; 0: white noise, which makes the plan
+            chatter and the tires slide).
         seed: of the perturbations; the generator restarts at every episode start, so that
             an episode is reproducible.
         cost_weights: overrides of :attr:`COST_WEIGHTS`.
@@ -686,7 +689,8 @@ class MPPIController(Controller):
 
     def __init__(
         self, env, samples: int = 512, horizon: int = 30, temperature: float = 0.1,
-        noise=0.1, seed: int | None = 0, cost_weights: dict | None = None, **kwargs,
+        noise=0.1, smoothing: float = 0.8, seed: int | None = 0,
+        cost_weights: dict | None = None, **kwargs,
     ):  # fmt: skip
         super().__init__(env, **kwargs)
         from rover_gym.envs.rollout import Rollouts
@@ -702,6 +706,9 @@ class MPPIController(Controller):
         if not np.all(np.isfinite(noise) & (noise > 0)):
             raise ValueError(f"noise must be positive and finite, got {noise}")
         self.noise = noise
+        if not (isinstance(smoothing, (int, float)) and 0.0 <= smoothing < 1.0):
+            raise ValueError(f"smoothing must lie in [0, 1), got {smoothing!r}")
+        self.smoothing = float(smoothing)
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
             raise ValueError(f"seed must be an integer or None, got {seed!r}")
         self.seed = seed
@@ -766,7 +773,13 @@ class MPPIController(Controller):
         plan = self._plans.get(row)
         if plan is None:
             plan = np.zeros((h, a))
-        noise = self._rng.standard_normal((self.samples, h, a)) * self.noise
+        white = self._rng.standard_normal((self.samples, h, a))
+        noise = np.empty_like(white)  # AR(1) in time: smooth perturbations, same variance
+        noise[:, 0] = white[:, 0]
+        c, root = self.smoothing, math.sqrt(1.0 - self.smoothing**2)
+        for t in range(1, h):
+            noise[:, t] = c * noise[:, t - 1] + root * white[:, t]
+        noise *= self.noise
         noise[0] = 0.0  # the plan itself is one of the samples
         actions = np.clip(plan[None] + noise, -1.0, 1.0)
         previous = self._core.prev_action[row].copy()

@@ -6,6 +6,14 @@ metrics of :mod:`agents.evaluation` (mean and spread over seeds): RMS and max cr
 error, RMS heading error, mean speed error, completion, drive and sliding energy per metre,
 peak wheel sideslip and peak friction utilisation.
 
+Every case (vehicle, scenario, speed, steering mode) first gets its feasibility certificate
+(:mod:`rover_gym.feasibility`: a steady state at every point of the path, the friction
+margin of the worst wheel, open-loop stability; the worst over a scenario's seeds), so that
+the summary tells the cases the physics forbids (``infeasible``) or leaves without margin
+(``marginal``, peak friction use above 0.8) from the cases a controller fails. The
+privileged ``mppi`` controller (it reads the simulator's full state) is reported apart from
+the others as the model-predictive bound.
+
 Scenarios: circles of 5 m and 20 m, straight traverses of 10 and 15 degree side slopes, a
 traverse-and-turn on a 10 degree slope, a figure-eight, a slalom and seeded random paths, at
 0.2 m/s, 1 m/s and near the friction limit (V^2/R = 0.6 mu_y g on the scenario's tightest
@@ -15,8 +23,9 @@ Also the kinematic-prediction experiment: with the steering held, how far the pa
 dynamic model produces lies from the path the kinematic model predicts after 10 m, on flat
 ground and on a slope, at several speeds (the paper's headline).
 
-Output: a Markdown table on stdout, ``results.csv``, ``kinematic_prediction.csv`` and PNG plots
-in ``--out`` (default ``benchmarks/results``). ``--quick`` runs a subset in under two minutes.
+Output: a Markdown table and the summary tables (see :func:`summary_tables`) on stdout,
+``results.csv``, ``summary.md``, ``kinematic_prediction.csv`` and PNG plots in ``--out``
+(default ``benchmarks/results``). ``--quick`` runs a subset in a few minutes.
 """
 
 from __future__ import annotations
@@ -30,10 +39,23 @@ from pathlib import Path
 import numpy as np
 
 from rover_gym._cli import ArgumentParser
+from rover_gym._io import atomic_write
 
-__all__ = ["Scenario", "SCENARIOS", "scenarios", "run_benchmark", "kinematic_prediction", "main"]
+__all__ = [
+    "Scenario",
+    "SCENARIOS",
+    "scenarios",
+    "certify_case",
+    "run_benchmark",
+    "summary_tables",
+    "kinematic_prediction",
+    "main",
+    "BAR",
+]
 
 _ENV_IDS = {"slip": "SlipSteerRover-v0", "conventional": "ConventionalSteerRover-v0"}
+BAR = 0.10  # m: the RMS cross-track error a completed case must meet to count as followed
+MPPI_DEFAULTS = {"samples": 256, "horizon": 30}
 
 
 @dataclass(frozen=True)
@@ -87,15 +109,51 @@ def _path_length(env) -> float:
     return float(env.unwrapped.core.paths.length[0])
 
 
-def run_benchmark(grid, model_path=None, progress=print, record: bool = True):
+def certify_case(env, seeds) -> dict:
+    """The feasibility certificate of an env's case (its vehicle, steering, path, target
+    speed and slope), the worst over the episodes of ``seeds``: ``verdict``
+    (``feasible`` / ``marginal`` / ``infeasible``), ``friction_margin`` (1 - peak friction
+    use, NaN when infeasible) and ``open_loop_stable``."""
+    from rover_gym.feasibility import certify
+
+    base = env.unwrapped
+    cfg = base.cfg
+    order = {"feasible": 0, "marginal": 1, "infeasible": 2}
+    worst = None
+    for seed in seeds:
+        env.reset(seed=seed)
+        cert = certify(
+            cfg.vehicle, cfg.steering, base.core.paths.path(0), float(base.core.target_speed[0]),
+            float(base.core.slope[0]), cfg.steer_mode, cfg.max_steer_angle, cfg.interaction,
+        )  # fmt: skip
+        if (
+            worst is None
+            or order[cert.verdict] > order[worst.verdict]
+            or (cert.verdict == worst.verdict and cert.margin < worst.margin)
+        ):
+            worst = cert
+    return {
+        "verdict": worst.verdict,
+        "friction_margin": worst.margin,
+        "open_loop_stable": worst.stable,
+    }
+
+
+def run_benchmark(
+    grid, model_path=None, progress=print, record: bool = True, mppi=MPPI_DEFAULTS,
+    mppi_min_speed: float = 0.0,
+):  # fmt: skip
     """Run every controller (and the agents) on every (vehicle, scenario, speed).
 
     ``model_path`` is a trained SB3 model, or a list of them (one slip-steering and one
     conventional agent compare the two steering modes with learned controllers too); each
-    runs as ``agent`` in the steering mode of the env it was trained on.
+    runs as ``agent`` in the steering mode of the env it was trained on. ``mppi`` holds the
+    keyword arguments of the ``mppi`` controller (None: leave it out); it runs on the cases
+    of at least ``mppi_min_speed`` (m/s) only (its cost grows with the number of steps).
 
-    Returns ``(rows, traces)``: one summary row per case and controller, and recorded
-    trajectories of the first seed for plotting.
+    Returns ``(rows, traces)``: one summary row per case and controller (with the case's
+    certificate, :func:`certify_case`, and whether the controller is ``privileged``), and
+    recorded trajectories of the first seed for plotting.
     """
     import gymnasium as gym
 
@@ -125,7 +183,11 @@ def run_benchmark(grid, model_path=None, progress=print, record: bool = True):
             env.reset(seed=scenario.seeds[0])
             steps = int(1.5 * _path_length(env) / (speed * env.unwrapped.cfg.control_dt)) + 200
             env = gym.make(env_id, max_episode_steps=steps, **kwargs)
-            policies = [(name, make_controller(name, env), env) for name in controllers_for(mode)]
+            certificate = certify_case(env, scenario.seeds)
+            names = [n for n in controllers_for(mode) if n != "mppi"]
+            policies = [(name, make_controller(name, env), env) for name in names]
+            if mppi is not None and speed >= mppi_min_speed:
+                policies.append(("mppi", make_controller("mppi", env, **mppi), env))
             if mode in agents:
                 agent, reads_speed = agents[mode]
                 agent_env = env
@@ -145,6 +207,8 @@ def run_benchmark(grid, model_path=None, progress=print, record: bool = True):
                     "speed": speed,
                     "mode": mode,
                     "controller": name,
+                    "privileged": bool(getattr(policy, "privileged", False)),
+                    **certificate,
                     **summarise(episodes),
                 }
                 rows.append(row)
@@ -331,17 +395,50 @@ def _table(rows: list[dict]) -> str:
         (("rms_e", header) if key == "rms_cross_track" else (key, header))
         for key, header in TABLE_METRICS
     ]
+    for r in rows:
+        r["margin"] = _margin(r)
+        r["certificate"] = r.get("verdict", "-")
+        if _flag(r.get("privileged", False)):
+            r["controller"] = f"{r['controller']} (privileged)"
     return markdown_table(
         rows,
-        ["vehicle", "scenario", "speed", "mode", "controller"] + [k for k, _ in metrics],
-        ["vehicle", "scenario", "V (m/s)", "steering", "controller"] + [h for _, h in metrics],
-    )
+        ["vehicle", "scenario", "speed", "mode", "certificate", "margin", "controller"]
+        + [k for k, _ in metrics],
+        ["vehicle", "scenario", "V (m/s)", "steering", "feasible", "friction margin",
+         "controller"] + [h for _, h in metrics],
+    )  # fmt: skip
+
+
+def _flag(value) -> bool:
+    """A boolean column, as run_benchmark writes it or as it reads back from the CSV."""
+    return value in (True, 1, 1.0, "True", "true", "1")
+
+
+def _met(row) -> bool:
+    """Completed, and within the benchmark's bar of RMS cross-track error."""
+    return row["completed"] == 1.0 and row["rms_cross_track"] <= BAR
+
+
+def _margin(row) -> str:
+    margin = row.get("friction_margin", math.nan)
+    margin = float(margin) if margin not in ("", None) else math.nan
+    return f"{margin:.2f}" if math.isfinite(margin) else "-"
 
 
 def summary_tables(rows: list[dict]) -> str:
-    """Two Markdown tables from the per-case rows: each controller over all cases (completion
-    rate, median RMS cross-track error, mean energies of the completed cases), and the best
-    completed controller of each steering mode per case."""
+    """The summary of the per-case rows, as Markdown, sections separated by blank lines:
+
+    1. each controller over all cases: completion rate, median RMS cross-track error, mean
+       energies of the completed cases (privileged controllers marked);
+    2. per case and steering mode: the certificate (verdict, friction margin) and the most
+       precise completed controller, non-privileged and privileged apart;
+    3. best conventional against best slip (non-privileged) on the cases both modes'
+       certificates mark feasible, with the ratio of their RMS errors;
+    4. per vehicle and mode, the cases of each verdict and how many a non-privileged
+       controller (and the bound) follows within the bar (completed, RMS e <= BAR);
+    5. the open problems: feasible cases no non-privileged controller of a mode follows
+       within the bar.
+    """
     from collections import defaultdict
 
     groups = defaultdict(list)
@@ -357,39 +454,108 @@ def summary_tables(rows: list[dict]) -> str:
         drive = f"{np.mean([c['drive_energy_per_m'] for c in done]):.1f}" if done else "-"
         slide = f"{np.mean([c['sliding_energy_per_m'] for c in done]):.2f}" if done else "-"
         rms = np.median([c["rms_cross_track"] for c in cases])
+        label = f"{name} (privileged)" if _flag(cases[0].get("privileged", False)) else name
         lines.append(
-            f"| {vehicle} | {mode} | {name} | {len(cases)} | "
+            f"| {vehicle} | {mode} | {label} | {len(cases)} | "
             f"{np.mean([c['completed'] for c in cases]):.2f} | {rms:.3f} | {drive} | {slide} |"
         )
-    best = defaultdict(dict)
+    # best completed of each (case, mode, privileged)
+    best, verdicts = defaultdict(dict), {}
     for r in rows:
         key = (r["vehicle"], r["scenario"], float(r["speed"]))
-        held = best[key].get(r["mode"])
+        verdicts[key + (r["mode"],)] = (r.get("verdict", "-"), _margin(r))
+        slot = (r["mode"], _flag(r.get("privileged", False)))
+        held = best[key].get(slot)
         if r["completed"] == 1.0 and (
             held is None or r["rms_cross_track"] < held["rms_cross_track"]
         ):
-            best[key][r["mode"]] = r
-    lines += [
-        "",
-        "| vehicle | scenario | V (m/s) | best slip: RMS e, drive, sliding J/m | "
-        "best conventional: RMS e, drive, sliding J/m |",
-        "|---|---|---|---|---|",
-    ]
-    for key in sorted(best):
+            best[key][slot] = r
+    keys = sorted({(r["vehicle"], r["scenario"], float(r["speed"])) for r in rows})
 
-        def cell(mode, key=key):
-            r = best[key].get(mode)
-            if r is None:
-                return "none completed"
-            return (
-                f"{r['controller']}: {r['rms_cross_track']:.3f} m, "
-                f"{r['drive_energy_per_m']:.1f}, {r['sliding_energy_per_m']:.2f}"
-            )
-
-        lines.append(
-            f"| {key[0]} | {key[1]} | {key[2]:g} | {cell('slip')} | {cell('conventional')} |"
+    def cell(key, mode, privileged=False):
+        r = best[key].get((mode, privileged))
+        if r is None:
+            return "none completed"
+        return (
+            f"{r['controller']}: {r['rms_cross_track']:.3f} m, "
+            f"{r['drive_energy_per_m']:.1f}, {r['sliding_energy_per_m']:.2f}"
         )
-    return "\n".join(lines)
+
+    def cert(key, mode):
+        verdict, margin = verdicts.get(key + (mode,), ("-", "-"))
+        return f"{verdict} ({margin})" if margin != "-" else verdict
+
+    per_case = [
+        "| vehicle | scenario | V (m/s) | slip certificate (margin) | best slip: RMS e, drive, "
+        "sliding J/m | slip bound (mppi) | conventional certificate (margin) | best "
+        "conventional: RMS e, drive, sliding J/m | conventional bound (mppi) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for key in keys:
+        per_case.append(
+            f"| {key[0]} | {key[1]} | {key[2]:g} | {cert(key, 'slip')} | {cell(key, 'slip')} | "
+            f"{cell(key, 'slip', True)} | {cert(key, 'conventional')} | "
+            f"{cell(key, 'conventional')} | {cell(key, 'conventional', True)} |"
+        )
+    versus = [
+        "| vehicle | scenario | V (m/s) | best slip: RMS e (m) | best conventional: RMS e (m) "
+        "| slip / conventional |",
+        "|---|---|---|---|---|---|",
+    ]
+    for key in keys:
+        if any(verdicts.get(key + (m,), ("-",))[0] != "feasible" for m in _ENV_IDS):
+            continue
+        slip, conv = best[key].get(("slip", False)), best[key].get(("conventional", False))
+        s_rms = f"{slip['controller']}: {slip['rms_cross_track']:.3f}" if slip else "none"
+        c_rms = f"{conv['controller']}: {conv['rms_cross_track']:.3f}" if conv else "none"
+        ratio = (
+            f"{slip['rms_cross_track'] / max(conv['rms_cross_track'], 1e-9):.2f}"
+            if slip and conv
+            else "-"
+        )
+        versus.append(f"| {key[0]} | {key[1]} | {key[2]:g} | {s_rms} | {c_rms} | {ratio} |")
+    # verdict counts and the open problems
+    followed = defaultdict(set)
+    for r in rows:
+        if _met(r):
+            key = (r["vehicle"], r["scenario"], float(r["speed"]), r["mode"])
+            followed[key].add(_flag(r.get("privileged", False)))
+    counts = defaultdict(lambda: [0, 0, 0])
+    for key, (verdict, _) in verdicts.items():
+        c = counts[(key[0], key[3], verdict)]
+        c[0] += 1
+        c[1] += False in followed[key]
+        c[2] += True in followed[key]
+    count_lines = [
+        f"| vehicle | steering | certificate | cases | followed (RMS e <= {BAR:g} m) | "
+        "followed by the bound (mppi) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for (vehicle, mode, verdict), (n, fair, bound) in sorted(counts.items()):
+        count_lines.append(f"| {vehicle} | {mode} | {verdict} | {n} | {fair} | {bound} |")
+    open_lines = [
+        "| vehicle | scenario | V (m/s) | steering | friction margin | best non-privileged "
+        "(RMS e, completed) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for key, (verdict, margin) in sorted(verdicts.items()):
+        if verdict != "feasible" or False in followed[key]:
+            continue
+        candidates = [
+            r for r in rows
+            if (r["vehicle"], r["scenario"], float(r["speed"]), r["mode"]) == key
+            and not _flag(r.get("privileged", False))
+        ]  # fmt: skip
+        top = min(candidates, key=lambda r: (-r["completed"], r["rms_cross_track"]))
+        open_lines.append(
+            f"| {key[0]} | {key[1]} | {key[2]:g} | {key[3]} | {margin} | {top['controller']}: "
+            f"{top['rms_cross_track']:.3f} m, {top['completed']:.2f} |"
+        )
+    if len(open_lines) == 2:
+        open_lines.append("| (none) | | | | | |")
+    return "\n\n".join(
+        "\n".join(block) for block in (lines, per_case, versus, count_lines, open_lines)
+    )
 
 
 def _read_csv(path: Path) -> list[dict]:
@@ -425,6 +591,20 @@ def main(argv=None) -> int:
         help="comma-separated subset, e.g. traverse_10deg,turn_on_10deg",
     )
     parser.add_argument("--vehicles", default="mer,lrv", help="comma-separated presets")
+    parser.add_argument("--no-mppi", action="store_true", help="leave the mppi bound out")
+    parser.add_argument(
+        "--mppi-samples", type=int, default=MPPI_DEFAULTS["samples"], help="mppi's K"
+    )
+    parser.add_argument(
+        "--mppi-horizon", type=int, default=MPPI_DEFAULTS["horizon"], help="mppi's H (steps)"
+    )
+    parser.add_argument(
+        "--mppi-min-speed",
+        type=float,
+        default=0.0,
+        metavar="V",
+        help="run mppi only on the cases of at least V m/s (its cost grows with the steps)",
+    )
     parser.add_argument(
         "--summary-from",
         default=None,
@@ -449,6 +629,11 @@ def main(argv=None) -> int:
     vehicles = tuple(v for v in args.vehicles.split(",") if v)
     if not vehicles or set(vehicles) - {"mer", "lrv"}:
         parser.error("--vehicles must be among mer, lrv")
+    if args.mppi_samples < 1 or args.mppi_horizon < 1:
+        parser.error("--mppi-samples and --mppi-horizon must be at least 1")
+    if not (math.isfinite(args.mppi_min_speed) and args.mppi_min_speed >= 0):
+        parser.error("--mppi-min-speed must be a speed of at least 0")
+    mppi = None if args.no_mppi else {"samples": args.mppi_samples, "horizon": args.mppi_horizon}
     out = parser.make_output_folder("--out", args.out)
     grid = scenarios(args.quick, names, vehicles)
 
@@ -457,11 +642,16 @@ def main(argv=None) -> int:
 
     from agents.evaluation import write_csv
 
-    rows, traces = run_benchmark(grid, args.model, progress=progress, record=not args.no_plots)
-    print(_table(rows))
-    print("\nSummary:\n")
-    print(summary_tables(rows))
+    rows, traces = run_benchmark(
+        grid, args.model, progress=progress, record=not args.no_plots, mppi=mppi,
+        mppi_min_speed=args.mppi_min_speed,
+    )  # fmt: skip
     write_csv(out / "results.csv", rows)
+    summary = summary_tables(rows)
+    atomic_write(out / "summary.md", lambda tmp: Path(tmp).write_text(summary + "\n"))
+    print(_table([dict(r) for r in rows]))
+    print("\nSummary:\n")
+    print(summary)
     kin_rows = []
     for vehicle in ("mer",) if args.quick else vehicles:
         progress(f"kinematic prediction, {vehicle}")

@@ -68,7 +68,15 @@ def test_scenario_grid():
 
 
 @pytest.mark.parametrize(
-    "args", [["--model", "/nope.zip"], ["--scenarios", "moon"], ["--vehicles", "rover9"]]
+    "args",
+    [
+        ["--model", "/nope.zip"],
+        ["--scenarios", "moon"],
+        ["--vehicles", "rover9"],
+        ["--mppi-samples", "0"],
+        ["--mppi-horizon", "-2"],
+        ["--mppi-min-speed", "nan"],
+    ],
 )
 def test_cli_rejects_bad_arguments(args):
     out = subprocess.run(
@@ -83,7 +91,18 @@ def test_cli_rejects_bad_arguments(args):
 @pytest.mark.slow
 def test_quick_benchmark_runs(tmp_path):
     out = subprocess.run(
-        [sys.executable, "-m", "benchmarks.steering", "--quick", "--out", str(tmp_path)],
+        [
+            sys.executable,
+            "-m",
+            "benchmarks.steering",
+            "--quick",
+            "--out",
+            str(tmp_path),
+            "--mppi-samples",
+            "32",
+            "--mppi-horizon",
+            "10",
+        ],  # fmt: skip
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -92,6 +111,11 @@ def test_quick_benchmark_runs(tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     assert "| vehicle | scenario |" in out.stdout
     assert (tmp_path / "results.csv").is_file() and (tmp_path / "energy.png").is_file()
+    summary = (tmp_path / "summary.md").read_text()
+    assert summary.strip() in out.stdout  # the file holds the printed summary
+    rows = bench._read_csv(tmp_path / "results.csv")
+    assert {r["verdict"] for r in rows} <= {"feasible", "marginal", "infeasible"}
+    assert any(r["controller"] == "mppi" and bench._flag(r["privileged"]) for r in rows)
 
 
 def test_throughput_measurements_are_positive_and_the_default_substep_is_accurate():
@@ -268,13 +292,17 @@ def test_the_cold_compile_time_is_measured_with_an_empty_cache():
     assert [p.stat().st_mtime_ns for p in cache] == stamps
 
 
-def _row(vehicle, scenario, speed, mode, controller, completed, rms, drive=10.0, slide=1.0):
+def _row(vehicle, scenario, speed, mode, controller, completed, rms, drive=10.0, slide=1.0,
+         verdict="feasible", margin=0.5, privileged=False):  # fmt: skip
     return {
         "vehicle": vehicle,
         "scenario": scenario,
         "speed": speed,
         "mode": mode,
         "controller": controller,
+        "privileged": privileged,
+        "verdict": verdict,
+        "friction_margin": margin,
         "completed": completed,
         "rms_cross_track": rms,
         "rms_cross_track_std": 0.01,
@@ -283,37 +311,80 @@ def _row(vehicle, scenario, speed, mode, controller, completed, rms, drive=10.0,
     }
 
 
+def _cells(block: str) -> list[tuple]:
+    return [tuple(c.strip() for c in line.strip("|").split("|")) for line in block.splitlines()[2:]]
+
+
 def test_summary_tables_on_synthetic_rows():
     # hand-made rows with known answers: medians over all cases, energies over the completed
-    # ones, the best completed controller of each mode per case, "none completed" otherwise
+    # ones, the best completed controller of each mode per case ("none completed"
+    # otherwise), privileged controllers apart, certificates and the open problems
     rows = [
         _row("mer", "circle", 1.0, "slip", "pid", 1.0, 0.30, drive=12.0, slide=2.0),
         _row("mer", "circle", 1.0, "slip", "linear_feedforward", 1.0, 0.10, drive=11.0),
+        _row("mer", "circle", 1.0, "slip", "mppi", 1.0, 0.02, privileged=True),
         _row("mer", "circle", 1.0, "conventional", "pid", 0.0, 0.05),  # best RMS, not done
-        _row("mer", "slope", 2.0, "slip", "pid", 0.0, 0.90),
-        _row("mer", "slope", 2.0, "slip", "linear_feedforward", 0.0, 0.80),
+        _row("mer", "circle", 1.0, "conventional", "mppi", 1.0, 0.04, privileged="True"),
+        _row("mer", "slope", 2.0, "slip", "pid", 0.0, 0.90, verdict="infeasible", margin=""),
+        _row(
+            "mer",
+            "slope",
+            2.0,
+            "slip",
+            "linear_feedforward",
+            0.0,
+            0.80,
+            verdict="infeasible",
+            margin=float("nan"),
+        ),  # fmt: skip
         _row("mer", "slope", 2.0, "conventional", "pid", 1.0, 0.20, drive=20.0, slide=4.0),
-        _row("mer", "slope", 0.5, "slip", "pid", 1.0, 0.50, drive=16.0, slide=0.5),
+        _row(
+            "mer",
+            "slope",
+            0.5,
+            "slip",
+            "pid",
+            1.0,
+            0.50,
+            drive=16.0,
+            slide=0.5,
+            margin=0.1,
+            verdict="marginal",
+        ),  # fmt: skip
+        _row("mer", "slope", 0.5, "conventional", "pid", 1.0, 0.06),
     ]
     text = bench.summary_tables(rows)
-    per_controller, best = text.split("\n\n")
-    lines = {
-        tuple(c.strip() for c in line.strip("|").split("|"))
-        for line in per_controller.splitlines()[2:]
-    }
+    per_controller, per_case, versus, counts, open_problems = text.split("\n\n")
+    lines = set(_cells(per_controller))
     # slip pid: cases 0.30, 0.90, 0.50 -> median 0.500; completed 2 of 3; energies of the two
     assert ("mer", "slip", "pid", "3", "0.67", "0.500", "14.0", "1.25") in lines
     assert ("mer", "slip", "linear_feedforward", "2", "0.50", "0.450", "11.0", "1.00") in lines
-    assert ("mer", "conventional", "pid", "2", "0.50", "0.125", "20.0", "4.00") in lines
-    best_rows = {
-        line.split("|")[2].strip() + "@" + line.split("|")[3].strip(): line
-        for line in best.splitlines()[2:]
+    assert ("mer", "conventional", "pid", "3", "0.67", "0.060", "15.0", "2.50") in lines
+    assert ("mer", "slip", "mppi (privileged)", "1", "1.00", "0.020", "10.0", "1.00") in lines
+    cases = {(c[1], c[2]): c for c in _cells(per_case)}
+    circle = cases[("circle", "1")]
+    assert circle[3] == "feasible (0.50)"
+    assert circle[4] == "linear_feedforward: 0.100 m, 11.0, 1.00"  # mppi's 0.02 kept apart
+    assert circle[5] == "mppi: 0.020 m, 10.0, 1.00"
+    assert circle[7] == "none completed" and circle[8] == "mppi: 0.040 m, 10.0, 1.00"
+    assert cases[("slope", "2")][3] == "infeasible" and cases[("slope", "2")][4] == "none completed"
+    assert cases[("slope", "2")][7] == "pid: 0.200 m, 20.0, 4.00"
+    assert cases[("slope", "0.5")][3] == "marginal (0.10)"
+    # best conventional vs best slip only where both modes are feasible: the circle
+    assert _cells(versus) == [("mer", "circle", "1", "linear_feedforward: 0.100", "none", "-")]
+    # verdict counts: followed = completed with RMS e <= 0.10 m
+    assert set(_cells(counts)) == {
+        ("mer", "conventional", "feasible", "3", "1", "1"),  # slope 0.5 by pid (0.06)
+        ("mer", "slip", "feasible", "1", "1", "1"),  # circle: linear_feedforward at 0.100
+        ("mer", "slip", "infeasible", "1", "0", "0"),
+        ("mer", "slip", "marginal", "1", "0", "0"),
     }
-    assert "linear_feedforward: 0.100 m, 11.0, 1.00" in best_rows["circle@1"]
-    assert best_rows["circle@1"].rstrip(" |").endswith("none completed")
-    assert "none completed" in best_rows["slope@2"].split("|")[4]
-    assert "pid: 0.200 m, 20.0, 4.00" in best_rows["slope@2"]
-    assert "pid: 0.500 m, 16.0, 0.50" in best_rows["slope@0.5"]
+    # the open problems: feasible cases no non-privileged controller follows: conventional
+    # on the circle (pid did not complete; mppi's does not count) and on the slope at 2 m/s
+    assert {(c[1], c[2], c[3]) for c in _cells(open_problems)} == {
+        ("circle", "1", "conventional"),
+        ("slope", "2", "conventional"),
+    }
     table = bench._table([dict(r) for r in rows[:2]])
     assert table.splitlines()[0].startswith("| vehicle | scenario | V (m/s) | steering |")
     assert "0.300 ± 0.010" in table and "0.100 ± 0.010" in table
