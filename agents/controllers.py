@@ -821,12 +821,17 @@ CONTROLLERS = {
 }
 
 
-def controllers_for(steering: str) -> list[str]:
+def controllers_for(steering: str, privileged: bool = True) -> list[str]:
     """The names of the controllers that drive ``steering`` (``"slip"`` or
-    ``"conventional"``: their :attr:`Controller.modes`), in :data:`CONTROLLERS` order."""
+    ``"conventional"``: their :attr:`Controller.modes`), in :data:`CONTROLLERS` order;
+    ``privileged=False`` leaves out those that read the simulator's state (``mppi``)."""
     if steering not in ("slip", "conventional"):
         raise ValueError(f"steering must be 'slip' or 'conventional', got {steering!r}")
-    return [name for name, cls in CONTROLLERS.items() if steering in cls.modes]
+    return [
+        name
+        for name, cls in CONTROLLERS.items()
+        if steering in cls.modes and (privileged or not cls.privileged)
+    ]
 
 
 def make_controller(name: str, env, **kwargs) -> Controller:

@@ -184,7 +184,9 @@ def evaluate(
     env = gym.make(env_id, **env_kwargs)
     policies = [("agent", agent)] if agent is not None else []
     steering = steering_of(env_id)
-    policies += [(name, make_controller(name, env)) for name in controllers_for(steering)]
+    policies += [
+        (name, make_controller(name, env)) for name in controllers_for(steering, privileged=False)
+    ]
     rows = []
     for group, first in groups.items():
         for name, policy in policies:

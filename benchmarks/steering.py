@@ -184,7 +184,7 @@ def run_benchmark(
             steps = int(1.5 * _path_length(env) / (speed * env.unwrapped.cfg.control_dt)) + 200
             env = gym.make(env_id, max_episode_steps=steps, **kwargs)
             certificate = certify_case(env, scenario.seeds)
-            names = [n for n in controllers_for(mode) if n != "mppi"]
+            names = controllers_for(mode, privileged=False)
             policies = [(name, make_controller(name, env), env) for name in names]
             if mppi is not None and speed >= mppi_min_speed:
                 policies.append(("mppi", make_controller("mppi", env, **mppi), env))

@@ -141,5 +141,9 @@ def test_which_controllers_drive_a_mode_comes_from_their_modes():
             with pytest.raises(ValueError, match="does not drive"):
                 make_controller(name, gym.make(env_id))
     assert "kinematic_ackermann" not in controllers_for("slip")
+    for mode in ("slip", "conventional"):  # privileged=False: the mppi bound left out
+        fair = controllers_for(mode, privileged=False)
+        assert "mppi" in controllers_for(mode) and "mppi" not in fair
+        assert fair == [n for n in controllers_for(mode) if not CONTROLLERS[n].privileged]
     with pytest.raises(ValueError, match="steering"):
         controllers_for("tracked")

@@ -144,6 +144,8 @@ def test_mppi_lowers_the_cost_of_its_plan():
         ({"noise": 0.0}, "noise"),
         ({"noise": (0.1, 0.2, 0.3)}, "noise|broadcast"),
         ({"seed": 1.5}, "seed"),
+        ({"smoothing": 1.0}, "smoothing"),
+        ({"smoothing": -0.1}, "smoothing"),
         ({"cost_weights": {"speeed": 1.0}}, "cost_weights"),
         ({"cost_weights": {"speed": -1.0}}, "cost_weights"),
     ],
