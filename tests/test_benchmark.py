@@ -388,3 +388,27 @@ def test_summary_tables_on_synthetic_rows():
     table = bench._table([dict(r) for r in rows[:2]])
     assert table.splitlines()[0].startswith("| vehicle | scenario | V (m/s) | steering |")
     assert "0.300 ± 0.010" in table and "0.100 ± 0.010" in table
+
+
+def test_report_page_is_written_from_the_csv(tmp_path):
+    # the results page is generated from results.csv: each summary section under its
+    # heading, the command named; --report without --summary-from is refused
+    from agents.evaluation import write_csv
+
+    rows = [
+        _row("mer", "circle", 1.0, "slip", "pid", 1.0, 0.30),
+        _row("mer", "circle", 1.0, "conventional", "pid", 1.0, 0.05),
+    ]
+    write_csv(tmp_path / "results.csv", rows)
+    page = tmp_path / "page.md"
+    assert bench.main(["--summary-from", str(tmp_path / "results.csv"), "--report", str(page)]) == 0
+    text = page.read_text()
+    assert f"--summary-from {tmp_path / 'results.csv'} --report {page}" in text
+    for block in bench.summary_tables(bench._read_csv(tmp_path / "results.csv")).split("\n\n"):
+        assert block in text
+    assert text.count("\n## ") == len(bench._SECTIONS) + 1
+    out = subprocess.run(
+        [sys.executable, "-m", "benchmarks.steering", "--report", str(page)],
+        cwd=ROOT, capture_output=True, text=True,
+    )  # fmt: skip
+    assert out.returncode == 2 and "--summary-from" in out.stderr
