@@ -23,7 +23,10 @@ the machine's speed affects every env alike):
 (h) compile time from a cold cache: in a fresh process with numba's cache pointed at an empty
     folder (``NUMBA_CACHE_DIR``, the package's own cache untouched), the import and first
     step of ``gym.make("SlipSteerRover-v0")`` and then the first step of a vector env of 128
-    (the threaded kernel), median over repeats.
+    (the threaded kernel), median over repeats;
+(i) one control step of the ``mppi`` controller (K = 512 rollouts of H = 30 steps through
+    :class:`rover_gym.envs.rollout.Rollouts`) on SlipSteerRover-v0, and the rollouts'
+    rover-steps per second.
 
 Prints a table and writes JSON (``--json PATH``). ``--quick`` uses fewer repeats and
 shorter runs. The last column says whether the Performance issue's target is met.
@@ -311,6 +314,27 @@ def compile_times(repeats: int) -> dict:
     return {"single_env_s": statistics.median(single), "vector_env_s": statistics.median(vector)}
 
 
+def mppi_step_time(repeats: int, samples: int = 512, horizon: int = 30) -> dict:
+    """(i): median seconds of one ``mppi`` control step (``plan_step``) mid-episode."""
+    import gymnasium as gym
+
+    import rover_gym  # noqa: F401
+    from agents import make_controller
+
+    env = gym.make("SlipSteerRover-v0")
+    obs, _ = env.reset(seed=0)
+    ctrl = make_controller("mppi", env, samples=samples, horizon=horizon)
+    for _ in range(5):  # compiled, plans warm
+        obs, *_ = env.step(ctrl.predict(obs)[0])
+
+    def steps(number):
+        for _ in range(number):
+            ctrl.plan_step(0)
+
+    step = _median(steps, 3, repeats)  # per step: _median divides by ``number``
+    return {"step_s": step, "rover_steps_per_s": samples * horizon / step}
+
+
 def _verdict(ok: bool, target: str) -> str:
     return f"{'met' if ok else 'NOT met'} ({target})"
 
@@ -345,6 +369,7 @@ def main(argv=None) -> int:
     sweep = substep_sweep(repeats, 200 if args.quick else 1000)
     parts = vector_breakdown(repeats)
     compiled = compile_times(1 if args.quick else 3)
+    mppi = mppi_step_time(repeats)
     pend = single["Pendulum-v1"]
     print(f"{'measurement':<46} {'value':>14} {'vs peer':>10}  target")
     for name in single:
@@ -399,6 +424,11 @@ def main(argv=None) -> int:
     )
     print(f"{'(h) cold compile: first single-env step':<46} {compiled['single_env_s']:>12.1f} s")
     print(f"{'    then the first vector step (N=128)':<46} {compiled['vector_env_s']:>12.1f} s")
+    print(
+        f"{'(i) one mppi step, K=512, H=30':<46} {mppi['step_s'] * 1e3:>11.1f} ms "
+        f"{'':>10}  {_verdict(mppi['step_s'] <= 0.025, '<= 25 ms')}"
+    )
+    print(f"{'    its rollouts, rover-steps/s':<46} {mppi['rover_steps_per_s']:>14,.0f}")
     if args.json:
         write_json(
             args.json,
@@ -411,6 +441,7 @@ def main(argv=None) -> int:
                 "substep_sweep": sweep,
                 "vector_breakdown": parts,
                 "compile_s": compiled,
+                "mppi_step": mppi,
                 "python": platform.python_version(),
                 "numpy": np.__version__,
                 "numba": _numba_version(),

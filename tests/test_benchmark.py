@@ -412,3 +412,11 @@ def test_report_page_is_written_from_the_csv(tmp_path):
         cwd=ROOT, capture_output=True, text=True,
     )  # fmt: skip
     assert out.returncode == 2 and "--summary-from" in out.stderr
+
+
+def test_mppi_step_time_is_measured_on_the_rollouts():
+    from benchmarks import throughput
+
+    out = throughput.mppi_step_time(1, samples=8, horizon=4)
+    assert out["step_s"] > 0
+    assert out["rover_steps_per_s"] == pytest.approx(8 * 4 / out["step_s"])
