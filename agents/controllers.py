@@ -5,10 +5,11 @@ returning ``(actions, state)`` like an SB3 policy, so SB3's ``evaluate_policy`` 
 benchmark treat controllers and trained agents alike. They read only the env's documented
 observation (see the env docstring) plus what they are given at construction: the env's
 configuration (target speed, scales) and the vehicle parameters. They never read the
-simulator state.
+simulator state (but for the privileged ``mppi``).
 
-All of them turn the path into a commanded path curvature and map it to an action with
-their own model of the rover:
+The first three turn the path into a commanded path curvature and map it to an action with
+their own model of the rover; the others close loops on the path errors and the rover's
+state directly:
 
 - :class:`KinematicAckermann`: pure pursuit on the look-ahead geometry, steering from the
   minimum-radius kinematic law (eq. 34). Trusts the kinematic model, ignores slip.
@@ -20,9 +21,14 @@ their own model of the rover:
   :mod:`rover_gym.steady_state`, tabulated over curvature and speed at construction, plus
   the slope compensation of eq. 52 (slip) or its steered-wheel analogue.
 - :class:`PIDController`: PID on cross-track error plus heading, no model.
+- :class:`LQRController`: a gain-scheduled linear-quadratic regulator on the linearized
+  lateral-yaw model with the path errors and an integral, plus the steady-state feedforward.
+- :class:`MPPIController`: model predictive path integral control on the env's own compiled
+  step from the simulator's full state: *privileged* (:attr:`Controller.privileged`), the
+  model-predictive bound of the benchmark, not one of the fair competitors.
 
 A speed loop (PI on the speed error, with rolling-resistance and slope feedforward) sets the
-drive action of all of them. Controller state (the loop integrators) is carried per env in
+drive action of all of them but ``mppi``. Controller state (the loop integrators) is carried per env in
 the returned ``state`` array and also kept internally, so ``action, _ = c.predict(obs)`` in a
 loop works too; ``episode_start`` (or :meth:`reset`) clears it.
 """
