@@ -28,9 +28,10 @@ state directly:
   model-predictive bound of the benchmark, not one of the fair competitors.
 
 A speed loop (PI on the speed error, with rolling-resistance and slope feedforward) sets the
-drive action of all of them but ``mppi``. Controller state (the loop integrators) is carried per env in
-the returned ``state`` array and also kept internally, so ``action, _ = c.predict(obs)`` in a
-loop works too; ``episode_start`` (or :meth:`reset`) clears it.
+drive action of all of them but ``mppi``. Controller state (the loop integrators) is carried
+per env in the returned ``state`` array and also kept internally, so
+``action, _ = c.predict(obs)`` in a loop works too; ``episode_start`` (or :meth:`reset`)
+clears it.
 """
 
 from __future__ import annotations

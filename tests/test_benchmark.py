@@ -112,6 +112,8 @@ def test_quick_benchmark_runs(tmp_path):
     assert "| vehicle | scenario |" in out.stdout
     assert (tmp_path / "results.csv").is_file() and (tmp_path / "energy.png").is_file()
     summary = (tmp_path / "summary.md").read_text()
+    ran = (tmp_path / "results.command.txt").read_text()
+    assert ran.startswith("python -m benchmarks.steering --quick --out")
     assert summary.strip() in out.stdout  # the file holds the printed summary
     rows = bench._read_csv(tmp_path / "results.csv")
     assert {r["verdict"] for r in rows} <= {"feasible", "marginal", "infeasible"}
@@ -400,10 +402,12 @@ def test_report_page_is_written_from_the_csv(tmp_path):
         _row("mer", "circle", 1.0, "conventional", "pid", 1.0, 0.05),
     ]
     write_csv(tmp_path / "results.csv", rows)
+    (tmp_path / "results.command.txt").write_text("python -m benchmarks.steering --quick\n")
     page = tmp_path / "page.md"
     assert bench.main(["--summary-from", str(tmp_path / "results.csv"), "--report", str(page)]) == 0
     text = page.read_text()
     assert f"--summary-from {tmp_path / 'results.csv'} --report {page}" in text
+    assert "(made by `python -m benchmarks.steering --quick`)" in text  # the run's command
     for block in bench.summary_tables(bench._read_csv(tmp_path / "results.csv")).split("\n\n"):
         assert block in text
     assert text.count("\n## ") == len(bench._SECTIONS) + 1
