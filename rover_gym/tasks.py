@@ -2,8 +2,9 @@
 
 A path is a curvature profile kappa(s) sampled every ``spacing`` metres of arc length and
 integrated exactly as a chain of circular arcs, so a constant curvature gives a true circle.
-Paths start at the origin heading along +X (across the slope of the sloped variants, whose
-Y axis points up-slope). Everything here is usable without an environment::
+The named tasks' paths start at the origin heading along +X (across the slope of the sloped
+variants, whose Y axis points up-slope); :func:`from_waypoints` fits a path through the
+user's own waypoints, in their frame. Everything here is usable without an environment::
 
     from rover_gym import tasks
     path = tasks.make_path("figure_eight", radius=10.0)
@@ -42,6 +43,8 @@ __all__ = [
     "slalom",
     "traverse_turn",
     "random_path",
+    "from_waypoints",
+    "read_waypoints",
     "path_errors",
     "curvature_ahead",
     "wrap_angle",
@@ -199,6 +202,85 @@ def random_path(
     kappa *= peak / max(np.abs(kappa).max(), 1e-12)
     kappa *= np.clip(s / 3.0, 0.0, 1.0)
     return Path.from_curvature(kappa, name="random")
+
+
+def read_waypoints(file) -> np.ndarray:
+    """The (N, 2) waypoints of a CSV file of two columns x, y in metres (a header line of
+    names is skipped; blank lines too)."""
+    import csv
+
+    rows = []
+    with open(file, newline="") as fh:
+        for k, row in enumerate(csv.reader(fh)):
+            cells = [c.strip() for c in row if c.strip()]
+            if not cells:
+                continue
+            try:
+                values = [float(c) for c in cells]
+            except ValueError:
+                if k == 0 and not rows:
+                    continue  # a header
+                raise ValueError(f"{file}: line {k + 1} is not two numbers: {row}") from None
+            if len(values) != 2:
+                raise ValueError(f"{file}: line {k + 1} has {len(values)} columns, not x, y")
+            rows.append(values)
+    return np.array(rows, dtype=float).reshape(-1, 2)
+
+
+def from_waypoints(
+    waypoints, min_radius: float = 5.0, spacing: float = PATH_SPACING, name: str = "waypoints"
+) -> Path:
+    """A path through the user's waypoints, in their own frame (metres; on the sloped envs
+    the Y axis points up-slope).
+
+    The fit: a cubic spline through the waypoints in their chord-length parameter (natural
+    ends: zero curvature at both; two waypoints give a straight line), resampled every
+    ``spacing`` metres of its arc length (the last sample within ``spacing`` of the last
+    waypoint). Position, heading and curvature of each sample come from the same spline,
+    kappa = (x' y'' - y' x'') / |r'|^3.
+
+    Raises ValueError naming the problem: fewer than 2 waypoints, a non-finite one, two
+    consecutive ones at the same place, or a fitted curvature above 1 / ``min_radius``
+    (with where it peaks): a path the rover cannot be asked to follow.
+    """
+    from scipy.interpolate import CubicSpline
+
+    pts = np.asarray(waypoints, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise ValueError(f"waypoints must be an (N, 2) array of x, y, got shape {pts.shape}")
+    if pts.shape[0] < 2:
+        raise ValueError(f"a path needs at least 2 waypoints, got {pts.shape[0]}")
+    if not np.all(np.isfinite(pts)):
+        bad = int(np.flatnonzero(~np.all(np.isfinite(pts), axis=1))[0])
+        raise ValueError(f"waypoint {bad} is not finite: {pts[bad].tolist()}")
+    chords = np.hypot(*np.diff(pts, axis=0).T)
+    if np.any(chords < 1e-9):
+        k = int(np.flatnonzero(chords < 1e-9)[0])
+        raise ValueError(f"waypoints {k} and {k + 1} are the same point {pts[k].tolist()}")
+    if not (math.isfinite(min_radius) and min_radius > 0):
+        raise ValueError(f"min_radius must be positive, got {min_radius}")
+    if not (math.isfinite(spacing) and spacing > 0):
+        raise ValueError(f"spacing must be positive, got {spacing}")
+    t = np.concatenate([[0.0], np.cumsum(chords)])
+    spline = CubicSpline(t, pts, bc_type="natural" if len(pts) > 2 else "not-a-knot")
+    # the spline's arc length on a fine grid, then samples every ``spacing`` metres of it
+    fine = np.linspace(0.0, t[-1], 20 * int(math.ceil(t[-1] / spacing)) + 1)
+    speed = np.hypot(*spline(fine, 1).T)
+    arc = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(fine))])
+    n = max(int(math.floor(arc[-1] / spacing * (1.0 + 1e-12))), 1) + 1
+    u = np.interp(np.arange(n) * spacing, arc, fine)
+    (x, y), (dx, dy), (ddx, ddy) = spline(u).T, spline(u, 1).T, spline(u, 2).T
+    kappa = (dx * ddy - dy * ddx) / np.hypot(dx, dy) ** 3
+    peak = int(np.argmax(np.abs(kappa)))
+    if abs(kappa[peak]) > 1.0 / min_radius * (1.0 + 1e-9):
+        raise ValueError(
+            f"the fitted path's curvature reaches {abs(kappa[peak]):.4g} 1/m (radius "
+            f"{1 / abs(kappa[peak]):.4g} m) at {peak * spacing:.4g} m of its "
+            f"{arc[-1]:.4g} m, above 1/min_radius = {1 / min_radius:.4g} 1/m: space the "
+            "waypoints out or lower min_radius"
+        )
+    heading = np.unwrap(np.arctan2(dy, dx))
+    return Path(name=name, curvature=kappa, x=x, y=y, heading=heading, spacing=spacing)
 
 
 def make_path(task: str, rng: np.random.Generator | None = None, **kwargs) -> Path:

@@ -135,3 +135,84 @@ def test_bad_input():
         tasks.circle(radius=-1.0)
     with pytest.raises(ValueError):
         tasks.Path.from_curvature([0.0, np.nan])
+
+
+# ---------------------------------------------------------------- paths from waypoints
+
+
+def test_waypoints_on_a_circle_converge_to_its_curvature_and_geometry():
+    # an independent route: waypoints on a half circle of 10 m. The spline through them
+    # tends to the circle as the waypoints get denser (curvature 1/R on the middle third,
+    # away from the natural ends' zero curvature; every sample at distance R from the centre)
+    errors = []
+    for n in (16, 32, 64):
+        angles = np.linspace(0.0, math.pi, n)
+        pts = np.stack([10 * np.sin(angles), 10 * (1 - np.cos(angles))], axis=1)
+        path = tasks.from_waypoints(pts, min_radius=5.0)
+        assert path.spacing == tasks.PATH_SPACING
+        steps = np.hypot(np.diff(path.x), np.diff(path.y))
+        np.testing.assert_allclose(steps, tasks.PATH_SPACING, rtol=1e-4)  # by arc length
+        middle = slice(path.n_points // 3, 2 * path.n_points // 3)
+        errors.append(
+            (
+                np.max(np.abs(path.curvature[middle] / 0.1 - 1)),
+                np.max(np.abs(np.hypot(path.x, path.y - 10.0) - 10.0)),
+            )
+        )
+        # heading and curvature agree: the heading (from the tangent) is the integral of the
+        # curvature (from the second derivatives) over the arc length
+        turned = np.cumsum(0.5 * (path.curvature[1:] + path.curvature[:-1]) * path.spacing)
+        np.testing.assert_allclose(path.heading[1:] - path.heading[0], turned, atol=5e-4)
+        assert (path.x[0], path.y[0]) == (0.0, 0.0)
+        assert path.length == pytest.approx(10 * math.pi, abs=0.02)
+    for coarse, fine in zip(errors[:-1], errors[1:], strict=True):
+        assert fine[0] < coarse[0] / 4 and fine[1] < coarse[1] / 3  # converging
+    assert errors[-1][0] < 2e-4 and errors[-1][1] < 2e-3
+
+
+def test_two_waypoints_give_a_straight_line_in_the_users_frame():
+    path = tasks.from_waypoints([[1.0, 2.0], [4.0, 6.0]])
+    np.testing.assert_allclose(path.curvature, 0.0, atol=1e-12)
+    np.testing.assert_allclose(path.heading, math.atan2(4, 3), atol=1e-12)
+    assert path.length == pytest.approx(5.0, abs=tasks.PATH_SPACING)
+    assert (path.x[0], path.y[0]) == (1.0, 2.0)
+
+
+def test_the_issues_example_path():
+    path = tasks.from_waypoints([[0, 0], [10, 0], [20, 5]])
+    assert path.x[-1] == pytest.approx(20.0, abs=0.11) and path.y[-1] == pytest.approx(5, abs=0.1)
+    assert np.max(np.abs(path.curvature)) < 1 / 5.0
+
+
+def test_read_waypoints_reads_csv_with_or_without_a_header(tmp_path):
+    plain = tmp_path / "plain.csv"
+    plain.write_text("0, 0\n10, 0\n\n20, 5\n")
+    named = tmp_path / "named.csv"
+    named.write_text("x,y\n0,0\n10,0\n20,5\n")
+    for file in (plain, named):
+        np.testing.assert_array_equal(tasks.read_waypoints(file), [[0, 0], [10, 0], [20, 5]])
+    bad = tmp_path / "bad.csv"
+    bad.write_text("x,y\n0,0\n1,2,3\n")
+    with pytest.raises(ValueError, match="line 3 has 3 columns"):
+        tasks.read_waypoints(bad)
+    words = tmp_path / "words.csv"
+    words.write_text("0,0\nten,0\n")
+    with pytest.raises(ValueError, match="line 2 is not two numbers"):
+        tasks.read_waypoints(words)
+
+
+@pytest.mark.parametrize(
+    "points, kwargs, match",
+    [
+        ([[0, 0]], {}, "at least 2 waypoints"),
+        ([0, 1, 2], {}, r"\(N, 2\)"),
+        ([[0, 0], [1, float("nan")]], {}, "waypoint 1 is not finite"),
+        ([[0, 0], [1, 0], [1, 0], [2, 0]], {}, "waypoints 1 and 2 are the same point"),
+        ([[0, 0], [2, 0], [2, 2], [0, 2]], {}, "curvature reaches"),  # a tight square
+        ([[0, 0], [1, 0]], {"min_radius": 0.0}, "min_radius"),
+        ([[0, 0], [1, 0]], {"spacing": -1.0}, "spacing"),
+    ],
+)
+def test_bad_waypoints_are_refused_naming_the_problem(points, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        tasks.from_waypoints(points, **kwargs)
