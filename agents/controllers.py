@@ -42,6 +42,7 @@ import numpy as np
 
 from rover_gym import linear, steady_state, steering
 from rover_gym.envs.layout import ObsSource
+from rover_gym.steering import STEERINGS
 
 __all__ = [
     "Controller",
@@ -67,7 +68,7 @@ class Controller:
     """
 
     name = "controller"
-    modes: tuple[str, ...] = ("slip", "conventional")
+    modes: tuple[str, ...] = STEERINGS
     privileged = False  # reads only the observation (True: the simulator's full state)
     state_size = 2  # speed integral, cross-track integral
 
@@ -755,12 +756,16 @@ class MPPIController(Controller):
         state = np.zeros((n, self.state_size))  # the plans are kept here, not in the state
         return (actions[0], state[0]) if single else (actions, state)
 
-    def costs(self, result, actions: np.ndarray, previous: np.ndarray) -> np.ndarray:
-        """The cost S (K,) of each rollout (see the class docstring)."""
+    def costs(
+        self, result, actions: np.ndarray, previous: np.ndarray, progress: float, target: float
+    ) -> np.ndarray:
+        """The cost S (K,) of each rollout (see the class docstring) of ``actions`` (K, H, A)
+        from a rover whose last action was ``previous`` (A,), at ``progress`` (m) along its
+        path, with the target speed ``target`` (m/s)."""
         w = self.cost_weights
-        target = self._rollouts.core.target_speed[:, None]
-        start = np.full((self.samples, 1), self._start_progress)
-        rate = np.diff(result.progress, axis=1, prepend=start) / self.cfg.control_dt
+        k = actions.shape[0]
+        rate = np.diff(result.progress, axis=1, prepend=np.full((k, 1), progress))
+        rate /= self.cfg.control_dt
         step = (
             w["cross_track"] * result.cross_track**2
             + w["heading"] * result.heading_error**2
@@ -769,7 +774,7 @@ class MPPIController(Controller):
         first = np.broadcast_to(previous, (actions.shape[0], 1, actions.shape[2]))
         change = np.diff(actions, axis=1, prepend=first)
         step += w["control_rate"] * np.mean(change**2, axis=2)
-        ended = np.concatenate([np.zeros((self.samples, 1), bool), result.terminated[:, :-1]], 1)
+        ended = np.concatenate([np.zeros((k, 1), bool), result.terminated[:, :-1]], 1)
         failed = result.terminated & ~result.success
         step = np.where(ended, np.where(failed, w["failure"], 0.0), step)
         return step.sum(axis=1)
@@ -789,10 +794,12 @@ class MPPIController(Controller):
         noise *= self.noise
         noise[0] = 0.0  # the plan itself is one of the samples
         actions = np.clip(plan[None] + noise, -1.0, 1.0)
-        previous = self._core.prev_action[row].copy()
-        self._start_progress = float(self._core.progress[row])
-        self._rollouts.load(self._core, row)
-        cost = self.costs(self._rollouts.run(actions), actions, previous)
+        core = self._core
+        self._rollouts.load(core, row)
+        cost = self.costs(
+            self._rollouts.run(actions), actions, core.prev_action[row].copy(),
+            float(core.progress[row]), float(core.target_speed[row]),
+        )  # fmt: skip
         best = float(cost.min())
         spread = max(float(np.median(cost)) - best, 1e-12)
         weights = np.exp(-(cost - best) / (self.temperature * spread))
@@ -832,7 +839,7 @@ def controllers_for(steering: str, privileged: bool = True) -> list[str]:
     """The names of the controllers that drive ``steering`` (``"slip"`` or
     ``"conventional"``: their :attr:`Controller.modes`), in :data:`CONTROLLERS` order;
     ``privileged=False`` leaves out those that read the simulator's state (``mppi``)."""
-    if steering not in ("slip", "conventional"):
+    if steering not in STEERINGS:
         raise ValueError(f"steering must be 'slip' or 'conventional', got {steering!r}")
     return [
         name

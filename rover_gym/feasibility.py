@@ -31,15 +31,20 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 
 from . import tasks
-from .steady_state import SteadyState, dynamic_steady_state, slip_steady_state
-from .steering import STEER_MODES, control_steer, kinematic_control_angle
+from .steady_state import (
+    SteadyState,
+    _check_angle,
+    _check_speed,
+    dynamic_steady_state,
+    slip_steady_state,
+)
+from .steering import STEER_MODES, STEERINGS, control_steer, kinematic_control_angle
 from .vehicles import VehicleParams
 from .vehicles import get as get_vehicle
 
 __all__ = ["MARGIN", "Certificate", "curve_steady_state", "certify", "certify_task"]
 
 MARGIN = 0.2  # friction margin a "feasible" case keeps on every wheel (peak use <= 0.8)
-STEERINGS = ("slip", "conventional")
 
 
 def _check(vehicle, steering: str, speed, slope, steer_mode: str) -> tuple:
@@ -50,12 +55,7 @@ def _check(vehicle, steering: str, speed, slope, steer_mode: str) -> tuple:
         raise ValueError(f"steer_mode must be one of {STEER_MODES}, got {steer_mode!r}")
     if isinstance(speed, bool) or not isinstance(speed, (int, float, np.floating)):
         raise ValueError(f"speed must be a number (m/s), got {speed!r}")
-    if not (math.isfinite(speed) and speed > 0.0):
-        raise ValueError(f"speed must be positive and finite (m/s), got {speed}")
-    slope = float(slope)
-    if not (math.isfinite(slope) and 0.0 <= abs(slope) < math.pi / 2):
-        raise ValueError(f"slope must be a finite angle below pi/2 rad, got {slope}")
-    return vehicle, float(speed), slope
+    return vehicle, _check_speed(speed), _check_angle("slope", slope)
 
 
 def curve_steady_state(

@@ -37,6 +37,7 @@ __all__ = [
     "control_steer",
     "kinematic_control_angle",
     "STEER_MODES",
+    "STEERINGS",
 ]
 
 
@@ -139,7 +140,8 @@ def min_radius_steer(vehicle: VehicleParams, radius) -> np.ndarray:
     return ackermann_angles(vehicle, delta, -delta)
 
 
-STEER_MODES = ("ackermann", "two_angle", "front")
+STEERINGS = ("slip", "conventional")  # the two steering modes of the envs and controllers
+STEER_MODES = ("ackermann", "two_angle", "front")  # the conventional envs' steering laws
 
 
 def control_steer(vehicle: VehicleParams, delta, steer_mode: str = "ackermann") -> np.ndarray:

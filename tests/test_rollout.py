@@ -116,17 +116,11 @@ def test_mppi_lowers_the_cost_of_its_plan():
     zero = np.zeros((1, 20, 2))
     rollouts = Rollouts(env, 1)
     core = env.unwrapped.core
-    ctrl._start_progress = float(core.progress[0])
+    start = (core.prev_action[0].copy(), float(core.progress[0]), float(core.target_speed[0]))
 
     def cost(plan):
         rollouts.load(core)
-        previous = core.prev_action[0].copy()
-        saved = ctrl._rollouts
-        ctrl._rollouts, ctrl.samples = rollouts, 1
-        try:
-            return float(ctrl.costs(rollouts.run(plan), plan, previous)[0])
-        finally:
-            ctrl._rollouts, ctrl.samples = saved, 256
+        return float(ctrl.costs(rollouts.run(plan), plan, *start)[0])
 
     ctrl.plan_step(0)
     assert cost(ctrl.last_plan[None]) < cost(zero)

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass, field
 
 from .. import tasks
-from ..steering import STEER_MODES
+from ..steering import STEER_MODES, STEERINGS
 from ..vehicles import VehicleParams
 from ..vehicles import get as get_vehicle
 
@@ -122,7 +122,7 @@ class EnvConfig:
         return cfg
 
     def _validate(self) -> None:
-        if self.steering not in ("slip", "conventional"):
+        if self.steering not in STEERINGS:
             raise ValueError(f"steering must be 'slip' or 'conventional', got {self.steering!r}")
         if self.task not in tasks.TASKS:
             raise ValueError(f"task must be one of {tasks.TASKS}, got {self.task!r}")
