@@ -532,17 +532,30 @@ class LQRController(SteadyStateFeedforward):
             drive and the differential together: the differential is clipped to it and the
             speed loop gets what remains (without it a start across a slope, drive and
             differential at the friction limit, slides down the slope).
+        low_speed: the start from rest, as a share of the target speed V_ref. Below
+            low_speed V_ref the gains and the steady states are those of low_speed V_ref
+            (the path-error gains grow as 1/V toward rest, where the rover cannot use
+            them), and the feedback of the path errors and their integral and the steady
+            crab angle are scaled by V / (low_speed V_ref): at rest the rover has no sideslip to
+            correct and no speed to correct the path with, so it gets up to speed first
+            (a slip-steered start across a slope that spends the grip on the differential
+            at rest slides down the slope; the lunar buggy's 15 degree traverse at 1 m/s:
+            0.12 m RMS without the scaling at 0.5 V_ref, 0.05 m with it at 0.8 V_ref,
+            ``python -m benchmarks.steering --scenarios traverse_15deg --vehicles lrv``).
     """
 
     name = "lqr"
 
     def __init__(
-        self, env, weights=None, integral_limit: float = 1.0, grip_budget: bool = True, **kwargs
-    ):
+        self, env, weights=None, integral_limit: float = 1.0, grip_budget: bool = True,
+        low_speed: float = 0.8, **kwargs,
+    ):  # fmt: skip
         kwargs.setdefault("feedback", False)
         super().__init__(env, **kwargs)
         self.grip_budget = bool(grip_budget)
-        self.low_speed = 0.5
+        if not (isinstance(low_speed, (int, float)) and 0.0 < low_speed <= 1.0):
+            raise ValueError(f"low_speed must lie in (0, 1], got {low_speed!r}")
+        self.low_speed = float(low_speed)
         if weights is None:
             if self.mode == "slip":
                 weights = (0.5, 0.5, 0.05, 0.1, 0.2, 0.2 * self.max_differential_force)
@@ -623,19 +636,21 @@ class LQRController(SteadyStateFeedforward):
         return max(math.sqrt(1.0 - use * use), 0.2)
 
     def _act(self, d, state):
-        # below half the target speed (a start from rest) the gains and the sideslip are
-        # those of half the target speed: the path-error gains grow as 1/V toward rest,
-        # where the rover cannot use them
+        # a start from rest (see low_speed): the gains of low_speed V_ref, the path errors
+        # and the crab angle scaled by V / (low_speed V_ref)
         floor = self.low_speed * d["target_speed"]
         speed = max(d["speed"], floor, 0.05)
+        ramp = min(max(d["speed"], 0.0) / floor, 1.0) if floor > 0 else 1.0
         kappa = self._preview_curvature(d, self.preview)
         command = self._lookup(kappa, speed) + self._slope_term(d)
         beta_ss = self._lookup(kappa, speed, self.beta_table)
         beta_ss += self._slope_term(d, self.slope_beta)
+        beta_ss *= ramp
         beta = math.atan2(d["v"], max(abs(d["u"]), floor, 1e-6))
         e = d["cross_track"]
         z = state[1]
         x = np.array([beta - beta_ss, d["r"] - speed * kappa, e, d["heading_error"] + beta_ss, z])
+        x[2:] *= ramp
         command -= float(self._gain_at(speed, kappa) @ x)
         state[1] = float(np.clip(z + e * self.cfg.control_dt, -self.integral_limit,
                                  self.integral_limit))  # fmt: skip
@@ -671,6 +686,16 @@ class MPPIController(Controller):
     the path (or whose integration fails) costs ``failure`` for each step left in the
     horizon; one that reaches the path's end stops costing.
 
+    Where the horizon is shorter than ``lookahead`` (H steps at the target speed V_ref
+    cover V_ref H dt: 0.5 m at 0.2 m/s and H = 25), a rollout still running at its end adds
+    the terminal cost ``terminal (D / lookahead) (e_H + D de/ds)^2``: its cross-track error
+    projected the missing D = lookahead - V_ref H dt metres further along its course
+    (de/ds the rate of its cross-track error over the last step, per metre of progress).
+    Without it, a horizon of a fraction of a metre cannot tell a plan that drifts off the
+    path from one that stays on it (at 0.2 m/s the plan wandered: 0.19 m RMS on the Mars
+    rover's 5 m circle, against 0.01 m with it); where the horizon covers ``lookahead``,
+    the cost is the running cost alone.
+
     Args:
         samples: K rollouts per step.
         horizon: H steps of each (H control periods).
@@ -683,6 +708,8 @@ class MPPIController(Controller):
         seed: of the perturbations; the generator restarts at every episode start, so that
             an episode is reproducible.
         cost_weights: overrides of :attr:`COST_WEIGHTS`.
+        lookahead: the distance (m) a plan must see ahead; the terminal cost makes up for
+            the part the horizon does not reach (0: no terminal cost).
     """
 
     name = "mppi"
@@ -693,16 +720,21 @@ class MPPIController(Controller):
         "speed": 25.0,  # 20% costs 1
         "control_rate": 10.0,
         "failure": 1000.0,
+        "terminal": 8000.0,  # 1/m^2, at a horizon that reaches no distance at all
     }
 
     def __init__(
         self, env, samples: int = 512, horizon: int = 30, temperature: float = 0.1,
         noise=0.1, smoothing: float = 0.8, seed: int | None = 0,
-        cost_weights: dict | None = None, **kwargs,
+        cost_weights: dict | None = None, lookahead: float = 1.0, **kwargs,
     ):  # fmt: skip
         super().__init__(env, **kwargs)
         from rover_gym.envs.rollout import Rollouts
 
+        if not (isinstance(lookahead, (int, float)) and math.isfinite(lookahead)
+                and lookahead >= 0):  # fmt: skip
+            raise ValueError(f"lookahead must be a non-negative distance (m), got {lookahead!r}")
+        self.lookahead = float(lookahead)
         self.samples = _positive_int("samples", samples)
         self.horizon = _positive_int("horizon", horizon)
         if not (isinstance(temperature, (int, float)) and math.isfinite(temperature)):
@@ -777,7 +809,18 @@ class MPPIController(Controller):
         ended = np.concatenate([np.zeros((k, 1), bool), result.terminated[:, :-1]], 1)
         failed = result.terminated & ~result.success
         step = np.where(ended, np.where(failed, w["failure"], 0.0), step)
-        return step.sum(axis=1)
+        total = step.sum(axis=1)
+        h = actions.shape[1]
+        reach = self.lookahead - target * h * self.cfg.control_dt
+        if w["terminal"] > 0 and reach > 0 and h > 1:  # the horizon falls short of lookahead
+            e = result.cross_track
+            slope = (e[:, -1] - e[:, -2]) / np.maximum(
+                np.diff(result.progress[:, -2:], axis=1)[:, 0], 1e-6
+            )
+            ahead = e[:, -1] + reach * np.clip(slope, -1.0, 1.0)
+            terminal = w["terminal"] * (reach / self.lookahead) * ahead**2
+            total += np.where(result.terminated[:, -1], 0.0, terminal)
+        return total
 
     def plan_step(self, row: int = 0) -> np.ndarray:
         """One MPPI iteration for rover ``row`` of the env: the action to apply now."""

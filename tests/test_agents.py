@@ -293,11 +293,13 @@ def test_lqr_holds_slip_steered_straight_traverses(vehicle, slope_deg):
     assert info["success"]
     assert np.sqrt(np.mean(errors**2)) < 0.02
     assert np.max(np.abs(errors[-50:])) < 0.01  # and it settles (the integral's work)
-    if (vehicle, slope_deg) != ("lrv", 15.0):
-        # from the env's own start (offset, heading error, speed from rest) within the
-        # benchmark's bar; the buggy on 15 degrees from rest is the benchmark's open case
-        errors, info = _traverse(vehicle, slope_deg)
-        assert info["success"] and np.sqrt(np.mean(errors**2)) < 0.05
+    # from the env's own start (offset, heading error, speed from rest) within the
+    # benchmark's bar of 0.10 m, half of it but on the buggy's 15 degrees (0.12 m before
+    # the start from rest was scaled, see LQRController's low_speed; checked: it fails
+    # without the scaling)
+    errors, info = _traverse(vehicle, slope_deg)
+    bar = 0.10 if (vehicle, slope_deg) == ("lrv", 15.0) else 0.05
+    assert info["success"] and np.sqrt(np.mean(errors**2)) < bar
 
 
 def test_lqr_integral_takes_up_what_the_feedforward_misses():
@@ -330,3 +332,6 @@ def test_lqr_refuses_bad_weights():
             make_controller("lqr", env, weights=weights)
     with pytest.raises(ValueError, match="integral_limit"):
         make_controller("lqr", env, integral_limit=0.0)
+    for low_speed in (0.0, 1.5, float("nan"), "fast"):
+        with pytest.raises(ValueError, match="low_speed"):
+            make_controller("lqr", env, low_speed=low_speed)

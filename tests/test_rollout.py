@@ -10,6 +10,7 @@ import pytest
 
 import rover_gym  # noqa: F401  (registers the ids)
 from agents import make_controller
+from agents.controllers import MPPIController
 from agents.evaluation import run_episode
 from rover_gym.envs.rollout import Rollouts
 
@@ -126,6 +127,49 @@ def test_mppi_lowers_the_cost_of_its_plan():
     assert cost(ctrl.last_plan[None]) < cost(zero)
 
 
+def test_mppi_terminal_cost_holds_a_slow_rover_on_its_path():
+    # at 0.2 m/s a horizon of 15 steps reaches 0.3 m: without the terminal cost (the
+    # cross-track error projected to 1 m ahead) the plan cannot tell drifting off from
+    # staying on, and wanders past the benchmark's bar of 0.10 m RMS; with it, it holds
+    # the 5 m circle within the bar
+    rms = {}
+    for terminal in (MPPIController.COST_WEIGHTS["terminal"], 0.0):
+        env = gym.make(
+            "ConventionalSteerRover-v0", task="circle", radius=5.0, target_speed=0.2,
+            max_episode_steps=300,
+        )  # fmt: skip
+        ctrl = make_controller(
+            "mppi", env, samples=64, horizon=15, cost_weights={"terminal": terminal}
+        )  # fmt: skip
+        rms[terminal] = run_episode(env, ctrl, seed=0)["rms_cross_track"]
+    assert rms[MPPIController.COST_WEIGHTS["terminal"]] < 0.10 < rms[0.0]
+
+
+def test_mppi_terminal_cost_is_off_where_the_horizon_covers_the_lookahead():
+    # 1 m/s x 20 steps x 0.1 s = 2 m >= lookahead 1 m: the cost is the running cost alone
+    env = _env(task="circle", radius=5.0, target_speed=1.0)
+    env.reset(seed=0)
+    core = env.unwrapped.core
+    start = (core.prev_action[0].copy(), float(core.progress[0]), float(core.target_speed[0]))
+    actions = np.random.default_rng(0).uniform(-0.3, 0.3, (8, 20, 2))
+    rollouts = Rollouts(env, 8)
+    rollouts.load(core)
+    result = rollouts.run(actions)
+    costs = {}
+    for terminal in (8000.0, 0.0):
+        ctrl = make_controller(
+            "mppi", env, samples=8, horizon=20, cost_weights={"terminal": terminal}
+        )
+        costs[terminal] = ctrl.costs(result, actions, *start)
+    np.testing.assert_array_equal(costs[8000.0], costs[0.0])
+    # and short of it (0.2 m/s: 0.4 m of 1 m) it adds to every running rollout's cost
+    slow = make_controller("mppi", env, samples=8, horizon=20)
+    short = slow.costs(result, actions, start[0], start[1], 0.2)
+    running = make_controller("mppi", env, samples=8, horizon=20, cost_weights={"terminal": 0.0})
+    base = running.costs(result, actions, start[0], start[1], 0.2)
+    assert np.all(short[~result.terminated[:, -1]] > base[~result.terminated[:, -1]])
+
+
 @pytest.mark.parametrize(
     "kwargs, match",
     [
@@ -142,6 +186,8 @@ def test_mppi_lowers_the_cost_of_its_plan():
         ({"smoothing": -0.1}, "smoothing"),
         ({"cost_weights": {"speeed": 1.0}}, "cost_weights"),
         ({"cost_weights": {"speed": -1.0}}, "cost_weights"),
+        ({"lookahead": -1.0}, "lookahead"),
+        ({"lookahead": float("inf")}, "lookahead"),
     ],
 )
 def test_mppi_refuses_bad_arguments_naming_them(kwargs, match):
