@@ -26,7 +26,9 @@ ground and on a slope, at several speeds (the paper's headline).
 Output: a Markdown table and the summary tables (see :func:`summary_tables`) on stdout,
 ``results.csv`` (with the command line in ``results.command.txt``), ``summary.md``,
 ``kinematic_prediction.csv`` and PNG plots in ``--out``
-(default ``benchmarks/results``). ``--quick`` runs a subset in a few minutes.
+(default ``benchmarks/results``). ``--quick`` runs a subset in a few minutes. ``--path FILE``
+runs the same on the user's own path (a CSV file of waypoints, :func:`path_scenario`) in
+place of the scenarios, optionally on a side slope (``--slope-deg``).
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ __all__ = [
     "Scenario",
     "SCENARIOS",
     "scenarios",
+    "path_scenario",
     "certify_case",
     "run_benchmark",
     "summary_tables",
@@ -105,6 +108,24 @@ def scenarios(quick: bool = False, names=None, vehicles=("mer", "lrv")):
         return out
     chosen = [sc for sc in SCENARIOS if names is None or sc.name in names]
     return [(veh, sc, v) for veh in vehicles for sc in chosen for v in speeds_for(sc, get(veh))]
+
+
+def path_scenario(file, slope_deg: float = 0.0, min_radius: float = 5.0) -> Scenario:
+    """The scenario of the user's own path: a CSV file of waypoints (x, y in metres, fitted
+    by :func:`rover_gym.tasks.from_waypoints`), on a side slope of ``slope_deg`` (the world's
+    Y axis up-slope). Named ``path_<file stem>``; its speeds come from the fitted path's
+    tightest radius. Raises ValueError naming the problem of a bad file or path."""
+    from rover_gym import tasks
+
+    if not (math.isfinite(slope_deg) and abs(slope_deg) < 45.0):
+        raise ValueError(f"slope_deg must lie in (-45, 45) degrees, got {slope_deg}")
+    path = tasks.as_path(file, min_radius=min_radius)
+    peak = float(np.max(np.abs(path.curvature)))
+    tightest = 1.0 / peak if peak > 1e-9 else math.inf
+    kwargs = {"path": str(file), "min_path_radius": min_radius}
+    if slope_deg:
+        kwargs["slope_deg"] = float(slope_deg)
+    return Scenario(f"path_{Path(file).stem}", kwargs, tightest)
 
 
 def _path_length(env) -> float:
@@ -642,6 +663,19 @@ def main(argv=None) -> int:
         default=None,
         help="comma-separated subset, e.g. traverse_10deg,turn_on_10deg",
     )
+    parser.add_argument(
+        "--path",
+        default=None,
+        metavar="FILE",
+        help="your own path instead of the scenarios: a CSV file of waypoints x, y (m)",
+    )
+    parser.add_argument(
+        "--slope-deg",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="with --path: the side slope (degrees, Y up-slope)",
+    )
     parser.add_argument("--vehicles", default="mer,lrv", help="comma-separated presets")
     parser.add_argument("--no-mppi", action="store_true", help="leave the mppi bound out")
     parser.add_argument(
@@ -692,6 +726,16 @@ def main(argv=None) -> int:
             parser.error(f"--model {model} does not exist")
     if args.model and len({_agent_is_slip(m) for m in args.model}) < len(args.model):
         parser.error("--model: give at most one slip and one conventional model")
+    if args.path is not None and (args.scenarios is not None or args.quick):
+        parser.error("--path replaces the scenarios: leave --scenarios and --quick out")
+    if args.slope_deg and args.path is None:
+        parser.error("--slope-deg applies to --path only")
+    user_path = None
+    if args.path is not None:
+        try:
+            user_path = path_scenario(args.path, args.slope_deg)
+        except ValueError as err:
+            parser.error(f"--path {args.path}: {err}")
     known = {sc.name for sc in SCENARIOS}
     names = None if args.scenarios is None else set(args.scenarios.split(","))
     if names is not None and (not names or names - known):
@@ -705,7 +749,12 @@ def main(argv=None) -> int:
         parser.error("--mppi-min-speed must be a speed of at least 0")
     mppi = None if args.no_mppi else {"samples": args.mppi_samples, "horizon": args.mppi_horizon}
     out = parser.make_output_folder("--out", args.out)
-    grid = scenarios(args.quick, names, vehicles)
+    if user_path is not None:
+        from rover_gym.vehicles import get
+
+        grid = [(v, user_path, speed) for v in vehicles for speed in speeds_for(user_path, get(v))]
+    else:
+        grid = scenarios(args.quick, names, vehicles)
 
     def progress(msg):
         print(msg, file=sys.stderr, flush=True)

@@ -45,6 +45,7 @@ __all__ = [
     "random_path",
     "from_waypoints",
     "read_waypoints",
+    "as_path",
     "path_errors",
     "curvature_ahead",
     "wrap_angle",
@@ -82,9 +83,12 @@ def wrap_angle(angle):
     return out.reshape(shape)[()]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Path:
     """A reference path sampled every ``spacing`` metres.
+
+    Two paths are equal when their name, spacing and samples are (``==``; arrays compared
+    element by element).
 
     Attributes:
         name: task name.
@@ -101,10 +105,29 @@ class Path:
     heading: np.ndarray
     spacing: float = PATH_SPACING
 
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, Path):
+            return NotImplemented
+        return (
+            self.name == other.name
+            and self.spacing == other.spacing
+            and all(
+                np.array_equal(getattr(self, k), getattr(other, k))
+                for k in ("curvature", "x", "y", "heading")
+            )
+        )
+
+    __hash__ = object.__hash__
+
     @property
     def length(self) -> float:
         """Arc length (m)."""
         return (len(self.curvature) - 1) * self.spacing
+
+    @property
+    def start_pose(self) -> tuple[float, float, float]:
+        """(x, y, heading) of the path's first sample (m, m, rad): where an episode starts."""
+        return float(self.x[0]), float(self.y[0]), float(self.heading[0])
 
     @property
     def n_points(self) -> int:
@@ -336,7 +359,13 @@ class PathBatch:
         return batch
 
     def set(self, index: int, path: Path) -> None:
-        """Put ``path`` in row ``index``, widening the arrays if it is longer."""
+        """Put ``path`` in row ``index``, widening the arrays if it is longer (its spacing
+        must be the batch's)."""
+        if path.spacing != self.spacing:
+            raise ValueError(
+                f"the path's samples are {path.spacing} m apart, the batch's {self.spacing} m:"
+                f" build it with spacing={self.spacing}"
+            )
         if path.n_points > self.x.shape[1]:
             extra = path.n_points - self.x.shape[1]
             for name in ("x", "y", "heading", "curvature"):
@@ -349,6 +378,10 @@ class PathBatch:
             row[n:] = getattr(path, name)[-1]
         self.curvature[index, n:] = 0.0  # beyond the end the path goes straight on
         self.n_points[index] = n
+
+    def start_pose(self, index: int) -> tuple[float, float, float]:
+        """(x, y, heading) of row ``index``'s first sample (m, m, rad)."""
+        return float(self.x[index, 0]), float(self.y[index, 0]), float(self.heading[index, 0])
 
     def path(self, index: int) -> Path:
         n = int(self.n_points[index])
@@ -576,3 +609,36 @@ def _compiled_fingerprint():
 
 
 _jit.check_cache(globals(), _compiled_fingerprint)
+
+
+def as_path(path, min_radius: float = 5.0) -> Path:
+    """A :class:`Path` from what a user gives for one: a :class:`Path` (returned as it is),
+    an (N, 2) array of waypoints (m), or the name of a CSV file of them (x, y columns,
+    :func:`read_waypoints`); waypoints are fitted by :func:`from_waypoints` with the
+    curvature bound 1 / ``min_radius``. Raises ValueError naming the problem."""
+    import os
+
+    if isinstance(path, Path):
+        if path.n_points < 2 or not (
+            np.all(np.isfinite(path.x)) and np.all(np.isfinite(path.y))
+            and np.all(np.isfinite(path.heading)) and np.all(np.isfinite(path.curvature))
+        ):  # fmt: skip
+            raise ValueError("path: a Path needs at least 2 finite samples")
+        return path
+    if isinstance(path, (str, os.PathLike)):
+        if not os.path.isfile(path):
+            raise ValueError(f"path: no such waypoint file {os.fspath(path)!r}")
+        return from_waypoints(read_waypoints(path), min_radius=min_radius, name="waypoints")
+    if isinstance(path, (bytes, dict, bool)) or path is None:
+        raise ValueError(
+            "path must be a rover_gym.tasks.Path, an (N, 2) array of waypoints (m) or a CSV "
+            f"file of x, y columns, got {type(path).__name__}"
+        )
+    try:
+        points = np.asarray(path, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(
+            "path must be a rover_gym.tasks.Path, an (N, 2) array of waypoints (m) or a CSV "
+            f"file of x, y columns, got {type(path).__name__}"
+        ) from None
+    return from_waypoints(points, min_radius=min_radius)

@@ -76,9 +76,20 @@ def test_scenario_grid():
         ["--mppi-samples", "0"],
         ["--mppi-horizon", "-2"],
         ["--mppi-min-speed", "nan"],
+        ["--path", "/no/such/route.csv"],
+        ["--path", "tests/test_benchmark.py"],
+        ["--path", "ROUTE", "--scenarios", "circle_5m"],
+        ["--path", "ROUTE", "--quick"],
+        ["--path", "ROUTE", "--slope-deg", "50"],
+        ["--slope-deg", "10"],
+        ["--path", "TIGHT"],
     ],
 )
-def test_cli_rejects_bad_arguments(args):
+def test_cli_rejects_bad_arguments(args, tmp_path):
+    files = {"ROUTE": "x,y\n0,0\n5,1\n10,0\n", "TIGHT": "0,0\n1,0\n1,1\n0,1\n"}
+    for name, text in files.items():
+        (tmp_path / f"{name}.csv").write_text(text)
+    args = [str(tmp_path / f"{a}.csv") if a in files else a for a in args]
     out = subprocess.run(
         [sys.executable, "-m", "benchmarks.steering", *args],
         cwd=ROOT,
@@ -86,6 +97,41 @@ def test_cli_rejects_bad_arguments(args):
         text=True,
     )
     assert out.returncode == 2 and out.stderr.count("\n") == 1
+
+
+def test_benchmark_runs_on_the_users_path(tmp_path):
+    route = tmp_path / "route.csv"
+    route.write_text("x,y\n0,0\n5,1\n10,0\n")
+    out = subprocess.run(
+        [sys.executable, "-m", "benchmarks.steering", "--path", str(route), "--vehicles", "mer",
+         "--no-mppi", "--no-plots", "--out", str(tmp_path / "out")],
+        cwd=ROOT, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr[-2000:]
+    rows = bench._read_csv(tmp_path / "out" / "results.csv")
+    assert {r["scenario"] for r in rows} == {"path_route"}
+    assert {r["mode"] for r in rows} == {"slip", "conventional"}
+    assert {float(r["speed"]) for r in rows} == {0.2, 1.0, 2.5}  # a 10 m bump: R > 10 m
+    assert all(r["verdict"] in ("feasible", "marginal", "infeasible") for r in rows)
+    # the case ran on the user's path: its 10 m (to a sample) of chord-length spline
+    from rover_gym import tasks
+
+    length = tasks.from_waypoints([[0, 0], [5, 1], [10, 0]]).length
+    assert all(abs(float(r["distance"]) - length) < 1.0 for r in rows if float(r["completed"]))
+
+
+def test_a_path_scenario_is_the_users_path_on_its_slope(tmp_path):
+    route = tmp_path / "hill.csv"
+    route.write_text("0,0\n20,0\n")
+    sc = bench.path_scenario(route, slope_deg=10.0)
+    assert sc.name == "path_hill" and sc.tightest_radius == float("inf")
+    assert sc.env_kwargs["slope_deg"] == 10.0
+    import gymnasium as gym
+
+    env = gym.make("SlipSteerRover-v0", **sc.env_kwargs)
+    assert env.unwrapped.cfg.task == "path" and env.unwrapped.cfg.slope_deg == 10.0
+    with pytest.raises(ValueError, match="slope_deg"):
+        bench.path_scenario(route, slope_deg=60.0)
 
 
 @pytest.mark.slow

@@ -48,6 +48,7 @@ class EnvConfig:
     steering: str
     vehicle: VehicleParams
     task: str = "random"
+    path: tasks.Path | None = None
     target_speed: float = 1.0
     target_speed_range: tuple[float, float] | None = None
     control_dt: float = 0.1
@@ -107,6 +108,12 @@ class EnvConfig:
         if not all(math.isfinite(w) and w >= 0 for w in weights.values()):
             raise ValueError("reward weights must be finite and non-negative")
         kwargs["reward_weights"] = weights
+        if kwargs.get("path") is not None:
+            task = kwargs.get("task")
+            if task not in (None, "path"):
+                raise ValueError(f"path= is the episode's path: leave task out (got task={task!r})")
+            kwargs["task"] = "path"
+            kwargs["path"] = tasks.as_path(kwargs["path"], kwargs.get("min_path_radius", 5.0))
         if "lookahead" in kwargs:
             kwargs["lookahead"] = tuple(float(d) for d in kwargs["lookahead"])
         if "initial_offset" in kwargs:
@@ -124,7 +131,13 @@ class EnvConfig:
     def _validate(self) -> None:
         if self.steering not in STEERINGS:
             raise ValueError(f"steering must be 'slip' or 'conventional', got {self.steering!r}")
-        if self.task not in tasks.TASKS:
+        if self.task == "path":
+            if not isinstance(self.path, tasks.Path):
+                raise ValueError("task='path' needs path= (waypoints, a CSV file or a Path)")
+            for name in ("radius", "path_length"):
+                if getattr(self, name) is not None:
+                    raise ValueError(f"{name} does not apply to a path given with path=")
+        elif self.task not in tasks.TASKS:
             raise ValueError(f"task must be one of {tasks.TASKS}, got {self.task!r}")
         for name in (
             "target_speed",
@@ -207,7 +220,10 @@ class EnvConfig:
         return math.radians(self.slope_deg)
 
     def path_kwargs(self) -> dict:
+        """The keyword arguments of the task's path builder (:func:`tasks.make_path`)."""
         out = {}
+        if self.task == "path":
+            return out
         if self.task in ("circle", "figure_eight", "traverse_turn") and self.radius is not None:
             out["radius"] = self.radius
         if self.task == "random":

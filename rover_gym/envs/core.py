@@ -142,9 +142,16 @@ class RoverCore:
         self.prev_action = np.zeros((num_envs, self.action_dim))
         self.control_angles = np.zeros((num_envs, 2))  # delta_1, delta_n (conventional)
         # task
-        if cfg.task != "random":
-            path = tasks.make_path(cfg.task, **cfg.path_kwargs())
-            self.paths = tasks.PathBatch.stack([path] * num_envs)
+        # the path of a fixed task (None: drawn per episode), restored at a reset after an
+        # episode on a path of reset(options={"path": ...})
+        self._task_path = None
+        if cfg.task == "path":
+            self._task_path = cfg.path
+        elif cfg.task != "random":
+            self._task_path = tasks.make_path(cfg.task, **cfg.path_kwargs())
+        self._own_path = np.zeros(num_envs, dtype=bool)  # row i holds an options path
+        if self._task_path is not None:
+            self.paths = tasks.PathBatch.stack([self._task_path] * num_envs)
         else:
             self.paths = tasks.PathBatch.stack(
                 [tasks.straight(1.0)] * num_envs,
@@ -261,6 +268,14 @@ class RoverCore:
         """Draw a new episode for rover i from its own RNG (the same draws in any env)."""
         cfg, rng = self.cfg, self.rngs[i]
         options = dict(options or {})
+        path = None
+        if "path" in options:  # checked first: a bad path changes nothing
+            path = tasks.as_path(options.pop("path"), cfg.min_path_radius)
+            if path.spacing != self.paths.spacing:
+                raise ValueError(
+                    f"options['path']: its samples are {path.spacing} m apart, the env's "
+                    f"{self.paths.spacing} m: build it with spacing={self.paths.spacing}"
+                )
         params = self.nominal
         rand = cfg.randomize
         if rand:
@@ -285,6 +300,13 @@ class RoverCore:
         self.slope[i] = math.radians(slope_deg)
         if cfg.task == "random":
             self.paths.set(i, tasks.random_path(rng, **cfg.path_kwargs()))
+        if path is not None:  # this episode's path (after the draws: they stay the same)
+            self.paths.set(i, path)
+            self._own_path[i] = True
+        elif self._own_path[i]:
+            if self._task_path is not None:
+                self.paths.set(i, self._task_path)
+            self._own_path[i] = False
         lateral, heading, speed_frac = cfg.initial_offset
         offset = rng.uniform(-lateral, lateral)
         dpsi = rng.uniform(-heading, heading)
@@ -302,7 +324,13 @@ class RoverCore:
             ):
                 raise ValueError(f"options['target_speed'] must be positive (m/s), got {target!r}")
         self.target_speed[i] = target
-        state = np.array([0.0, offset, dpsi, speed_draw * target, 0.0, 0.0])
+        # at the path's start pose (the named tasks': the origin heading +X, where this is
+        # exactly [0, offset, dpsi]), offset along the path's left normal
+        x0, y0, h0 = self.paths.start_pose(i)
+        state = np.array(
+            [x0 - offset * math.sin(h0), y0 + offset * math.cos(h0), h0 + dpsi,
+             speed_draw * target, 0.0, 0.0]
+        )  # fmt: skip
         if "initial_state" in options:
             state = np.asarray(options.pop("initial_state"), dtype=float)
             if state.shape != (6,) or not np.all(np.isfinite(state)):

@@ -36,7 +36,8 @@ _DOC_COMMON = """
     | kwarg | default | meaning |
     |---|---|---|
     | ``vehicle`` | ``"mer"`` | ``"mer"``, ``"lrv"`` or a ``VehicleParams`` |
-    | ``task`` | ``"random"`` | ``"circle"``, ``"straight"``, ``"figure_eight"``, ``"slalom"``, ``"traverse_turn"``, ``"random"`` |
+    | ``task`` | ``"random"`` | ``"circle"``, ``"straight"``, ``"figure_eight"``, ``"slalom"``, ``"traverse_turn"``, ``"random"`` (``"path"`` when ``path`` is given) |
+    | ``path`` | None | the user's own path, in place of ``task``: an (N, 2) array of waypoints (m), a CSV file of x, y columns, or a ``rover_gym.tasks.Path``; waypoints are fitted by ``tasks.from_waypoints`` (a cubic spline in chord length, natural ends, curvature at most 1 / ``min_path_radius``) |
     | ``target_speed`` | 1.0 | reference speed (m/s) |
     | ``target_speed_range`` | None | (low, high): a uniform random target speed per episode (m/s), then also the last observation element |
     | ``control_dt`` | 0.1 | control period (s) |
@@ -50,7 +51,7 @@ _DOC_COMMON = """
     | ``slope_deg_range`` | None | (low, high): a uniform random slope per episode |
     | ``radius`` | task default | circle / figure-eight / traverse-turn radius (m) |
     | ``path_length`` | task default | straight, slalom and random path length (m), traverse-turn leg |
-    | ``min_path_radius`` | 5.0 | tightest radius of the random paths (m) |
+    | ``min_path_radius`` | 5.0 | tightest radius of the random paths and of a fitted ``path`` (m) |
     | ``max_cross_track`` | 2.0 | termination threshold (m) |
     | ``max_wheel_speed`` | 3.0 | motors give no force above 1.1 times this wheel speed (m/s) |
     | ``max_drive_power`` | mu_x F_z * max_wheel_speed / 2 | motor power limit per wheel (W) |
@@ -90,11 +91,15 @@ _DOC_COMMON = """
 
     ## Starting State
 
-    At the start of the path (heading +X, across the slope), with a uniform lateral offset,
-    heading offset and speed drawn from the env's seeded RNG (``initial_offset``); tire slips
-    at their quasi-static values. ``reset(options={"initial_state": [X, Y, psi, u, v, r]})``
-    starts from a given state, ``options={"slope_deg": s}`` on a given slope,
-    ``options={"target_speed": v}`` with a given target speed (m/s).
+    At the start pose of the path (the named tasks start at the origin heading +X, across
+    the slope; a ``path`` at its first waypoint, heading along it), with a uniform lateral
+    offset along the path's normal, heading offset and speed drawn from the env's seeded
+    RNG (``initial_offset``); tire slips at their quasi-static values.
+    ``reset(options={"initial_state": [X, Y, psi, u, v, r]})`` starts from a given state,
+    ``options={"slope_deg": s}`` on a given slope, ``options={"target_speed": v}`` with a
+    given target speed (m/s), ``options={"path": P}`` on the path P (as the ``path`` kwarg)
+    for this episode only: the next reset without it returns to the env's own path. The
+    slope's frame is the world's (Y up-slope) whatever the path's direction.
 
     ## Episode End
 

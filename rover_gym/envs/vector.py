@@ -14,6 +14,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from .. import tasks
 from .core import RoverCore
 from .rover_env import ActionScales, _build_config
 
@@ -66,6 +67,8 @@ class RoverVectorEnv(ActionScales, VectorEnv):
             for i, s in enumerate(seeds):
                 if s is not None:
                     self.core.seed(i, s)
+        if options and "path" in options:  # fitted once for all the rovers
+            options = dict(options, path=tasks.as_path(options["path"], self.cfg.min_path_radius))
         for i in range(self.num_envs):
             self.core.reset_row(i, options)
         self._autoreset[:] = False
