@@ -275,10 +275,17 @@ def _run_singles(env_id, n, seed, actions, **kw):
     return np.array(history), np.array(rewards)
 
 
+NOISE = {"obs_noise": 0.05, "action_noise": 0.1, "action_delay": 2}
+
+
+@pytest.mark.parametrize("noise", [{}, NOISE], ids=["noise-free", "noisy"])
 @pytest.mark.parametrize("env_id", ["SlipSteerRover-v0", "ConventionalSteerRoverSlope-v0"])
-def test_vector_env_equals_single_envs(env_id):
+def test_vector_env_equals_single_envs(env_id, noise):
+    # with noise and delay too: each rover's noise comes from its own generator, seeded
+    # from its RNG at every reset, so a batch draws what N single envs draw
     n, steps = 4, 100
     kw = {"task": "random", "path_length": 6.0, "randomize": True, "max_episode_steps": 40}
+    kw.update(noise)
     rng = np.random.default_rng(1)
     actions = rng.uniform(-1, 1, (steps, n, 2)).astype(np.float32)
     single_obs, single_rew = _run_singles(env_id, n, 10, actions, **kw)
@@ -300,10 +307,11 @@ def test_vector_env_equals_single_envs(env_id):
     np.testing.assert_array_equal(np.array(sync_obs), single_obs)
 
 
-def test_sb3_adapter_matches_dummy_vec_env():
+@pytest.mark.parametrize("noise", [{}, NOISE], ids=["noise-free", "noisy"])
+def test_sb3_adapter_matches_dummy_vec_env(noise):
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    n, kw = 3, {"task": "random", "path_length": 5.0, "max_episode_steps": 30}
+    n, kw = 3, {"task": "random", "path_length": 5.0, "max_episode_steps": 30, **noise}
     dummy = DummyVecEnv([lambda: gym.make("SlipSteerRover-v0", **kw) for _ in range(n)])
     native = make_sb3_vec_env("SlipSteerRover-v0", n, **kw)
     dummy.seed(7)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .. import tasks
 from ..steering import STEER_MODES, STEERINGS
 from ..vehicles import VehicleParams
@@ -74,6 +76,9 @@ class EnvConfig:
     lookahead: tuple[float, ...] = (0.0, 1.0, 2.0, 4.0, 8.0)
     reward_weights: dict = field(default_factory=lambda: dict(DEFAULT_REWARD_WEIGHTS))
     initial_offset: tuple[float, float, float] = (0.25, 0.1, 1.0)
+    obs_noise: float | tuple[float, ...] = 0.0
+    action_noise: float | tuple[float, ...] = 0.0
+    action_delay: int = 0
     backend: str = "auto"
 
     @classmethod
@@ -118,6 +123,20 @@ class EnvConfig:
             kwargs["lookahead"] = tuple(float(d) for d in kwargs["lookahead"])
         if "initial_offset" in kwargs:
             kwargs["initial_offset"] = tuple(float(d) for d in kwargs["initial_offset"])
+        for name in ("obs_noise", "action_noise"):
+            if name in kwargs:
+                value = kwargs[name]
+                if isinstance(value, (bool, str, bytes, dict)) or value is None:
+                    raise ValueError(f"{name} must be a standard deviation or one per element")
+                try:
+                    arr = np.asarray(value, dtype=float)
+                except (TypeError, ValueError):
+                    raise ValueError(
+                        f"{name} must be a standard deviation or one per element, got {value!r}"
+                    ) from None
+                if arr.ndim > 1 or not np.all(np.isfinite(arr) & (arr >= 0)):
+                    raise ValueError(f"{name} must be finite and non-negative, got {value!r}")
+                kwargs[name] = float(arr) if arr.ndim == 0 else tuple(arr.tolist())
         for name in ("slope_deg_range", "target_speed_range"):
             if kwargs.get(name) is not None:
                 value = kwargs[name]
@@ -196,6 +215,13 @@ class EnvConfig:
             raise ValueError(
                 f"target_speed_range must be (low, high) with 0 < low <= high (m/s), got {speeds}"
             )
+        if isinstance(self.action_delay, bool) or not (
+            isinstance(self.action_delay, int) and self.action_delay >= 0
+        ):
+            raise ValueError(
+                f"action_delay must be a whole number of control periods >= 0, "
+                f"got {self.action_delay!r}"
+            )
         if not all(math.isfinite(d) and d >= 0.0 for d in self.lookahead) or not self.lookahead:
             raise ValueError("lookahead must be non-negative distances (m)")
         if len(self.initial_offset) != 3 or not all(d >= 0 for d in self.initial_offset):
@@ -209,6 +235,11 @@ class EnvConfig:
                 f"{self.relaxation_length} m at "
                 f"max_wheel_speed {self.max_wheel_speed} m/s: raise substeps"
             )
+
+    @property
+    def noisy(self) -> bool:
+        """Whether observation or actuator noise is on."""
+        return bool(np.any(np.asarray(self.obs_noise)) or np.any(np.asarray(self.action_noise)))
 
     @property
     def substep(self) -> float:

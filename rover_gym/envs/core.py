@@ -26,6 +26,7 @@ from . import kernels
 from ._compiled import StepKernel
 from .config import EnvConfig
 from .layout import (
+    OBS_LIMIT,
     REWARD_COLUMNS,
     SCALAR_INFO,
     WHEEL_INFO,
@@ -105,6 +106,15 @@ assert [_probe[name] for name in WHEEL_INFO] == list(range(len(WheelOut)))
 del _probe
 
 
+def _sigmas(value, size: int, name: str):
+    """Standard deviations (size,) of one number or one per element; None when all zero."""
+    sigma = np.asarray(value, dtype=float)
+    if sigma.ndim == 1 and sigma.size != size:
+        raise ValueError(f"{name} must be one number or {size} (one per element), got {sigma.size}")
+    sigma = np.broadcast_to(sigma, (size,)).copy()
+    return sigma if np.any(sigma) else None
+
+
 class RoverCore:
     """N rovers following reference paths; all arrays have a leading dimension N."""
 
@@ -140,6 +150,14 @@ class RoverCore:
             else float(veh.mu_x_max * veh.wheel_loads().max() * 0.5 * cfg.max_wheel_speed)
         )
         self.prev_action = np.zeros((num_envs, self.action_dim))
+        # noise and delay (off by default): standard deviations per element (None: off),
+        # each rover's noise generator (seeded from its RNG at every reset) and the actions
+        # given but not yet applied, oldest first
+        self._obs_sigma = _sigmas(cfg.obs_noise, self.obs_dim, "obs_noise")
+        self._act_sigma = _sigmas(cfg.action_noise, self.action_dim, "action_noise")
+        self.noise_rngs: list = [None] * num_envs
+        self.noise_on = True  # off in model rollouts (rover_gym.envs.rollout)
+        self.pending = np.zeros((num_envs, cfg.action_delay, self.action_dim))
         self.control_angles = np.zeros((num_envs, 2))  # delta_1, delta_n (conventional)
         # task
         # the path of a fixed task (None: drawn per episode), restored at a reset after an
@@ -339,6 +357,9 @@ class RoverCore:
                 )
         if options:
             raise ValueError(f"unknown reset options {sorted(options)}")
+        if self._obs_sigma is not None or self._act_sigma is not None:  # drawn last
+            self.noise_rngs[i] = np.random.default_rng(int(rng.integers(2**63)))
+        self.pending[i] = 0.0
         self.y[i] = 0.0
         self.y[i, :6] = state
         # transient slips at their quasi-static values of the unsteered wheels
@@ -370,6 +391,31 @@ class RoverCore:
             raise ValueError(f"action must have shape {shape}, got {action.shape}")
         return np.ascontiguousarray(action).reshape(self.n, self.action_dim)
 
+    def _actuate(self, action: np.ndarray, single: bool) -> np.ndarray:
+        """The actions (N, A) the rovers apply now: those given ``action_delay`` steps ago
+        (zero in an episode's first steps) plus the actuator noise (``action_noise``)."""
+        if self.pending.shape[1]:
+            if not np.all(np.isfinite(action)):  # now, not when it would be applied
+                raise self._bad_action(action, int(np.flatnonzero(~np.isfinite(action))[0]),
+                                       single)  # fmt: skip
+            given = action
+            action = self.pending[:, 0].copy()
+            self.pending[:, :-1] = self.pending[:, 1:]
+            self.pending[:, -1] = given
+        if self._act_sigma is not None and self.noise_on:
+            draws = np.stack([g.standard_normal(self.action_dim) for g in self.noise_rngs])
+            action = action + self._act_sigma * draws
+        return action
+
+    def _noisy(self, obs: np.ndarray, rows) -> np.ndarray:
+        """``obs`` (len(rows), obs_dim) with the observation noise of ``rows`` added (in
+        place), clipped to the observation space."""
+        if self._obs_sigma is not None and self.noise_on:
+            for k, i in enumerate(rows):
+                obs[k] += self._obs_sigma * self.noise_rngs[i].standard_normal(self.obs_dim)
+            np.clip(obs, -OBS_LIMIT, OBS_LIMIT, out=obs)
+        return obs
+
     def _bad_action(self, action: np.ndarray, flat: int, single: bool) -> ValueError:
         """The error for a non-finite action at flat index ``flat`` of (N, A) ``action``
         (indexed without the row for a ``single`` env)."""
@@ -381,12 +427,13 @@ class RoverCore:
     def step_batch(self, action) -> tuple:
         """Run the kernel; returns (obs, reward, terminated, truncated), the info stays in
         ``self._out`` for :meth:`batch_info` / :meth:`row_infos`."""
-        action = self._shaped_action(action, (self.n, self.action_dim))
+        action = self._actuate(self._shaped_action(action, (self.n, self.action_dim)), False)
         obs, flags, wheel, scalar = out = self._new_outputs()
         bad = self._kernel((action, self._state(), self._model(), self._paths(), out))
         if bad >= 0:
             raise self._bad_action(action, bad, single=False)
         self._out = (wheel, scalar, flags)
+        self._noisy(obs, range(self.n))
         return obs, scalar[ScalarOut.REWARD], flags[Flag.TERMINATED], flags[Flag.TRUNCATED]
 
     def step(self, action) -> tuple:
@@ -399,7 +446,7 @@ class RoverCore:
         (observation (obs_dim,), reward, terminated, truncated, info) with Python numbers and
         :meth:`row_infos`' dict, from two ``tolist`` calls (the single env's step is
         dominated by such conversions: each numpy scalar costs about 0.1 us)."""
-        action = self._shaped_action(action, (self.action_dim,))
+        action = self._actuate(self._shaped_action(action, (self.action_dim,)), True)
         if self._one is None:  # per-rover outputs and flags: read here, so reused
             self._one = (np.empty((len(Flag), 1), dtype=bool), np.empty((len(ScalarOut), 1)))
         flags, scalar = self._one
@@ -410,6 +457,7 @@ class RoverCore:
         if bad >= 0:
             raise self._bad_action(action, bad, single=True)
         self._out = (wheel, scalar, flags)
+        self._noisy(obs, (0,))
         values = scalar[:, 0].tolist()
         terminated, truncated, success, unstable = flags[:, 0].tolist()
         info = _compiled_row(values, wheel[:, 0], self.y[0, :6].copy(), (success, unstable))
@@ -443,7 +491,7 @@ class RoverCore:
         rows = np.arange(self.n) if rows is None else np.asarray(rows, dtype=np.int64)
         out = np.empty((self.n, self.obs_dim), np.float32)
         kernels.observe_rows(rows, self._state(), self._model(), self._paths(), out)
-        return out[rows]
+        return self._noisy(out[rows], rows.tolist())
 
     def _new_outputs(self) -> tuple:
         """Fresh kernel outputs (obs, flags, per-wheel, per-rover): the info hands out views

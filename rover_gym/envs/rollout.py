@@ -62,6 +62,7 @@ class Rollouts:
             raise ValueError(f"num_rollouts must be a positive integer, got {num_rollouts}")
         self.cfg = env.unwrapped.cfg
         self.core = RoverCore(self.cfg, int(num_rollouts))
+        self.core.noise_on = False  # a plan is judged on the noise-free model (delay kept)
         self.k = int(num_rollouts)
         self.action_dim = self.core.action_dim
         self._path_of = None  # (x, y) of the path last loaded
@@ -74,7 +75,7 @@ class Rollouts:
         if not 0 <= row < source.n:
             raise ValueError(f"row must lie in [0, {source.n}), got {row}")
         dst = self.core
-        for name in ("y", "prev_action", "control_angles", "table", "flat_loads"):
+        for name in ("y", "prev_action", "control_angles", "table", "flat_loads", "pending"):
             getattr(dst, name)[:] = getattr(source, name)[row]
         dst.steps[:] = source.steps[row]
         dst.path_index[:] = source.path_index[row]

@@ -60,6 +60,9 @@ _DOC_COMMON = """
     | ``lookahead`` | (0, 1, 2, 4, 8) | path curvature look-ahead distances (m) |
     | ``reward_weights`` | see Rewards | dict overriding the weights |
     | ``initial_offset`` | (0.25, 0.1, 1.0) | reset: uniform lateral offset (m), heading offset (rad), speed fraction of target |
+    | ``obs_noise`` | 0 (off) | Gaussian observation noise: one standard deviation or one per observation element, in the observation's (scaled) units; the result is clipped to the space. The info and the physics stay noise-free |
+    | ``action_noise`` | 0 (off) | Gaussian actuator noise added to the applied action: one standard deviation or one per action element (action units, before clipping) |
+    | ``action_delay`` | 0 | actions applied this many control periods late (zero action in an episode's first periods) |
     | ``backend`` | ``"auto"`` | ``"auto"`` or ``"numba"``: the env step has one implementation, compiled by numba; ``NUMBA_DISABLE_JIT=1`` (set before the import) runs the same functions as Python, for a debugger |
 
     ## Observation Space
@@ -100,6 +103,16 @@ _DOC_COMMON = """
     given target speed (m/s), ``options={"path": P}`` on the path P (as the ``path`` kwarg)
     for this episode only: the next reset without it returns to the env's own path. The
     slope's frame is the world's (Y up-slope) whatever the path's direction.
+
+    ## Noise and delay
+
+    Off by default (the trajectories are then those of an env without the feature, bit for
+    bit). Each rover draws its noise from its own generator, seeded from the env's RNG at
+    every reset (after the episode's other draws, so a seed gives the same paths and starts
+    with noise on or off, and a vector env draws what its single envs draw). The action
+    applied in a period is the one given ``action_delay`` periods before plus the actuator
+    noise, clipped; the observation's previous action and the reward's control terms are
+    those of the applied action. A non-finite action raises when it is given.
 
     ## Episode End
 
