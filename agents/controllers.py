@@ -40,7 +40,7 @@ import math
 
 import numpy as np
 
-from rover_gym import linear, steady_state, steering
+from rover_gym import linear, steady_state, steering, tasks
 from rover_gym.envs.layout import ObsSource
 from rover_gym.steering import STEERINGS
 
@@ -69,6 +69,7 @@ class Controller:
 
     name = "controller"
     modes: tuple[str, ...] = STEERINGS
+    turns_on_the_spot = False  # drives the point_turn task (True) or follows paths (False)
     privileged = False  # reads only the observation (True: the simulator's full state)
     state_size = 2  # speed integral, cross-track integral
 
@@ -77,6 +78,13 @@ class Controller:
         cfg = base.cfg
         if cfg.steering not in self.modes:
             raise ValueError(f"{type(self).__name__} does not drive {cfg.steering} steering")
+        turn = cfg.task == tasks.POINT_TURN
+        if turn != self.turns_on_the_spot:
+            raise ValueError(
+                f"{self.name} turns on the spot: it needs the point_turn task"
+                if self.turns_on_the_spot
+                else f"{self.name} follows paths: the point_turn task needs 'breakaway_turn'"
+            )
         self.cfg = cfg
         self.vehicle = cfg.vehicle
         self.mode = cfg.steering
@@ -852,6 +860,50 @@ class MPPIController(Controller):
         return plan[0]
 
 
+class BreakawayTurn(Controller):
+    """A turn on the spot (slip steering, the ``point_turn`` task) from the breakaway force.
+
+    At rest the wheels' lateral friction holds the rover until the differential exceeds the
+    breakaway force dF_b (:func:`rover_gym.steady_state.point_turn_breakaway`, with the
+    elliptical interaction when the env has it); a differential below it does not turn the
+    rover at all, so a proportional law stalls short of the target. This one commands
+
+        dF_x = -sign(e_psi) min(dF_max, dF_b (1 + margin) + gain |e_psi| dF_max)
+
+    while |e_psi| exceeds ``band`` and nothing inside it (the rover then stops within a
+    fraction of a degree: friction brakes the yaw at once), with no drive. It reads the
+    heading error from the observation.
+
+    Args:
+        margin: the share of dF_b above it the turn starts with.
+        gain: the differential (share of dF_max) per radian of heading error.
+        band: |e_psi| (rad) inside which the differential is zero (default half the env's
+            ``turn_tolerance``).
+    """
+
+    name = "breakaway_turn"
+    modes = ("slip",)
+    turns_on_the_spot = True
+
+    def __init__(self, env, margin: float = 0.05, gain: float = 0.3, band=None, **kwargs):
+        super().__init__(env, **kwargs)
+        for key, value in (("margin", margin), ("gain", gain)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{key} must be a non-negative number, got {value!r}")
+        band = 0.5 * self.cfg.turn_tolerance if band is None else band
+        if not (isinstance(band, (int, float)) and 0 < band < self.cfg.turn_tolerance):
+            raise ValueError(f"band must lie in (0, turn_tolerance), got {band!r}")
+        self.margin, self.gain, self.band = float(margin), float(gain), float(band)
+        self.breakaway = steady_state.point_turn_breakaway(self.vehicle, self.cfg.interaction)
+
+    def _act(self, d, state):
+        e = d["heading_error"]
+        if abs(e) < self.band:
+            return np.zeros(2)
+        start = self.breakaway * (1.0 + self.margin) / self.max_differential_force
+        return np.array([0.0, -math.copysign(min(1.0, start + self.gain * abs(e)), e)])
+
+
 class PureLinearFeedforward(LinearFeedforward):
     """:class:`LinearFeedforward` without the path feedback: the pure feedforward of eqs. 39
     and 49 that the paper analyses."""
@@ -874,20 +926,24 @@ CONTROLLERS = {
         PIDController,
         LQRController,
         MPPIController,
+        BreakawayTurn,
     )
 }
 
 
-def controllers_for(steering: str, privileged: bool = True) -> list[str]:
+def controllers_for(steering: str, privileged: bool = True, point_turn: bool = False) -> list[str]:
     """The names of the controllers that drive ``steering`` (``"slip"`` or
     ``"conventional"``: their :attr:`Controller.modes`), in :data:`CONTROLLERS` order;
-    ``privileged=False`` leaves out those that read the simulator's state (``mppi``)."""
+    ``privileged=False`` leaves out those that read the simulator's state (``mppi``);
+    ``point_turn=True``: those of the turn on the spot instead of the path followers."""
     if steering not in STEERINGS:
         raise ValueError(f"steering must be 'slip' or 'conventional', got {steering!r}")
     return [
         name
         for name, cls in CONTROLLERS.items()
-        if steering in cls.modes and (privileged or not cls.privileged)
+        if steering in cls.modes
+        and (privileged or not cls.privileged)
+        and cls.turns_on_the_spot == point_turn
     ]
 
 

@@ -54,6 +54,9 @@ __all__ = [
     "summary_tables",
     "report",
     "kinematic_prediction",
+    "POINT_TURNS",
+    "run_point_turns",
+    "point_turn_table",
     "main",
     "BAR",
 ]
@@ -255,6 +258,84 @@ def run_benchmark(
             f"[{k}/{total}] {vehicle} {scenario.name} {speed:g} m/s ({time.time() - start:.0f} s)"
         )
     return rows, traces
+
+
+# turns on the spot (slip steering only): heading changes (deg), flat ground and a slope
+POINT_TURNS = ((30.0, 0.0), (90.0, 0.0), (180.0, 0.0), (90.0, 10.0))
+
+
+def run_point_turns(vehicles=("mer", "lrv"), turns=POINT_TURNS, progress=print) -> list[dict]:
+    """The turn on the spot (``point_turn`` task) of each preset by each controller that
+    drives it (:func:`agents.controllers_for` with ``point_turn=True``), from rest by each
+    heading change of ``turns`` ((degrees, slope degrees) pairs). One row per case: whether
+    it finished (``completed``: heading within the env's tolerance at standstill), the
+    time to turn (s), the drive and sliding energy (J), the peak friction use of any wheel,
+    the drift of G (m), the final heading error (rad) and the breakaway force the closed
+    form gives (:func:`rover_gym.steady_state.point_turn_breakaway`, N per wheel)."""
+    import gymnasium as gym
+
+    import rover_gym  # noqa: F401
+    from agents import controllers_for, make_controller
+    from rover_gym.steady_state import point_turn_breakaway
+
+    rows = []
+    for vehicle in vehicles:
+        for angle_deg, slope_deg in turns:
+            env = gym.make(
+                _ENV_IDS["slip"], task="point_turn", vehicle=vehicle,
+                turn_angle=math.radians(angle_deg), slope_deg=slope_deg, max_episode_steps=1000,
+            )  # fmt: skip
+            base = env.unwrapped
+            for name in controllers_for("slip", privileged=False, point_turn=True):
+                policy = make_controller(name, env)
+                policy.reset()
+                obs, info = env.reset(seed=0)
+                peak, drift, steps, done = 0.0, 0.0, 0, False
+                while not done:
+                    obs, _, term, trunc, info = env.step(policy.predict(obs)[0])
+                    peak = max(peak, float(np.max(info["friction_utilisation"])))
+                    drift = max(drift, float(info["cross_track"]))
+                    steps += 1
+                    done = term or trunc
+                rows.append(
+                    {
+                        "vehicle": vehicle,
+                        "turn_deg": angle_deg,
+                        "slope_deg": slope_deg,
+                        "controller": name,
+                        "completed": float(bool(info["success"])),
+                        "time": steps * base.cfg.control_dt,
+                        "drive_energy": float(info["drive_energy"]),
+                        "sliding_energy": float(info["sliding_energy"]),
+                        "peak_friction": peak,
+                        "drift": drift,
+                        "final_heading_error": float(info["heading_error"]),
+                        "breakaway_force": point_turn_breakaway(base.vehicle, base.cfg.interaction),
+                    }
+                )
+            progress(f"point turn {vehicle} {angle_deg:g} deg on {slope_deg:g} deg")
+    return rows
+
+
+def point_turn_table(rows: list[dict]) -> str:
+    """The Markdown table of :func:`run_point_turns`' rows (or those read from its CSV)."""
+    from agents.evaluation import markdown_table
+
+    rows = [
+        {k: (float(v) if k not in ("vehicle", "controller") else v) for k, v in r.items()}
+        for r in rows
+    ]
+    for r in rows:
+        r["completed"] = "yes" if r["completed"] else "no"
+    return markdown_table(
+        rows,
+        ["vehicle", "turn_deg", "slope_deg", "controller", "completed", "time",
+         "drive_energy", "sliding_energy", "peak_friction", "drift", "final_heading_error",
+         "breakaway_force"],
+        ["vehicle", "turn (deg)", "slope (deg)", "controller", "finished", "time (s)",
+         "drive (J)", "sliding (J)", "peak friction", "drift of G (m)", "final e_psi (rad)",
+         "breakaway dF_x, flat (N)"],
+    )  # fmt: skip
 
 
 def _agent_reads_target_speed(model_path: str) -> bool:
@@ -613,10 +694,14 @@ _SECTIONS = (
 )
 
 
-def report(rows: list[dict], command: str, run_command: str | None = None) -> str:
+def report(
+    rows: list[dict], command: str, run_command: str | None = None,
+    turns: list[dict] | None = None, turns_command: str | None = None,
+) -> str:  # fmt: skip
     """A Markdown page of the results: the commands that made them (``run_command``: the
     benchmark run behind the CSV, when known), the summary sections of
-    :func:`summary_tables` with their headings, and the full per-case table."""
+    :func:`summary_tables` with their headings, the turns on the spot (``turns``: rows of
+    :func:`run_point_turns`, made by ``turns_command``) and the full per-case table."""
     blocks = summary_tables(rows).split("\n\n")
     made = f" (made by `{run_command}`)" if run_command else ""
     out = [
@@ -627,8 +712,28 @@ def report(rows: list[dict], command: str, run_command: str | None = None) -> st
     ]
     for (title, text), block in zip(_SECTIONS, blocks, strict=True):
         out += ["", f"## {title}", "", text, "", block]
+    if turns:
+        made = f" (made by `{turns_command}`)" if turns_command else ""
+        out += [
+            "", "## Turns on the spot", "",
+            "Slip steering only (a conventionally steered rover cannot turn on the spot): "
+            "from rest to a heading change, finished when the heading is within the env's "
+            "tolerance at standstill. The breakaway force is the closed form of "
+            "`rover_gym.steady_state.point_turn_breakaway`; the wheels slide sideways "
+            f"through the turn (the peak friction column){made}.",
+            "", point_turn_table(turns),
+        ]  # fmt: skip
     out += ["", "## Every case and controller", "", _table([dict(r) for r in rows])]
     return "\n".join(out) + "\n"
+
+
+def _turns_beside(csv: Path) -> Path | None:
+    """The turns-on-the-spot CSV that goes with a results CSV: ``<stem>_point_turns.csv``
+    beside it, or ``point_turns.csv`` in its folder (a run's --out)."""
+    for candidate in (csv.with_name(csv.stem + "_point_turns.csv"), csv.parent / "point_turns.csv"):
+        if candidate.is_file():
+            return candidate
+    return None
 
 
 def _read_csv(path: Path) -> list[dict]:
@@ -676,6 +781,14 @@ def main(argv=None) -> int:
         metavar="S",
         help="with --path: the side slope (degrees, Y up-slope)",
     )
+    parser.add_argument(
+        "--point-turns",
+        action="store_true",
+        help="run only the turns on the spot (point_turns.csv in --out)",
+    )
+    parser.add_argument(
+        "--no-point-turns", action="store_true", help="leave the turns on the spot out"
+    )
     parser.add_argument("--vehicles", default="mer,lrv", help="comma-separated presets")
     parser.add_argument("--no-mppi", action="store_true", help="leave the mppi bound out")
     parser.add_argument(
@@ -715,7 +828,13 @@ def main(argv=None) -> int:
                        f"--report {args.report}")  # fmt: skip
             beside = Path(args.summary_from).with_suffix(".command.txt")
             run_command = beside.read_text().strip() if beside.is_file() else None
-            text = report(rows, command, run_command)
+            turns, turns_command = None, None
+            turns_csv = _turns_beside(Path(args.summary_from))
+            if turns_csv is not None:
+                turns = _read_csv(turns_csv)
+                ran = turns_csv.with_suffix(".command.txt")
+                turns_command = ran.read_text().strip() if ran.is_file() else None
+            text = report(rows, command, run_command, turns, turns_command)
             atomic_write(args.report, lambda tmp: Path(tmp).write_text(text))
             print(f"wrote {args.report}")
         else:
@@ -726,6 +845,10 @@ def main(argv=None) -> int:
             parser.error(f"--model {model} does not exist")
     if args.model and len({_agent_is_slip(m) for m in args.model}) < len(args.model):
         parser.error("--model: give at most one slip and one conventional model")
+    if args.point_turns and args.no_point_turns:
+        parser.error("--point-turns and --no-point-turns exclude each other")
+    if args.point_turns and (args.path is not None or args.scenarios is not None or args.quick):
+        parser.error("--point-turns runs the turns on the spot alone")
     if args.path is not None and (args.scenarios is not None or args.quick):
         parser.error("--path replaces the scenarios: leave --scenarios and --quick out")
     if args.slope_deg and args.path is None:
@@ -749,6 +872,25 @@ def main(argv=None) -> int:
         parser.error("--mppi-min-speed must be a speed of at least 0")
     mppi = None if args.no_mppi else {"samples": args.mppi_samples, "horizon": args.mppi_horizon}
     out = parser.make_output_folder("--out", args.out)
+    ran = " ".join(["python -m benchmarks.steering", *(sys.argv[1:] if argv is None else argv)])
+
+    def progress(msg):
+        print(msg, file=sys.stderr, flush=True)
+
+    from agents.evaluation import write_csv
+
+    if args.point_turns or not (args.no_point_turns or args.path is not None):
+        turns = run_point_turns(
+            ("mer",) if args.quick else vehicles,
+            POINT_TURNS[1:2] if args.quick else POINT_TURNS,
+            progress,
+        )  # fmt: skip
+        write_csv(out / "point_turns.csv", turns)
+        atomic_write(out / "point_turns.command.txt", lambda tmp: Path(tmp).write_text(ran + "\n"))
+        print("\nTurns on the spot (slip steering):\n")
+        print(point_turn_table(turns) + "\n")
+        if args.point_turns:
+            return 0
     if user_path is not None:
         from rover_gym.vehicles import get
 
@@ -756,17 +898,11 @@ def main(argv=None) -> int:
     else:
         grid = scenarios(args.quick, names, vehicles)
 
-    def progress(msg):
-        print(msg, file=sys.stderr, flush=True)
-
-    from agents.evaluation import write_csv
-
     rows, traces = run_benchmark(
         grid, args.model, progress=progress, record=not args.no_plots, mppi=mppi,
         mppi_min_speed=args.mppi_min_speed,
     )  # fmt: skip
     write_csv(out / "results.csv", rows)
-    ran = " ".join(["python -m benchmarks.steering", *(sys.argv[1:] if argv is None else argv)])
     atomic_write(out / "results.command.txt", lambda tmp: Path(tmp).write_text(ran + "\n"))
     summary = summary_tables(rows)
     atomic_write(out / "summary.md", lambda tmp: Path(tmp).write_text(summary + "\n"))

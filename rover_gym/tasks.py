@@ -53,6 +53,15 @@ __all__ = [
     "reward_terms",
     "wrap",
     "closest_point",
+    "turn_errors",
+    "task_errors",
+    "turn_done",
+    "point_turn",
+    "POINT_TURN",
+    "TURN_ANGLE_RANGE",
+    "TURN_TOLERANCE",
+    "STANDSTILL_SPEED",
+    "STANDSTILL_YAW_RATE",
     "curvature_at",
     "reward_terms_one",
 ]
@@ -61,6 +70,12 @@ PATH_SPACING = 0.1  # m between path samples
 PATH_SEARCH_BACK = 10  # segments searched behind and ahead of the previous closest one
 PATH_SEARCH_AHEAD = 40
 TASKS = ("circle", "straight", "figure_eight", "slalom", "traverse_turn", "random")
+# the turn on the spot (slip steering only): no path, a heading change at standstill
+POINT_TURN = "point_turn"
+TURN_ANGLE_RANGE = (math.pi / 6.0, math.pi)  # |turn_angle| drawn in it, either sign (rad)
+TURN_TOLERANCE = 0.02  # rad: the default heading tolerance of a finished turn
+STANDSTILL_SPEED = 0.01  # m/s: at standstill below this speed of G
+STANDSTILL_YAW_RATE = 0.01  # rad/s: and this yaw rate
 
 
 @njit(**JIT_OPTIONS)
@@ -225,6 +240,22 @@ def random_path(
     kappa *= peak / max(np.abs(kappa).max(), 1e-12)
     kappa *= np.clip(s / 3.0, 0.0, 1.0)
     return Path.from_curvature(kappa, name="random")
+
+
+def point_turn(turn_angle: float, x: float = 0.0, y: float = 0.0, heading: float = 0.0) -> Path:
+    """The marker of a turn on the spot at (x, y) from ``heading`` by ``turn_angle`` (rad,
+    positive left): two samples from the turn point along the target heading, which
+    :func:`turn_errors` reads (the env's ``point_turn`` task; no path is followed)."""
+    if not (math.isfinite(turn_angle) and 0.0 < abs(turn_angle) <= math.pi):
+        raise ValueError(f"turn_angle must lie in [-pi, pi] and not be 0 (rad), got {turn_angle}")
+    target = heading + turn_angle
+    return Path(
+        name=POINT_TURN,
+        curvature=np.zeros(2),
+        x=np.array([x, x + PATH_SPACING * math.cos(target)]),
+        y=np.array([y, y + PATH_SPACING * math.sin(target)]),
+        heading=np.array([target, target]),
+    )
 
 
 def read_waypoints(file) -> np.ndarray:
@@ -412,6 +443,36 @@ class PathErrors:
     cross_track: np.ndarray
     heading_error: np.ndarray
     path_heading: np.ndarray
+
+
+@njit(**JIT_OPTIONS)
+def turn_errors(x0, y0, target, x, y, psi):
+    """The errors of a turn on the spot about (x0, y0) to the heading ``target`` (compiled
+    scalar form, in :func:`closest_point`'s order): ``(0, progress = -|e_psi| (rad),
+    drift = distance of G from the turn point (m), heading error e_psi = psi - target
+    (rad, wrapped), target)``. Progress grows by the angle turned toward the target."""
+    err = wrap(psi - target)
+    return 0, -abs(err), math.hypot(x - x0, y - y0), err, target
+
+
+@njit(**JIT_OPTIONS)
+def task_errors(point_turn, px, py, ph, n_points, spacing, x, y, psi, hint, back, ahead):
+    """:func:`closest_point` on a path, or :func:`turn_errors` for a turn on the spot (its
+    turn point and target heading are the marker path's first sample, :func:`point_turn`)."""
+    if point_turn:
+        return turn_errors(px[0], py[0], ph[0], x, y, psi)
+    return closest_point(px, py, ph, n_points, spacing, x, y, psi, hint, back, ahead)
+
+
+@njit(**JIT_OPTIONS)
+def turn_done(heading_error, speed, yaw_rate, tolerance):
+    """A turn on the spot is done: |heading error| below ``tolerance`` (rad) at standstill
+    (speed below :data:`STANDSTILL_SPEED`, |yaw rate| below :data:`STANDSTILL_YAW_RATE`)."""
+    return (
+        abs(heading_error) < tolerance
+        and speed < STANDSTILL_SPEED
+        and abs(yaw_rate) < STANDSTILL_YAW_RATE
+    )
 
 
 @njit(**JIT_OPTIONS)  # not inlined: one compiled copy serves the kernel's three callers

@@ -66,13 +66,15 @@ def commands(cfg, vehicle, action, control_angles):
 
 
 def reward_terms(cfg, progress_rate, cross_track, heading_error, speed, target, action, change):
-    """The docstring's Rewards section."""
+    """The docstring's Rewards section (and Turning on the spot: the target speed of G is
+    then zero, its scale still ``target``)."""
     w = cfg.reward_weights
+    wanted = 0.0 if cfg.task == "point_turn" else target
     return {
         "progress": w["progress"] * min(progress_rate, 1.0),
         "cross_track": -w["cross_track"] * (cross_track / cfg.max_cross_track) ** 2,
         "heading": -w["heading"] * heading_error**2,
-        "speed": -w["speed"] * ((speed - target) / target) ** 2,
+        "speed": -w["speed"] * ((speed - wanted) / target) ** 2,
         "control_effort": -w["control_effort"] * float(np.mean(action**2)),
         "control_rate": -w["control_rate"] * float(np.mean(change**2)),
     }
@@ -88,7 +90,7 @@ def observation(cfg, y, errors_row, paths_row, slope, target, action, control_an
         r * R_REF / target,
         errors_row["cross_track"] / cfg.max_cross_track,
         errors_row["heading_error"],
-        (math.hypot(u, v) - target) / target,
+        (math.hypot(u, v) - (0.0 if cfg.task == "point_turn" else target)) / target,
         *(kappa * R_REF),
         -math.sin(slope) * math.sin(psi) / GRAVITY_SCALE,
         -math.sin(slope) * math.cos(psi) / GRAVITY_SCALE,
@@ -136,22 +138,38 @@ def step_row(core, i, action):
         paths.x[i : i + 1], paths.y[i : i + 1], paths.heading[i : i + 1],
         paths.curvature[i : i + 1], paths.n_points[i : i + 1], paths.spacing,
     )  # fmt: skip
-    err = tasks.path_errors(row, y1[None], core.path_index[i : i + 1].copy())
-    errors = {
-        "progress": float(err.progress[0]),
-        "cross_track": float(err.cross_track[0]),
-        "heading_error": float(err.heading_error[0]),
-    }
     speed = math.hypot(y1[3], y1[4])
-    rate = (errors["progress"] - core.progress[i]) / (target * cfg.control_dt)
+    if cfg.task == "point_turn":  # the docstring's Turning on the spot: about the origin
+        heading_error = float(tasks.wrap_angle(y1[2] - core.turn_target(i)))
+        errors = {
+            "progress": -abs(heading_error),
+            "cross_track": math.hypot(y1[0], y1[1]),
+            "heading_error": heading_error,
+        }
+        reference = target / np.max(np.hypot(vehicle.wheel_x, vehicle.wheel_y))  # rad/s
+    else:
+        err = tasks.path_errors(row, y1[None], core.path_index[i : i + 1].copy())
+        errors = {
+            "progress": float(err.progress[0]),
+            "cross_track": float(err.cross_track[0]),
+            "heading_error": float(err.heading_error[0]),
+        }
+        reference = target  # m/s
+    rate = (errors["progress"] - core.progress[i]) / (reference * cfg.control_dt)
     terms = reward_terms(
         cfg, rate, errors["cross_track"], errors["heading_error"], speed, target, applied,
         applied - previous_action,
     )  # fmt: skip
     if unstable:
         terms = dict.fromkeys(terms, 0.0)
-    length = (int(paths.n_points[i]) - 1) * paths.spacing
-    success = errors["progress"] >= length - 0.5 * paths.spacing
+    if cfg.task == "point_turn":
+        length = 0.0
+        success = (
+            abs(errors["heading_error"]) < cfg.turn_tolerance and speed < 0.01 and abs(y1[5]) < 0.01
+        )
+    else:
+        length = (int(paths.n_points[i]) - 1) * paths.spacing
+        success = errors["progress"] >= length - 0.5 * paths.spacing
     terminated = abs(errors["cross_track"]) > cfg.max_cross_track or success or unstable
     truncated = (
         cfg.max_episode_steps is not None

@@ -83,6 +83,8 @@ def test_scenario_grid():
         ["--path", "ROUTE", "--slope-deg", "50"],
         ["--slope-deg", "10"],
         ["--path", "TIGHT"],
+        ["--point-turns", "--no-point-turns"],
+        ["--point-turns", "--quick"],
     ],
 )
 def test_cli_rejects_bad_arguments(args, tmp_path):
@@ -118,6 +120,29 @@ def test_benchmark_runs_on_the_users_path(tmp_path):
 
     length = tasks.from_waypoints([[0, 0], [5, 1], [10, 0]]).length
     assert all(abs(float(r["distance"]) - length) < 1.0 for r in rows if float(r["completed"]))
+
+
+def test_point_turns_run_alone_and_reach_the_report(tmp_path):
+    out = subprocess.run(
+        [sys.executable, "-m", "benchmarks.steering", "--point-turns", "--vehicles", "lrv",
+         "--out", str(tmp_path)],
+        cwd=ROOT, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr[-2000:]
+    turns = bench._read_csv(tmp_path / "point_turns.csv")
+    assert [(r["turn_deg"], r["slope_deg"]) for r in turns] == list(bench.POINT_TURNS)
+    assert {r["controller"] for r in turns} == {"breakaway_turn"}
+    flat = [r for r in turns if r["slope_deg"] == 0.0]
+    assert all(r["completed"] == 1.0 for r in flat)  # finished on flat ground
+    times = [r["time"] for r in flat]
+    assert times == sorted(times)  # a larger turn takes longer
+    assert not (tmp_path / "results.csv").exists()  # the turns alone
+    assert (tmp_path / "point_turns.command.txt").read_text().startswith("python -m benchmarks")
+    # a results CSV with the turns beside it: the report gains their section
+    rows = [_row("lrv", "circle", 1.0, "slip", "lqr", 1.0, 0.02)]
+    text = bench.report(rows, "cmd", turns=turns, turns_command="python -m x --point-turns")
+    assert "## Turns on the spot" in text and "python -m x --point-turns" in text
+    assert bench.point_turn_table(turns).count("\n") == len(turns) + 1
 
 
 def test_a_path_scenario_is_the_users_path_on_its_slope(tmp_path):

@@ -29,7 +29,7 @@ from rover_gym.envs import layout as L
 from rover_gym.envs.config import DEFAULT_RANDOMIZE, STEER_MODES
 from rover_gym.envs.core import RoverCore
 from rover_gym.envs.rover_env import _build_config
-from rover_gym.tasks import REWARD_TERMS, TASKS
+from rover_gym.tasks import POINT_TURN, REWARD_TERMS, TASKS
 from rover_gym.vehicles import VehicleParams
 
 TOL = 1e-12
@@ -80,7 +80,7 @@ def configurations(draw):
     steering = draw(st.sampled_from(["slip", "conventional"]))
     kw = {
         "vehicle": draw(vehicles()),
-        "task": draw(st.sampled_from(TASKS)),
+        "task": draw(st.sampled_from(TASKS + ((POINT_TURN,) if steering == "slip" else ()))),
         "reward_weights": dict(
             zip(
                 REWARD_TERMS,
@@ -111,6 +111,10 @@ def configurations(draw):
         kw["target_speed_range"] = (low, low + draw(st.floats(0.0, 1.0)))
     keys = draw(st.lists(st.sampled_from(sorted(DEFAULT_RANDOMIZE)), unique=True))
     kw["randomize"] = {k: draw(st.floats(0.0, 0.3)) for k in keys}
+    if kw["task"] == POINT_TURN:
+        kw["turn_tolerance"] = draw(st.floats(0.005, 0.3))
+        if draw(st.booleans()):
+            kw["turn_angle"] = draw(st.floats(0.1, math.pi)) * draw(st.sampled_from([-1, 1]))
     if steering == "conventional":
         kw["steer_mode"] = draw(st.sampled_from(STEER_MODES))
         kw["max_steer_angle"] = draw(st.floats(0.2, 0.9))
@@ -152,7 +156,24 @@ def _check_row(core, i, expected, obs, reward, terminated, truncated, info):
 def test_the_kernel_equals_the_library_reference_over_random_configurations(
     configuration, seed, random_states
 ):
-    steering, kwargs = configuration
+    _compare_with_the_reference(*configuration, seed, random_states)
+
+
+@pytest.mark.parametrize("random_states", [False, True])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"task": "point_turn", "vehicle": "mer"},
+        {"task": "point_turn", "vehicle": "lrv", "turn_angle": -1.0, "turn_tolerance": 0.3,
+         "slope_deg": 10.0, "target_speed": 0.4, "max_episode_steps": 12},
+    ],
+)  # fmt: skip
+def test_the_kernel_equals_the_reference_on_turns_on_the_spot(kwargs, random_states):
+    # the point_turn task every time (the random configurations draw it now and then)
+    _compare_with_the_reference("slip", dict(kwargs), 7, random_states)
+
+
+def _compare_with_the_reference(steering, kwargs, seed, random_states):
     core = RoverCore(_build_config(steering, kwargs), 3)
     rng = np.random.default_rng(seed)
     for i in range(core.n):

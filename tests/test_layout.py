@@ -138,7 +138,7 @@ def test_which_controllers_drive_a_mode_comes_from_their_modes():
         assert names and all(mode in CONTROLLERS[n].modes for n in names)
         env_id = "SlipSteerRover-v0" if mode == "slip" else "ConventionalSteerRover-v0"
         for name in set(CONTROLLERS) - set(names):
-            with pytest.raises(ValueError, match="does not drive"):
+            with pytest.raises(ValueError, match="does not drive|needs the point_turn task"):
                 make_controller(name, gym.make(env_id))
     assert "kinematic_ackermann" not in controllers_for("slip")
     for mode in ("slip", "conventional"):  # privileged=False: the mppi bound left out

@@ -51,6 +51,8 @@ class EnvConfig:
     vehicle: VehicleParams
     task: str = "random"
     path: tasks.Path | None = None
+    turn_angle: float | None = None
+    turn_tolerance: float = tasks.TURN_TOLERANCE
     target_speed: float = 1.0
     target_speed_range: tuple[float, float] | None = None
     control_dt: float = 0.1
@@ -156,8 +158,35 @@ class EnvConfig:
             for name in ("radius", "path_length"):
                 if getattr(self, name) is not None:
                     raise ValueError(f"{name} does not apply to a path given with path=")
+        elif self.task == tasks.POINT_TURN:
+            if self.steering != "slip":
+                raise ValueError(
+                    "the point_turn task needs slip steering: a conventionally steered rover "
+                    "cannot turn on the spot (use SlipSteerRover-v0 or SlipSteerRoverSlope-v0)"
+                )
+            for name in ("radius", "path_length"):
+                if getattr(self, name) is not None:
+                    raise ValueError(f"{name} does not apply to the point_turn task")
+            if self.turn_angle is not None:
+                a = self.turn_angle
+                if (
+                    isinstance(a, bool)
+                    or not isinstance(a, (int, float))
+                    or not (math.isfinite(a) and 0.0 < abs(a) <= math.pi)
+                ):
+                    raise ValueError(
+                        f"turn_angle must lie in [-pi, pi] and not be 0 (rad), got {a!r}"
+                    )
         elif self.task not in tasks.TASKS:
-            raise ValueError(f"task must be one of {tasks.TASKS}, got {self.task!r}")
+            raise ValueError(
+                f"task must be one of {tasks.TASKS + (tasks.POINT_TURN,)}, got {self.task!r}"
+            )
+        if self.turn_angle is not None and self.task != tasks.POINT_TURN:
+            raise ValueError("turn_angle applies to the point_turn task only")
+        if not (isinstance(self.turn_tolerance, (int, float)) and 0.0 < self.turn_tolerance < 0.5):
+            raise ValueError(
+                f"turn_tolerance must lie in (0, 0.5) rad, got {self.turn_tolerance!r}"
+            )
         for name in (
             "target_speed",
             "control_dt",
@@ -253,7 +282,7 @@ class EnvConfig:
     def path_kwargs(self) -> dict:
         """The keyword arguments of the task's path builder (:func:`tasks.make_path`)."""
         out = {}
-        if self.task == "path":
+        if self.task in ("path", tasks.POINT_TURN):
             return out
         if self.task in ("circle", "figure_eight", "traverse_turn") and self.radius is not None:
             out["radius"] = self.radius

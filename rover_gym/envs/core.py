@@ -106,6 +106,14 @@ assert [_probe[name] for name in WHEEL_INFO] == list(range(len(WheelOut)))
 del _probe
 
 
+def _turn_angle(name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{name} must be an angle (rad), got {value!r}")
+    if not (math.isfinite(value) and 0.0 < abs(value) <= math.pi):
+        raise ValueError(f"{name} must lie in [-pi, pi] and not be 0 (rad), got {value}")
+    return float(value)
+
+
 def _sigmas(value, size: int, name: str):
     """Standard deviations (size,) of one number or one per element; None when all zero."""
     sigma = np.asarray(value, dtype=float)
@@ -165,6 +173,8 @@ class RoverCore:
         self._task_path = None
         if cfg.task == "path":
             self._task_path = cfg.path
+        elif cfg.task == tasks.POINT_TURN:  # a new marker at every reset
+            self.paths = tasks.PathBatch.stack([tasks.point_turn(math.pi)] * num_envs)
         elif cfg.task != "random":
             self._task_path = tasks.make_path(cfg.task, **cfg.path_kwargs())
         self._own_path = np.zeros(num_envs, dtype=bool)  # row i holds an options path
@@ -249,6 +259,10 @@ class RoverCore:
         f[Cfg.SPACING] = self.paths.spacing
         f[Cfg.A_DIST], f[Cfg.B_DIST], f[Cfg.WHEELBASE] = veh.a, veh.b, veh.wheelbase
         f[Cfg.M0], f[Cfg.C1] = veh.aligning_m0, veh.aligning_c1
+        turn = cfg.task == tasks.POINT_TURN
+        f[Cfg.SPEED_TARGET] = 0.0 if turn else 1.0
+        f[Cfg.TURN_RATE] = 1.0 / float(np.max(np.hypot(veh.wheel_x, veh.wheel_y)))
+        f[Cfg.TURN_TOLERANCE] = cfg.turn_tolerance
         for col, name in zip(REWARD_COLUMNS, tasks.REWARD_TERMS, strict=True):
             f[col] = cfg.reward_weights[name]
         i = np.zeros(len(ICfg), dtype=np.int64)
@@ -257,6 +271,7 @@ class RoverCore:
         i[ICfg.INTERACTION] = int(cfg.interaction)
         i[ICfg.MAX_STEPS] = -1 if cfg.max_episode_steps is None else cfg.max_episode_steps
         i[ICfg.BACK], i[ICfg.AHEAD] = tasks.PATH_SEARCH_BACK, tasks.PATH_SEARCH_AHEAD
+        i[ICfg.POINT_TURN] = int(turn)
         return geom, f, i
 
     def _compile(self) -> None:
@@ -287,6 +302,12 @@ class RoverCore:
         cfg, rng = self.cfg, self.rngs[i]
         options = dict(options or {})
         path = None
+        if cfg.task == tasks.POINT_TURN and "path" in options:
+            raise ValueError("options['path'] does not apply to the point_turn task")
+        if "turn_angle" in options:  # checked first too
+            if cfg.task != tasks.POINT_TURN:
+                raise ValueError("options['turn_angle'] applies to the point_turn task only")
+            _turn_angle("options['turn_angle']", options["turn_angle"])
         if "path" in options:  # checked first: a bad path changes nothing
             path = tasks.as_path(options.pop("path"), cfg.min_path_radius)
             if path.spacing != self.paths.spacing:
@@ -318,6 +339,15 @@ class RoverCore:
         self.slope[i] = math.radians(slope_deg)
         if cfg.task == "random":
             self.paths.set(i, tasks.random_path(rng, **cfg.path_kwargs()))
+        turn_angle = None
+        if cfg.task == tasks.POINT_TURN:
+            turn_angle = cfg.turn_angle
+            if turn_angle is None:
+                turn_angle = rng.uniform(*tasks.TURN_ANGLE_RANGE) * (
+                    1.0 if rng.uniform() < 0.5 else -1.0
+                )
+            if "turn_angle" in options:
+                turn_angle = _turn_angle("options['turn_angle']", options.pop("turn_angle"))
         if path is not None:  # this episode's path (after the draws: they stay the same)
             self.paths.set(i, path)
             self._own_path[i] = True
@@ -349,6 +379,9 @@ class RoverCore:
             [x0 - offset * math.sin(h0), y0 + offset * math.cos(h0), h0 + dpsi,
              speed_draw * target, 0.0, 0.0]
         )  # fmt: skip
+        if turn_angle is not None:  # at rest at the origin, its heading offset drawn
+            state = np.array([0.0, 0.0, dpsi, 0.0, 0.0, 0.0])
+            self.paths.set(i, tasks.point_turn(turn_angle))
         if "initial_state" in options:
             state = np.asarray(options.pop("initial_state"), dtype=float)
             if state.shape != (6,) or not np.all(np.isfinite(state)):
@@ -373,12 +406,20 @@ class RoverCore:
     def _project(self, i: int) -> tuple:
         """Rover i's closest segment and progress on its path (searched from the hint)."""
         p = self.paths
-        seg, progress, _, _, _ = tasks.closest_point(
-            p.x[i], p.y[i], p.heading[i], int(p.n_points[i]), p.spacing,
-            *self.y[i, :3].tolist(), int(self.path_index[i]), tasks.PATH_SEARCH_BACK,
-            tasks.PATH_SEARCH_AHEAD,
+        seg, progress, _, _, _ = tasks.task_errors(
+            self.cfg.task == tasks.POINT_TURN, p.x[i], p.y[i], p.heading[i],
+            int(p.n_points[i]), p.spacing, *self.y[i, :3].tolist(), int(self.path_index[i]),
+            tasks.PATH_SEARCH_BACK, tasks.PATH_SEARCH_AHEAD,
         )  # fmt: skip
         return seg, progress
+
+    def path_length(self, i: int) -> float:
+        """Rover i's path length (m; 0 for a turn on the spot)."""
+        return 0.0 if self.cfg.task == tasks.POINT_TURN else float(self.paths.length[i])
+
+    def turn_target(self, i: int) -> float:
+        """Rover i's target heading (rad) on the point_turn task."""
+        return float(self.paths.heading[i, 0])
 
     # ------------------------------------------------------------------ stepping
 

@@ -44,7 +44,7 @@ from ..dynamics import (
     yaw_moment,
 )
 from ..steering import ackermann_angle, slip_wheel_force
-from ..tasks import closest_point, curvature_at, reward_terms_one
+from ..tasks import curvature_at, reward_terms_one, task_errors, turn_done
 from ..tires import friction_utilisation
 from .layout import (
     BLOCK,
@@ -207,11 +207,11 @@ def _body(b, src, out, lane):
 
 @njit(**JIT_OPTIONS)
 def _path_errors(i, y, path_index, paths, cfg, icfg):
-    """:func:`rover_gym.tasks.closest_point` of rover i near its last segment."""
+    """:func:`rover_gym.tasks.task_errors` of rover i (on a path: near its last segment)."""
     px, py, ph, _, n_points = paths
-    return closest_point(
-        px[i], py[i], ph[i], n_points[i], cfg[Cfg.SPACING], y[i, 0], y[i, 1], y[i, 2],
-        path_index[i], icfg[ICfg.BACK], icfg[ICfg.AHEAD],
+    return task_errors(
+        icfg[ICfg.POINT_TURN] != 0, px[i], py[i], ph[i], n_points[i], cfg[Cfg.SPACING],
+        y[i, 0], y[i, 1], y[i, 2], path_index[i], icfg[ICfg.BACK], icfg[ICfg.AHEAD],
     )  # fmt: skip
 
 
@@ -243,7 +243,7 @@ def _observe_one(i, y, rover, prev_action, control_angles, pk, length, cfg, code
         elif source == ObsSource.HEADING_ERROR:
             x = err
         elif source == ObsSource.SPEED_ERROR:
-            x = math.hypot(u, v) - v_ref
+            x = math.hypot(u, v) - v_ref * cfg[Cfg.SPEED_TARGET]
         elif source == ObsSource.CURVATURE:
             x = curvature_at(pk[i], cfg[Cfg.SPACING], length, progress + lookahead[arg])
         elif source == ObsSource.GRAVITY_X:
@@ -350,6 +350,12 @@ def _finish(i, b, state, model, paths, out, wheel, ys, act, unstable):
     steps[i] += 1
     speed = math.hypot(cur[3], cur[4])
     v_ref = rov[Rover.TARGET_SPEED]
+    turn = icfg[ICfg.POINT_TURN] != 0
+    if turn:  # progress in rad at the reference yaw rate: the farthest wheel at v_ref
+        progress_rate = delta_progress / (v_ref * cfg[Cfg.TURN_RATE] * cfg[Cfg.CONTROL_DT])
+    else:
+        progress_rate = delta_progress / (v_ref * cfg[Cfg.CONTROL_DT])
+    speed_error = (speed - v_ref * cfg[Cfg.SPEED_TARGET]) / v_ref
     effort = 0.0
     change = 0.0
     for a in range(n_act):
@@ -360,8 +366,8 @@ def _finish(i, b, state, model, paths, out, wheel, ys, act, unstable):
     terms = reward_terms_one(
         cfg[Cfg.W_PROGRESS], cfg[Cfg.W_CROSS_TRACK], cfg[Cfg.W_HEADING], cfg[Cfg.W_SPEED],
         cfg[Cfg.W_CONTROL_EFFORT], cfg[Cfg.W_CONTROL_RATE],
-        delta_progress / (v_ref * cfg[Cfg.CONTROL_DT]), cross / cfg[Cfg.MAX_CROSS_TRACK], err,
-        (speed - v_ref) / v_ref, effort / n_act, change / n_act,
+        progress_rate, cross / cfg[Cfg.MAX_CROSS_TRACK], err, speed_error, effort / n_act,
+        change / n_act,
     )  # fmt: skip
     total = 0.0
     for t in range(N_TERMS):
@@ -369,8 +375,12 @@ def _finish(i, b, state, model, paths, out, wheel, ys, act, unstable):
         scalar_out[t, i] = value
         total += value
     scalar_out[ScalarOut.REWARD, i] = total
-    length = (n_points[i] - 1) * cfg[Cfg.SPACING]
-    success = prog >= length - 0.5 * cfg[Cfg.SPACING]
+    if turn:
+        length = 0.0
+        success = turn_done(err, speed, cur[5], cfg[Cfg.TURN_TOLERANCE])
+    else:
+        length = (n_points[i] - 1) * cfg[Cfg.SPACING]
+        success = prog >= length - 0.5 * cfg[Cfg.SPACING]
     terminated = abs(cross) > cfg[Cfg.MAX_CROSS_TRACK] or success or unstable
     flags[Flag.TERMINATED, i] = terminated
     flags[Flag.TRUNCATED, i] = (

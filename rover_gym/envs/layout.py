@@ -85,12 +85,15 @@ Cfg = _layout(
         "WHEELBASE",
         "M0",
         "C1",
+        "SPEED_TARGET",  # 1: the target speed is the speed's; 0: a turn on the spot, at rest
+        "TURN_RATE",  # 1 / (the farthest wheel's distance from G) (1/m): turn's reference
+        "TURN_TOLERANCE",
         *REWARD_WEIGHT_NAMES,
     ],
 )
 REWARD_COLUMNS = tuple(Cfg[name] for name in REWARD_WEIGHT_NAMES)
 # configuration integers (len(ICfg),)
-ICfg = _layout("ICfg", "MODE SUBSTEPS INTERACTION MAX_STEPS BACK AHEAD")
+ICfg = _layout("ICfg", "MODE SUBSTEPS INTERACTION MAX_STEPS BACK AHEAD POINT_TURN")
 Mode = _layout("Mode", "SLIP ACKERMANN TWO_ANGLE FRONT")
 # per-wheel outputs (len(WheelOut), N, 2n), one row per info key
 WHEEL_INFO = (

@@ -36,7 +36,9 @@ _DOC_COMMON = """
     | kwarg | default | meaning |
     |---|---|---|
     | ``vehicle`` | ``"mer"`` | ``"mer"``, ``"lrv"`` or a ``VehicleParams`` |
-    | ``task`` | ``"random"`` | ``"circle"``, ``"straight"``, ``"figure_eight"``, ``"slalom"``, ``"traverse_turn"``, ``"random"`` (``"path"`` when ``path`` is given) |
+    | ``task`` | ``"random"`` | ``"circle"``, ``"straight"``, ``"figure_eight"``, ``"slalom"``, ``"traverse_turn"``, ``"random"`` (``"path"`` when ``path`` is given); ``"point_turn"`` (slip steering only): turn on the spot, see Turning on the spot |
+    | ``turn_angle`` | random | point_turn: the heading change (rad, positive left, 0 < abs <= pi); by default drawn per episode with abs in [pi/6, pi] and either sign |
+    | ``turn_tolerance`` | 0.02 | point_turn: the heading error (rad) within which a turn is finished at standstill |
     | ``path`` | None | the user's own path, in place of ``task``: an (N, 2) array of waypoints (m), a CSV file of x, y columns, or a ``rover_gym.tasks.Path``; waypoints are fitted by ``tasks.from_waypoints`` (a cubic spline in chord length, natural ends, curvature at most 1 / ``min_path_radius``) |
     | ``target_speed`` | 1.0 | reference speed (m/s) |
     | ``target_speed_range`` | None | (low, high): a uniform random target speed per episode (m/s), then also the last observation element |
@@ -103,6 +105,26 @@ _DOC_COMMON = """
     given target speed (m/s), ``options={"path": P}`` on the path P (as the ``path`` kwarg)
     for this episode only: the next reset without it returns to the env's own path. The
     slope's frame is the world's (Y up-slope) whatever the path's direction.
+
+    ## Turning on the spot
+
+    ``task="point_turn"`` (the slip-steering ids; the conventional ones refuse it): the
+    rover starts at rest at the origin (heading offset drawn as usual) and must turn by
+    ``turn_angle`` and stop. The observation keeps its layout: the heading error is psi
+    minus the target heading, the "cross-track error" the distance of G from the turn
+    point (the episode ends when it exceeds ``max_cross_track``), the speed error the speed
+    of G (the target is rest), the curvatures zero. The reward terms keep their names:
+    ``progress`` is the reduction of abs(heading error) per step over the reference yaw
+    rate's (``target_speed`` divided by the farthest wheel's distance from G, so the
+    outer wheels roll at about ``target_speed``), capped at 1; ``cross_track`` penalises
+    that drift, ``heading`` the heading error, ``speed`` (V / target_speed)^2, and the
+    control terms are the usual ones. Success (``info["success"]``): abs(heading error)
+    below ``turn_tolerance`` with the speed of G below 0.01 m/s and abs(yaw rate) below
+    0.01 rad/s. ``reset(options={"turn_angle": a})`` sets this episode's turn;
+    ``info["path_length"]`` is 0. At rest the wheels' lateral friction holds the rover
+    until the differential exceeds the breakaway force
+    (``rover_gym.steady_state.point_turn_breakaway``); the ``breakaway_turn`` controller
+    drives the task.
 
     ## Noise and delay
 
@@ -224,7 +246,7 @@ class RoverEnv(ActionScales, gym.Env):
             "sim_unstable": False,
             "slope": float(self.core.slope[0]),
             "target_speed": self.target_speed,
-            "path_length": float(self.core.paths.length[0]),
+            "path_length": self.core.path_length(0),
         }
         if self.render_mode == "human":
             self.render()
