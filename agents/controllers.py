@@ -68,6 +68,11 @@ class Controller:
     """
 
     name = "controller"
+    # the speed loop integrates only while the relative speed error is below this: from
+    # rest the error stays near 1 for seconds and the integral, wound up on it, overshot
+    # the target speed by up to 30% (the lunar buggy on the 5 m circle at 1.71 m/s: 2.24
+    # m/s, 0.11 m RMS for lqr; with the band 0.02 m)
+    speed_integral_band = 0.2
     modes: tuple[str, ...] = STEERINGS
     turns_on_the_spot = False  # drives the point_turn task (True) or follows paths (False)
     privileged = False  # reads only the observation (True: the simulator's full state)
@@ -172,7 +177,8 @@ class Controller:
 
         ``headroom`` bounds the drive action (slip steering leaves 1 - |differential| so the
         steering keeps its authority on every wheel); the integrator stops while the drive is
-        at that bound (anti-windup).
+        at that bound and while the relative speed error exceeds
+        :attr:`speed_integral_band` (anti-windup: a start from rest).
         """
         cfg, veh = self.cfg, self.vehicle
         error = (d["target_speed"] - d["speed"]) / d["target_speed"]
@@ -183,7 +189,7 @@ class Controller:
         ff = per_wheel / self.max_drive_force
         drive = ff + self.kp_speed * error + self.ki_speed * state[0]
         limit = max(headroom, 0.05)
-        if abs(drive) < limit or drive * error < 0:
+        if (abs(drive) < limit or drive * error < 0) and abs(error) < self.speed_integral_band:
             state[0] = float(np.clip(state[0] + error * cfg.control_dt, -5.0, 5.0))
         return float(np.clip(drive, -limit, limit))
 

@@ -10,6 +10,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 
 import rover_gym  # noqa: F401  (registers the ids)
 from agents import CONTROLLERS, make_controller
+from agents.controllers import LQRController
 from rover_gym import steady_state, steering
 
 FEEDBACK = {
@@ -335,3 +336,29 @@ def test_lqr_refuses_bad_weights():
     for low_speed in (0.0, 1.5, float("nan"), "fast"):
         with pytest.raises(ValueError, match="low_speed"):
             make_controller("lqr", env, low_speed=low_speed)
+
+
+def test_the_speed_loop_does_not_wind_up_on_a_start_from_rest():
+    # from rest the relative speed error is 1 for seconds; integrated, it overshot the
+    # target by 31% (the buggy on the 5 m circle at 1.71 m/s) and the turn's lateral
+    # acceleration with it (0.11 m RMS). The integral waits for the error to fall below
+    # speed_integral_band: within 10% of the target, and the case within the benchmark's bar
+    env = gym.make(
+        "ConventionalSteerRover-v0", task="circle", radius=5.0, vehicle="lrv",
+        target_speed=1.71, max_episode_steps=400,
+    )  # fmt: skip
+    peaks, rms = {}, {}
+    for band in (LQRController.speed_integral_band, math.inf):
+        ctrl = make_controller("lqr", env)
+        ctrl.speed_integral_band = band
+        obs, _ = env.reset(seed=0)
+        speeds, errors, done = [], [], False
+        while not done:
+            obs, _, term, trunc, info = env.step(ctrl.predict(obs)[0])
+            speeds.append(info["speed"])
+            errors.append(info["cross_track"])
+            done = term or trunc
+        peaks[band] = max(speeds) / 1.71
+        rms[band] = float(np.sqrt(np.mean(np.square(errors))))
+    assert peaks[LQRController.speed_integral_band] < 1.1 < peaks[math.inf]
+    assert rms[LQRController.speed_integral_band] < 0.10 < rms[math.inf]
