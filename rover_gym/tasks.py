@@ -57,6 +57,7 @@ __all__ = [
     "task_errors",
     "turn_done",
     "point_turn",
+    "check_turn_angle",
     "POINT_TURN",
     "TURN_ANGLE_RANGE",
     "TURN_TOLERANCE",
@@ -242,13 +243,21 @@ def random_path(
     return Path.from_curvature(kappa, name="random")
 
 
+def check_turn_angle(name: str, value) -> float:
+    """``value`` as a turn angle (rad): a number with 0 < |value| <= pi; ValueError naming
+    ``name`` otherwise."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ValueError(f"{name} must be an angle (rad), got {value!r}")
+    if not (math.isfinite(value) and 0.0 < abs(value) <= math.pi):
+        raise ValueError(f"{name} must lie in [-pi, pi] and not be 0 (rad), got {value}")
+    return float(value)
+
+
 def point_turn(turn_angle: float, x: float = 0.0, y: float = 0.0, heading: float = 0.0) -> Path:
     """The marker of a turn on the spot at (x, y) from ``heading`` by ``turn_angle`` (rad,
     positive left): two samples from the turn point along the target heading, which
     :func:`turn_errors` reads (the env's ``point_turn`` task; no path is followed)."""
-    if not (math.isfinite(turn_angle) and 0.0 < abs(turn_angle) <= math.pi):
-        raise ValueError(f"turn_angle must lie in [-pi, pi] and not be 0 (rad), got {turn_angle}")
-    target = heading + turn_angle
+    target = heading + check_turn_angle("turn_angle", turn_angle)
     return Path(
         name=POINT_TURN,
         curvature=np.zeros(2),

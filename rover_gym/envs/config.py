@@ -168,15 +168,7 @@ class EnvConfig:
                 if getattr(self, name) is not None:
                     raise ValueError(f"{name} does not apply to the point_turn task")
             if self.turn_angle is not None:
-                a = self.turn_angle
-                if (
-                    isinstance(a, bool)
-                    or not isinstance(a, (int, float))
-                    or not (math.isfinite(a) and 0.0 < abs(a) <= math.pi)
-                ):
-                    raise ValueError(
-                        f"turn_angle must lie in [-pi, pi] and not be 0 (rad), got {a!r}"
-                    )
+                tasks.check_turn_angle("turn_angle", self.turn_angle)
         elif self.task not in tasks.TASKS:
             raise ValueError(
                 f"task must be one of {tasks.TASKS + (tasks.POINT_TURN,)}, got {self.task!r}"

@@ -106,14 +106,6 @@ assert [_probe[name] for name in WHEEL_INFO] == list(range(len(WheelOut)))
 del _probe
 
 
-def _turn_angle(name: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{name} must be an angle (rad), got {value!r}")
-    if not (math.isfinite(value) and 0.0 < abs(value) <= math.pi):
-        raise ValueError(f"{name} must lie in [-pi, pi] and not be 0 (rad), got {value}")
-    return float(value)
-
-
 def _sigmas(value, size: int, name: str):
     """Standard deviations (size,) of one number or one per element; None when all zero."""
     sigma = np.asarray(value, dtype=float)
@@ -301,13 +293,13 @@ class RoverCore:
         """Draw a new episode for rover i from its own RNG (the same draws in any env)."""
         cfg, rng = self.cfg, self.rngs[i]
         options = dict(options or {})
-        path = None
+        path, turn_angle = None, None
         if cfg.task == tasks.POINT_TURN and "path" in options:
             raise ValueError("options['path'] does not apply to the point_turn task")
         if "turn_angle" in options:  # checked first too
             if cfg.task != tasks.POINT_TURN:
                 raise ValueError("options['turn_angle'] applies to the point_turn task only")
-            _turn_angle("options['turn_angle']", options["turn_angle"])
+            turn_angle = tasks.check_turn_angle("options['turn_angle']", options.pop("turn_angle"))
         if "path" in options:  # checked first: a bad path changes nothing
             path = tasks.as_path(options.pop("path"), cfg.min_path_radius)
             if path.spacing != self.paths.spacing:
@@ -339,15 +331,11 @@ class RoverCore:
         self.slope[i] = math.radians(slope_deg)
         if cfg.task == "random":
             self.paths.set(i, tasks.random_path(rng, **cfg.path_kwargs()))
-        turn_angle = None
-        if cfg.task == tasks.POINT_TURN:
+        if cfg.task == tasks.POINT_TURN and cfg.turn_angle is None:  # drawn, even if given
+            drawn = rng.uniform(*tasks.TURN_ANGLE_RANGE) * (1.0 if rng.uniform() < 0.5 else -1.0)
+            turn_angle = drawn if turn_angle is None else turn_angle
+        elif cfg.task == tasks.POINT_TURN and turn_angle is None:
             turn_angle = cfg.turn_angle
-            if turn_angle is None:
-                turn_angle = rng.uniform(*tasks.TURN_ANGLE_RANGE) * (
-                    1.0 if rng.uniform() < 0.5 else -1.0
-                )
-            if "turn_angle" in options:
-                turn_angle = _turn_angle("options['turn_angle']", options.pop("turn_angle"))
         if path is not None:  # this episode's path (after the draws: they stay the same)
             self.paths.set(i, path)
             self._own_path[i] = True
