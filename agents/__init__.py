@@ -11,6 +11,7 @@ from .controllers import (
     controllers_for,
     make_controller,
 )
+from .pretrained import load_pretrained
 
 __all__ = [
     "CONTROLLERS",
@@ -22,4 +23,5 @@ __all__ = [
     "SteadyStateFeedforward",
     "controllers_for",
     "make_controller",
+    "load_pretrained",
 ]

@@ -55,6 +55,7 @@ __all__ = [
     "report",
     "kinematic_prediction",
     "POINT_TURNS",
+    "PRETRAINED_IDS",
     "run_point_turns",
     "point_turn_table",
     "main",
@@ -165,98 +166,154 @@ def certify_case(env, seeds) -> dict:
     }
 
 
+# the shipped agents the benchmark runs (agents.load_pretrained): those of the sloped ids,
+# trained on slopes of 0-15 degrees
+PRETRAINED_IDS = {
+    "slip": "SlipSteerRoverSlope-v0",
+    "conventional": "ConventionalSteerRoverSlope-v0",
+}
+
+
 def run_benchmark(
     grid, model_path=None, progress=print, record: bool = True, mppi=MPPI_DEFAULTS,
-    mppi_min_speed: float = 0.0,
+    mppi_min_speed: float = 0.0, pretrained: bool = False, jobs: int = 1,
 ):  # fmt: skip
     """Run every controller (and the agents) on every (vehicle, scenario, speed).
 
     ``model_path`` is a trained SB3 model, or a list of them (one slip-steering and one
     conventional agent compare the two steering modes with learned controllers too); each
-    runs as ``agent`` in the steering mode of the env it was trained on. ``mppi`` holds the
-    keyword arguments of the ``mppi`` controller (None: leave it out); it runs on the cases
-    of at least ``mppi_min_speed`` (m/s) only (its cost grows with the number of steps).
+    runs as ``agent`` in the steering mode of the env it was trained on. ``pretrained``:
+    also the shipped agents (:func:`agents.load_pretrained` of :data:`PRETRAINED_IDS`, the
+    case's preset), as ``pretrained``. ``mppi`` holds the keyword arguments of the ``mppi``
+    controller (None: leave it out); it runs on the cases of at least ``mppi_min_speed``
+    (m/s) only (its cost grows with the number of steps). ``jobs`` > 1 runs the cases in
+    that many processes; every case is seeded and independent of the others, so the rows
+    are the serial run's, in the same order.
 
     Returns ``(rows, traces)``: one summary row per case and controller (with the case's
     certificate, :func:`certify_case`, and whether the controller is ``privileged``), and
     recorded trajectories of the first seed for plotting.
     """
+    paths = (
+        [] if model_path is None else [model_path] if isinstance(model_path, str) else model_path
+    )
+    modes = [("slip" if _agent_is_slip(path) else "conventional") for path in paths]
+    if len(set(modes)) < len(modes):
+        raise ValueError("two models of one steering mode given; pass one per steering mode")
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
+    setup = (tuple(paths), record, mppi, mppi_min_speed, pretrained)
+    cases = [(setup, case) for case in grid]
+    rows, traces = [], []
+    start = time.time()
+    if jobs == 1:
+        results = map(_run_case, cases)
+    else:
+        import multiprocessing
+
+        pool = multiprocessing.get_context("spawn").Pool(jobs)
+        results = pool.imap(_run_case, cases)  # in the grid's order
+    try:
+        for k, ((vehicle, scenario, speed), (case_rows, case_traces)) in enumerate(
+            zip(grid, results, strict=True), start=1
+        ):
+            rows += case_rows
+            traces += case_traces
+            progress(
+                f"[{k}/{len(grid)}] {vehicle} {scenario.name} {speed:g} m/s "
+                f"({time.time() - start:.0f} s)"
+            )
+    finally:
+        if jobs > 1:
+            pool.terminate()
+    return rows, traces
+
+
+_LOADED: dict = {}  # a process's agents, loaded once: (kind, key) -> (policy, reads speed)
+
+
+def _agent(kind: str, key):
+    """An agent of this process: a trained model (``kind`` "agent", ``key`` its path) or a
+    shipped one ("pretrained", (mode, vehicle)), with whether it observes the target speed."""
+    if (kind, key) not in _LOADED:
+        if kind == "agent":
+            from agents.sb3_agents import load_agent
+
+            _LOADED[kind, key] = (load_agent(key), _agent_reads_target_speed(key))
+        else:
+            from agents.pretrained import load_pretrained
+
+            agent = load_pretrained(PRETRAINED_IDS[key[0]], key[1])
+            _LOADED[kind, key] = (agent, "target_speed_range" in agent.env_kwargs)
+    return _LOADED[kind, key]
+
+
+def _run_case(job) -> tuple[list, list]:
+    """The rows and traces of one (vehicle, scenario, speed) case, both steering modes."""
     import gymnasium as gym
 
     import rover_gym  # noqa: F401
     from agents import controllers_for, make_controller
     from agents.evaluation import run_episode, summarise
 
-    agents = {}
-    paths = (
-        [] if model_path is None else [model_path] if isinstance(model_path, str) else model_path
-    )
-    if paths:
-        from agents.sb3_agents import load_agent
-
-        for path in paths:
-            mode = "slip" if _agent_is_slip(path) else "conventional"
-            if mode in agents:
-                raise ValueError(f"two {mode}-steering models given; pass one per steering mode")
-            agents[mode] = (load_agent(path), _agent_reads_target_speed(path))
+    (paths, record, mppi, mppi_min_speed, pretrained), (vehicle, scenario, speed) = job
+    agents = {("slip" if _agent_is_slip(p) else "conventional"): p for p in paths}
     rows, traces = [], []
-    total = len(grid)
-    start = time.time()
-    for k, (vehicle, scenario, speed) in enumerate(grid, start=1):
-        for mode, env_id in _ENV_IDS.items():
-            kwargs = dict(scenario.env_kwargs, vehicle=vehicle, target_speed=speed)
-            env = gym.make(env_id, **kwargs)
-            env.reset(seed=scenario.seeds[0])
-            steps = int(1.5 * _path_length(env) / (speed * env.unwrapped.cfg.control_dt)) + 200
-            env = gym.make(env_id, max_episode_steps=steps, **kwargs)
-            certificate = certify_case(env, scenario.seeds)
-            names = controllers_for(mode, privileged=False)
-            policies = [(name, make_controller(name, env), env) for name in names]
-            if mppi is not None and speed >= mppi_min_speed:
-                policies.append(("mppi", make_controller("mppi", env, **mppi), env))
-            if mode in agents:
-                agent, reads_speed = agents[mode]
-                agent_env = env
-                if reads_speed:  # its observation ends with the target speed: a range of one
-                    agent_env = gym.make(  # speed draws the same episodes as target_speed
-                        env_id, max_episode_steps=steps, **kwargs, target_speed_range=(speed, speed)
-                    )  # fmt: skip
-                policies.append(("agent", agent, agent_env))
-            for name, policy, run_env in policies:
-                episodes = [
-                    run_episode(run_env, policy, seed=s, record=record and i == 0)
-                    for i, s in enumerate(scenario.seeds)
-                ]
-                row = {
-                    "vehicle": vehicle,
-                    "scenario": scenario.name,
-                    "speed": speed,
-                    "mode": mode,
-                    "controller": name,
-                    "privileged": bool(getattr(policy, "privileged", False)),
-                    **certificate,
-                    **summarise(episodes),
-                }
-                rows.append(row)
-                if record:
-                    ep = episodes[0]
-                    path = run_env.unwrapped.core.paths.path(0)
-                    traces.append(
-                        {
-                            **{
-                                k_: row[k_]
-                                for k_ in ("vehicle", "scenario", "speed", "mode", "controller")
-                            },
-                            "states": ep["states"],
-                            "cross_track": ep["cross_track"],
-                            "time": ep["time"],
-                            "path_x": path.x,
-                            "path_y": path.y,
-                        }
-                    )
-        progress(
-            f"[{k}/{total}] {vehicle} {scenario.name} {speed:g} m/s ({time.time() - start:.0f} s)"
-        )
+    for mode, env_id in _ENV_IDS.items():
+        kwargs = dict(scenario.env_kwargs, vehicle=vehicle, target_speed=speed)
+        env = gym.make(env_id, **kwargs)
+        env.reset(seed=scenario.seeds[0])
+        steps = int(1.5 * _path_length(env) / (speed * env.unwrapped.cfg.control_dt)) + 200
+        env = gym.make(env_id, max_episode_steps=steps, **kwargs)
+        certificate = certify_case(env, scenario.seeds)
+        names = controllers_for(mode, privileged=False)
+        policies = [(name, make_controller(name, env), env) for name in names]
+        if mppi is not None and speed >= mppi_min_speed:
+            policies.append(("mppi", make_controller("mppi", env, **mppi), env))
+        learned = []
+        if mode in agents:
+            learned.append(("agent", *_agent("agent", agents[mode])))
+        if pretrained:
+            learned.append(("pretrained", *_agent("pretrained", (mode, vehicle))))
+        for name, agent, reads_speed in learned:
+            agent_env = env
+            if reads_speed:  # its observation ends with the target speed: a range of one
+                agent_env = gym.make(  # speed draws the same episodes as target_speed
+                    env_id, max_episode_steps=steps, **kwargs, target_speed_range=(speed, speed)
+                )  # fmt: skip
+            policies.append((name, agent, agent_env))
+        for name, policy, run_env in policies:
+            episodes = [
+                run_episode(run_env, policy, seed=s, record=record and i == 0)
+                for i, s in enumerate(scenario.seeds)
+            ]
+            row = {
+                "vehicle": vehicle,
+                "scenario": scenario.name,
+                "speed": speed,
+                "mode": mode,
+                "controller": name,
+                "privileged": bool(getattr(policy, "privileged", False)),
+                **certificate,
+                **summarise(episodes),
+            }
+            rows.append(row)
+            if record:
+                ep = episodes[0]
+                path = run_env.unwrapped.core.paths.path(0)
+                traces.append(
+                    {
+                        **{
+                            k: row[k]
+                            for k in ("vehicle", "scenario", "speed", "mode", "controller")
+                        },
+                        "states": ep["states"],
+                        "cross_track": ep["cross_track"],
+                        "time": ep["time"],
+                        "path_x": path.x,
+                        "path_y": path.y,
+                    }
+                )
     return rows, traces
 
 
@@ -761,6 +818,14 @@ def main(argv=None) -> int:
         help="a trained SB3 model (.zip) to include as 'agent'; give it twice for one slip and "
         "one conventional agent",
     )
+    parser.add_argument(
+        "--no-agents",
+        action="store_true",
+        help="leave the shipped agents (agents.load_pretrained) out",
+    )
+    parser.add_argument(
+        "--jobs", type=int, default=1, help="cases run in this many processes (same results)"
+    )
     parser.add_argument("--out", default="benchmarks/results", help="output folder")
     parser.add_argument("--no-plots", action="store_true")
     parser.add_argument(
@@ -866,6 +931,8 @@ def main(argv=None) -> int:
     vehicles = tuple(v for v in args.vehicles.split(",") if v)
     if not vehicles or set(vehicles) - {"mer", "lrv"}:
         parser.error("--vehicles must be among mer, lrv")
+    if args.jobs < 1:
+        parser.error("--jobs must be at least 1")
     if args.mppi_samples < 1 or args.mppi_horizon < 1:
         parser.error("--mppi-samples and --mppi-horizon must be at least 1")
     if not (math.isfinite(args.mppi_min_speed) and args.mppi_min_speed >= 0):
@@ -900,7 +967,7 @@ def main(argv=None) -> int:
 
     rows, traces = run_benchmark(
         grid, args.model, progress=progress, record=not args.no_plots, mppi=mppi,
-        mppi_min_speed=args.mppi_min_speed,
+        mppi_min_speed=args.mppi_min_speed, pretrained=not args.no_agents, jobs=args.jobs,
     )  # fmt: skip
     write_csv(out / "results.csv", rows)
     atomic_write(out / "results.command.txt", lambda tmp: Path(tmp).write_text(ran + "\n"))

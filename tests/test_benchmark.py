@@ -1,6 +1,7 @@
 """The steering benchmark: metrics on a known answer, the kinematic-prediction headline, CLI."""
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -106,7 +107,7 @@ def test_benchmark_runs_on_the_users_path(tmp_path):
     route.write_text("x,y\n0,0\n5,1\n10,0\n")
     out = subprocess.run(
         [sys.executable, "-m", "benchmarks.steering", "--path", str(route), "--vehicles", "mer",
-         "--no-mppi", "--no-plots", "--out", str(tmp_path / "out")],
+         "--no-mppi", "--no-agents", "--no-plots", "--out", str(tmp_path / "out")],
         cwd=ROOT, capture_output=True, text=True, timeout=600,
     )  # fmt: skip
     assert out.returncode == 0, out.stderr[-2000:]
@@ -495,3 +496,21 @@ def test_mppi_step_time_is_measured_on_the_rollouts():
     out = throughput.mppi_step_time(1, samples=8, horizon=4)
     assert out["step_s"] > 0
     assert out["rover_steps_per_s"] == pytest.approx(8 * 4 / out["step_s"])
+
+
+def test_cases_run_in_processes_give_the_serial_rows():
+    short = bench.Scenario("short", {"task": "straight", "path_length": 6.0}, 20.0)
+    turn = bench.Scenario("bend", {"task": "circle", "radius": 5.0}, 5.0)
+    grid = [("mer", short, 1.0), ("lrv", turn, 1.0), ("mer", turn, 2.0)]
+    mppi = {"samples": 8, "horizon": 4}
+    serial, _ = bench.run_benchmark(grid, progress=lambda _: None, record=False, mppi=mppi)
+    spread, _ = bench.run_benchmark(grid, progress=lambda _: None, record=False, mppi=mppi, jobs=2)
+    assert len(spread) == len(serial) > 0
+
+    def same(a, b):  # NaN (an energy per metre without progress) equals NaN here
+        return a == b or (isinstance(a, float) and math.isnan(a) and math.isnan(b))
+
+    for got, want in zip(spread, serial, strict=True):  # every metric, bit for bit, in order
+        assert got.keys() == want.keys() and all(same(got[k], want[k]) for k in got), got
+    with pytest.raises(ValueError, match="jobs"):
+        bench.run_benchmark(grid, jobs=0)
