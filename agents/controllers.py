@@ -554,7 +554,8 @@ class LQRController(SteadyStateFeedforward):
             correct and no speed to correct the path with, so it gets up to speed first
             (a slip-steered start across a slope that spends the grip on the differential
             at rest slides down the slope; the lunar buggy's 15 degree traverse at 1 m/s:
-            0.12 m RMS without the scaling at 0.5 V_ref, 0.05 m with it at 0.8 V_ref,
+            0.12 m RMS without the scaling at 0.5 V_ref, 0.03 m with it at 0.8 V_ref and the
+            speed loop's band,
             ``python -m benchmarks.steering --scenarios traverse_15deg --vehicles lrv``).
     """
 
