@@ -784,6 +784,12 @@ def report(
     return "\n".join(out) + "\n"
 
 
+def _command_beside(csv: Path) -> str | None:
+    """The command that wrote a CSV (``<stem>.command.txt`` beside it), when known."""
+    ran = csv.with_suffix(".command.txt")
+    return ran.read_text().strip() if ran.is_file() else None
+
+
 def _turns_beside(csv: Path) -> Path | None:
     """The turns-on-the-spot CSV that goes with a results CSV: ``<stem>_point_turns.csv``
     beside it, or ``point_turns.csv`` in its folder (a run's --out)."""
@@ -891,14 +897,11 @@ def main(argv=None) -> int:
         if args.report is not None:
             command = (f"python -m benchmarks.steering --summary-from {args.summary_from} "
                        f"--report {args.report}")  # fmt: skip
-            beside = Path(args.summary_from).with_suffix(".command.txt")
-            run_command = beside.read_text().strip() if beside.is_file() else None
+            run_command = _command_beside(Path(args.summary_from))
             turns, turns_command = None, None
             turns_csv = _turns_beside(Path(args.summary_from))
             if turns_csv is not None:
-                turns = _read_csv(turns_csv)
-                ran = turns_csv.with_suffix(".command.txt")
-                turns_command = ran.read_text().strip() if ran.is_file() else None
+                turns, turns_command = _read_csv(turns_csv), _command_beside(turns_csv)
             text = report(rows, command, run_command, turns, turns_command)
             atomic_write(args.report, lambda tmp: Path(tmp).write_text(text))
             print(f"wrote {args.report}")

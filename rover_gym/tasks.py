@@ -400,12 +400,8 @@ class PathBatch:
 
     def set(self, index: int, path: Path) -> None:
         """Put ``path`` in row ``index``, widening the arrays if it is longer (its spacing
-        must be the batch's)."""
-        if path.spacing != self.spacing:
-            raise ValueError(
-                f"the path's samples are {path.spacing} m apart, the batch's {self.spacing} m:"
-                f" build it with spacing={self.spacing}"
-            )
+        must be the batch's, :meth:`check`)."""
+        self.check(path)
         if path.n_points > self.x.shape[1]:
             extra = path.n_points - self.x.shape[1]
             for name in ("x", "y", "heading", "curvature"):
@@ -418,6 +414,14 @@ class PathBatch:
             row[n:] = getattr(path, name)[-1]
         self.curvature[index, n:] = 0.0  # beyond the end the path goes straight on
         self.n_points[index] = n
+
+    def check(self, path: Path) -> None:
+        """ValueError unless ``path`` can go in the batch: its samples as far apart."""
+        if path.spacing != self.spacing:
+            raise ValueError(
+                f"the path's samples are {path.spacing} m apart, the batch's {self.spacing} m:"
+                f" build it with spacing={self.spacing}"
+            )
 
     def start_pose(self, index: int) -> tuple[float, float, float]:
         """(x, y, heading) of row ``index``'s first sample (m, m, rad)."""
@@ -699,16 +703,14 @@ def as_path(path, min_radius: float = 5.0) -> Path:
         if not os.path.isfile(path):
             raise ValueError(f"path: no such waypoint file {os.fspath(path)!r}")
         return from_waypoints(read_waypoints(path), min_radius=min_radius, name="waypoints")
+    wrong = ValueError(
+        "path must be a rover_gym.tasks.Path, an (N, 2) array of waypoints (m) or a CSV "
+        f"file of x, y columns, got {type(path).__name__}"
+    )
     if isinstance(path, (bytes, dict, bool)) or path is None:
-        raise ValueError(
-            "path must be a rover_gym.tasks.Path, an (N, 2) array of waypoints (m) or a CSV "
-            f"file of x, y columns, got {type(path).__name__}"
-        )
+        raise wrong
     try:
         points = np.asarray(path, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(
-            "path must be a rover_gym.tasks.Path, an (N, 2) array of waypoints (m) or a CSV "
-            f"file of x, y columns, got {type(path).__name__}"
-        ) from None
+        raise wrong from None
     return from_waypoints(points, min_radius=min_radius)

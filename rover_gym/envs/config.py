@@ -152,21 +152,22 @@ class EnvConfig:
     def _validate(self) -> None:
         if self.steering not in STEERINGS:
             raise ValueError(f"steering must be 'slip' or 'conventional', got {self.steering!r}")
+        if self.task in ("path", tasks.POINT_TURN):  # no path of a named task to size
+            for name in ("radius", "path_length"):
+                if getattr(self, name) is not None:
+                    what = (
+                        "a path given with path=" if self.task == "path" else "the point_turn task"
+                    )
+                    raise ValueError(f"{name} does not apply to {what}")
         if self.task == "path":
             if not isinstance(self.path, tasks.Path):
                 raise ValueError("task='path' needs path= (waypoints, a CSV file or a Path)")
-            for name in ("radius", "path_length"):
-                if getattr(self, name) is not None:
-                    raise ValueError(f"{name} does not apply to a path given with path=")
         elif self.task == tasks.POINT_TURN:
             if self.steering != "slip":
                 raise ValueError(
                     "the point_turn task needs slip steering: a conventionally steered rover "
                     "cannot turn on the spot (use SlipSteerRover-v0 or SlipSteerRoverSlope-v0)"
                 )
-            for name in ("radius", "path_length"):
-                if getattr(self, name) is not None:
-                    raise ValueError(f"{name} does not apply to the point_turn task")
             if self.turn_angle is not None:
                 tasks.check_turn_angle("turn_angle", self.turn_angle)
         elif self.task not in tasks.TASKS:

@@ -302,11 +302,7 @@ class RoverCore:
             turn_angle = tasks.check_turn_angle("options['turn_angle']", options.pop("turn_angle"))
         if "path" in options:  # checked first: a bad path changes nothing
             path = tasks.as_path(options.pop("path"), cfg.min_path_radius)
-            if path.spacing != self.paths.spacing:
-                raise ValueError(
-                    f"options['path']: its samples are {path.spacing} m apart, the env's "
-                    f"{self.paths.spacing} m: build it with spacing={self.paths.spacing}"
-                )
+            self.paths.check(path)
         params = self.nominal
         rand = cfg.randomize
         if rand:
@@ -378,7 +374,7 @@ class RoverCore:
                 )
         if options:
             raise ValueError(f"unknown reset options {sorted(options)}")
-        if self._obs_sigma is not None or self._act_sigma is not None:  # drawn last
+        if cfg.noisy:  # drawn last
             self.noise_rngs[i] = np.random.default_rng(int(rng.integers(2**63)))
         self.pending[i] = 0.0
         self.y[i] = 0.0
