@@ -549,14 +549,17 @@ class LQRController(SteadyStateFeedforward):
         low_speed: the start from rest, as a share of the target speed V_ref. Below
             low_speed V_ref the gains and the steady states are those of low_speed V_ref
             (the path-error gains grow as 1/V toward rest, where the rover cannot use
-            them), and the feedback of the path errors and their integral and the steady
-            crab angle are scaled by V / (low_speed V_ref): at rest the rover has no sideslip to
-            correct and no speed to correct the path with, so it gets up to speed first
-            (a slip-steered start across a slope that spends the grip on the differential
-            at rest slides down the slope; the lunar buggy's 15 degree traverse at 1 m/s:
-            0.12 m RMS without the scaling at 0.5 V_ref, 0.03 m with it at 0.8 V_ref and the
-            speed loop's band,
-            ``python -m benchmarks.steering --scenarios traverse_15deg --vehicles lrv``).
+            them); the steady crab angle is scaled by ramp = V / (low_speed V_ref) and the
+            feedback of the path errors and their integral by sqrt(ramp): at rest the
+            rover has no sideslip to correct and no speed to correct the path with, so it
+            gets up to speed first (a slip-steered start across a slope that spends the
+            grip on the differential at rest slides down the slope), while the square
+            root lets the path errors back in early enough for a long acceleration (to
+            2.5 m/s the buggy accelerates over most of a 20 m traverse). The buggy's slip
+            traverses, ``python -m benchmarks.steering --scenarios
+            traverse_10deg,traverse_15deg --vehicles lrv``: 15 degrees at 1 m/s 0.12 m
+            RMS without the scaling, 0.03 m with it; 10 and 15 degrees at 2.5 m/s 0.044
+            and 0.047 m with the feedback scaled by ramp, 0.034 and 0.036 m by sqrt(ramp).
     """
 
     name = "lqr"
@@ -651,8 +654,8 @@ class LQRController(SteadyStateFeedforward):
         return max(math.sqrt(1.0 - use * use), 0.2)
 
     def _act(self, d, state):
-        # a start from rest (see low_speed): the gains of low_speed V_ref, the path errors
-        # and the crab angle scaled by V / (low_speed V_ref)
+        # a start from rest (see low_speed): the gains of low_speed V_ref, the crab angle
+        # scaled by V / (low_speed V_ref), the path errors by its square root
         floor = self.low_speed * d["target_speed"]
         speed = max(d["speed"], floor, 0.05)
         ramp = min(max(d["speed"], 0.0) / floor, 1.0) if floor > 0 else 1.0
@@ -665,7 +668,7 @@ class LQRController(SteadyStateFeedforward):
         e = d["cross_track"]
         z = state[1]
         x = np.array([beta - beta_ss, d["r"] - speed * kappa, e, d["heading_error"] + beta_ss, z])
-        x[2:] *= ramp
+        x[2:] *= math.sqrt(ramp)
         command -= float(self._gain_at(speed, kappa) @ x)
         state[1] = float(np.clip(z + e * self.cfg.control_dt, -self.integral_limit,
                                  self.integral_limit))  # fmt: skip
