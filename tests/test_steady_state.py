@@ -2,6 +2,7 @@
 
 import json
 import math
+import re
 import subprocess
 import sys
 
@@ -297,6 +298,26 @@ def test_cli_table_json_and_sweep():
     assert data["dfx"] == pytest.approx(expected.dfx) and data["converged"] is True
     out = _cli("--vehicle", "lrv", "--radius", "20", "--sweep-speed", "0.1:3:30")
     assert out.returncode == 0 and len(out.stdout.splitlines()) >= 32
+
+
+@pytest.mark.parametrize("vehicle, n_wheels", [("mer", 6), ("lrv", 4)])
+def test_cli_wheel_columns_are_labelled_and_aligned(vehicle, n_wheels):
+    """The per-wheel table names each column by axle and side, in the documented order
+    (left before right, front axle first), and each label ends where its column's numbers
+    end; the numbers are those of the JSON output, column by column."""
+    args = ("--vehicle", vehicle, "--mode", "slip", "--radius", "20", "--speed", "1")
+    lines = _cli(*args).stdout.splitlines()
+    wheel = next(line for line in lines if line.startswith("wheel"))
+    alpha = next(line for line in lines if line.startswith("alpha deg"))
+    labels = re.findall(r"\d (?:left|right)", wheel)
+    expected = [f"{i} {side}" for i in range(1, n_wheels // 2 + 1) for side in ("left", "right")]
+    assert labels == expected
+    label_ends = [m.end() for m in re.finditer(r"\d (?:left|right)", wheel)]
+    value_ends = [m.end() for m in re.finditer(r"-?\d+\.\d+", alpha)]
+    assert label_ends == value_ends
+    data = json.loads(_cli(*args, "--json").stdout)
+    shown = [float(v) for v in re.findall(r"-?\d+\.\d+", alpha)]
+    assert shown == pytest.approx(np.degrees(data["alpha"]), abs=1e-4)
 
 
 @pytest.mark.parametrize(

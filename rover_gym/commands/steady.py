@@ -72,18 +72,21 @@ _HEADER = (
 )
 
 
+def wheel_labels(n_wheels: int) -> list[str]:
+    """The wheels' column labels in the documented order: axle number (1 at the front) and
+    side, ``["1 left", "1 right", "2 left", ...]``."""
+    return [f"{i + 1} {side}" for i in range(n_wheels // 2) for side in ("left", "right")]
+
+
 def _print_single(res: SteadyState) -> None:
     print(f"vehicle {res.vehicle}, mode {res.mode}, slope {math.degrees(res.slope):.4g} deg")
     print(_HEADER)
     print(_table_row(res))
     if res.converged:
-        print(
-            "wheel  "
-            + " ".join(f"{i + 1}{j + 1:>10}" for i in range(len(res.alpha) // 2) for j in range(2))
-        )
-        print("alpha deg " + " ".join(f"{math.degrees(a):10.4f}" for a in res.alpha))
-        print("steer deg " + " ".join(f"{math.degrees(a):10.4f}" for a in res.steer))
-        print("Fy N      " + " ".join(f"{a:10.4f}" for a in res.fy))
+        print(f"{'wheel':<10}" + " ".join(f"{label:>10}" for label in wheel_labels(len(res.alpha))))
+        print(f"{'alpha deg':<10}" + " ".join(f"{math.degrees(a):10.4f}" for a in res.alpha))
+        print(f"{'steer deg':<10}" + " ".join(f"{math.degrees(a):10.4f}" for a in res.steer))
+        print(f"{'Fy N':<10}" + " ".join(f"{a:10.4f}" for a in res.fy))
         eig = ", ".join(f"{e.real:.5g}{e.imag:+.5g}j" for e in res.eigenvalues)
         print(f"eigenvalues (1/s): {eig}; iterations {res.iterations}, residual {res.residual:.2e}")
 
