@@ -1,19 +1,9 @@
 # SAC hyperparameters keyed by env id (rl-baselines3-zoo style).
 #
-# Tuning (the same method as ppo.yml: `python -m benchmarks.tune --env ID --algo sac`, seed 0,
-# ranked on the training paths by completion, then RMS cross-track error; held-out paths only
-# reported), 300k steps per candidate on one core each (2026-12-15, env of commit de211ad),
-# training / held-out RMS e (completed share):
-#   SlipSteerRover-v0: tight_obsnorm_300k (cross-track weight 4, VecNormalize on the
-#     observations only) 0.125 (100%) / 0.140 (100%); base_300k (the zoo's defaults below,
-#     with reward normalisation) 0.280 (100%) / 0.319 (50%); tight_300k 0.199 (70%).
-#   ConventionalSteerRover-v0: tight_obsnorm_300k 0.177 (100%) / 0.175 (100%); base_300k
-#     0.255 (100%) / 0.273 (80%).
-#   SlipSteerRoverSlope-v0: tight_obsnorm_300k 0.188 (100%) / 0.173 (100%); base_300k
-#     0.412 (70%) / 0.346 (90%).
-#   ConventionalSteerRoverSlope-v0: tight_obsnorm_300k 0.238 (100%) / 0.213 (100%);
-#     base_300k 0.339 (90%) / 0.273 (100%).
-# (tight_300k only on the first id: it lost there.)
+# Tuned as ppo.yml (`python -m benchmarks.tune --env ID --algo sac`, ranked on the training
+# paths), 300k steps per candidate. tight_obsnorm_300k (cross-track weight 4, VecNormalize on
+# the observations and not on the rewards) ranked first on the ids that use it, over the
+# zoo's defaults (rewards normalised too).
 _base: &sac_base  # the untuned starting point of the tuning: the zoo's defaults
   n_envs: 4
   n_timesteps: 300000

@@ -1,19 +1,10 @@
 # TD3 hyperparameters keyed by env id (rl-baselines3-zoo style).
 #
-# Tuning (the same method as ppo.yml: `python -m benchmarks.tune --env ID --algo td3`, seed 0,
-# ranked on the training paths by completion, then RMS cross-track error; held-out paths only
-# reported), 300k steps per candidate on one core each (2026-12-15, env of commit de211ad),
-# training / held-out RMS e (completed share):
-#   SlipSteerRover-v0: tight_obsnorm_300k (cross-track weight 4, VecNormalize on the
-#     observations only) 0.151 (100%) / 0.145 (100%); tight_300k 0.159 (100%) / 0.164 (100%);
-#     base_300k (the zoo's defaults below, with reward normalisation) 0.273 (100%) / 0.243.
-#   ConventionalSteerRover-v0: base_300k 0.192 (100%) / 0.180 (100%); tight_obsnorm_300k
-#     0.220 (100%) / 0.221 (100%): the untuned defaults win here.
-#   SlipSteerRoverSlope-v0: tight_obsnorm_300k 0.229 (100%) / 0.184 (100%); base_300k
-#     0.308 (100%) / 0.390 (80%).
-#   ConventionalSteerRoverSlope-v0: tight_obsnorm_300k 0.217 (100%) / 0.200 (100%);
-#     base_300k 0.414 (100%) / 0.398 (90%).
-# (tight_300k only on the first id.)
+# Tuned as ppo.yml (`python -m benchmarks.tune --env ID --algo td3`, ranked on the training
+# paths), 300k steps per candidate. tight_obsnorm_300k (cross-track weight 4, VecNormalize on
+# the observations and not on the rewards) ranked first on the ids that use it, over the
+# zoo's defaults (rewards normalised too).
+# On ConventionalSteerRover-v0 the zoo's defaults ranked first and are kept.
 _base: &td3_base  # the untuned starting point of the tuning: the zoo's defaults
   n_envs: 4
   n_timesteps: 300000
