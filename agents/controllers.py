@@ -558,8 +558,9 @@ class LQRController(SteadyStateFeedforward):
             2.5 m/s the buggy accelerates over most of a 20 m traverse). The buggy's slip
             traverses, ``python -m benchmarks.steering --scenarios
             traverse_10deg,traverse_15deg --vehicles lrv``: 15 degrees at 1 m/s 0.12 m
-            RMS without the scaling, 0.03 m with it; 10 and 15 degrees at 2.5 m/s 0.044
-            and 0.047 m with the feedback scaled by ramp, 0.034 and 0.036 m by sqrt(ramp).
+            RMS without the scaling (before the speed loop's band), 0.024 m with it; 10
+            and 15 degrees at 2.5 m/s 0.044 and 0.047 m with the feedback scaled by ramp,
+            0.034 and 0.036 m by sqrt(ramp).
     """
 
     name = "lqr"
