@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: setup test test-slow lint train bench bench-steering bench-quick clean
+.PHONY: setup test test-slow lint train docs bench bench-steering bench-quick clean
 
 setup: $(STAMP)
 
@@ -14,6 +14,11 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet torch==2.13.0
 	$(PY) -m pip install --quiet -e '.[dev]'
+	@# headless Chromium for the test that opens the built site (Debian's package, as root);
+	@# without it that test is skipped and says why
+	@command -v chromium >/dev/null 2>&1 || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1 \
+		&& (apt-get update -qq && apt-get install -y -qq chromium) >/dev/null 2>&1; } \
+		|| echo "setup: Chromium not installed (apt-get install chromium); the browser test will be skipped"
 	touch $(STAMP)
 
 test: $(STAMP)
@@ -25,6 +30,9 @@ test-slow: $(STAMP)
 lint: $(STAMP)
 	$(VENV)/bin/ruff check rover_gym agents tests benchmarks train.py
 	$(VENV)/bin/ruff format --check rover_gym agents tests benchmarks train.py
+
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict
 
 train: $(STAMP)
 	$(PY) train.py
@@ -39,4 +47,4 @@ bench-quick: $(STAMP)
 	$(PY) -m benchmarks.steering --quick
 
 clean:
-	rm -rf $(VENV) build *.egg-info
+	rm -rf $(VENV) build site *.egg-info

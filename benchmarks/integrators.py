@@ -1,11 +1,12 @@
 """How stiff the rover is, and whether another explicit integrator needs fewer evaluations:
 ``python -m benchmarks.integrators``.
 
-The environments integrate eq. 27 with the tire lag (MODEL.md, integration notes) by RK4 at
-4 substeps per 0.1 s control period. The Performance issue asks for an integrator that needs
-fewer substeps for the same accuracy. Two measurements, on the environment's continuous-time
-model as the physics library gives it (:func:`rover_gym.dynamics.relaxed_rhs` with the env's
-drive limits: the right-hand side the env kernel integrates):
+The environments integrate eq. 27 with the tire lag (docs/model.md, "What the simulator
+adds to the paper") by RK4 at 4 substeps per 0.1 s control period. The Performance issue
+asks for an integrator that needs fewer substeps for the same accuracy. Two measurements,
+on the environment's continuous-time model as the physics library gives it
+(:func:`rover_gym.dynamics.relaxed_rhs` with the env's drive limits: the right-hand side the
+env kernel integrates):
 
 (a) stiffness: the eigenvalues of the Jacobian of the right-hand side with respect to the
     body velocities and the transient slips [u, v, r, s_1..s_2n] (central differences), at
@@ -25,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from rover_gym import dynamics, integrators, steering
-from rover_gym._cli import ArgumentParser
+from rover_gym._cli import ArgumentParser, table_to
 from rover_gym._io import write_json
 from rover_gym.envs.layout import Rover
 
@@ -148,8 +149,18 @@ def stiffness(speeds=(0.3, 1.0, 2.0, 3.0), differentials=(0.0, 0.5)) -> list[dic
 def main(argv=None) -> int:
     parser = ArgumentParser(prog="python -m benchmarks.integrators", description=__doc__)
     parser.add_argument("--json", default=None)
+    parser.add_argument(
+        "--table", default=None, metavar="MD",
+        help="also write the printed table to MD (a code block, for the documentation)",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     parser.check_output_file("--json", args.json)
+    parser.check_output_file("--table", args.table)
+    with table_to(args.table):
+        return _run(args)
+
+
+def _run(args) -> int:
     stiff = stiffness()
     print("(a) stiffness: largest |lambda| of d(rhs)/d[u, v, r, s], and h |lambda| per substeps")
     print(f"{'speed':>7} {'dF_x act':>8} {'r':>7} {'max|lam|':>9}   h|lam| at 1, 2, 3, 4 substeps")

@@ -58,6 +58,8 @@ __all__ = [
     "PRETRAINED_IDS",
     "run_point_turns",
     "point_turn_table",
+    "verdict_table",
+    "kinematic_table",
     "main",
     "BAR",
 ]
@@ -485,6 +487,23 @@ def kinematic_prediction(
     return rows
 
 
+# one colour and line style per controller, the same in every panel and plot
+_CONTROLLER_ORDER = (
+    "kinematic_ackermann", "linear_feedforward_pure", "linear_feedforward",
+    "steady_state_feedforward", "pid", "lqr", "mppi", "pretrained", "agent", "breakaway_turn",
+)  # fmt: skip
+
+
+def _plot_style(controller: str) -> dict:
+    """The matplotlib colour and line style of ``controller`` in the benchmark's plots."""
+    index = (
+        _CONTROLLER_ORDER.index(controller)
+        if controller in _CONTROLLER_ORDER
+        else len(_CONTROLLER_ORDER)
+    )
+    return {"color": f"C{index % 10}", "linestyle": ("-", "--", "-.", ":")[index // 10 % 4]}
+
+
 def _plots(out: Path, rows: list[dict], traces: list[dict]) -> list[Path]:
     import matplotlib
 
@@ -499,24 +518,26 @@ def _plots(out: Path, rows: list[dict], traces: list[dict]) -> list[Path]:
             for t in traces
             if (t["vehicle"], t["scenario"], t["speed"]) == (vehicle, scenario, speed)
         ]
-        fig, axes = plt.subplots(1, 2, figsize=(12, 5))
-        ax = axes[0]
-        ax.plot(sel[0]["path_x"], sel[0]["path_y"], "k--", lw=1.5, label="reference")
-        for t in sel:
-            ax.plot(
-                t["states"][:, 0], t["states"][:, 1], lw=1, label=f"{t['mode']}: {t['controller']}"
-            )
-        ax.set_xlabel("X (m)")
-        ax.set_ylabel("Y (m, up-slope)")
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.set_title(f"{vehicle} {scenario} at {speed:g} m/s: paths")
-        ax.legend(fontsize=7)
-        ax = axes[1]
-        for t in sel:
-            ax.plot(t["time"][1:], t["cross_track"], lw=1, label=f"{t['mode']}: {t['controller']}")
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("cross-track error (m)")
-        ax.set_title("errors over time")
+        modes = [m for m in _ENV_IDS if any(t["mode"] == m for t in sel)]
+        fig, axes = plt.subplots(len(modes), 2, figsize=(12, 4.5 * len(modes)), squeeze=False)
+        for (ax_path, ax_err), mode in zip(axes, modes, strict=True):
+            of_mode = [t for t in sel if t["mode"] == mode]
+            ax_path.plot(of_mode[0]["path_x"], of_mode[0]["path_y"], "k--", lw=1.5,
+                         label="reference")  # fmt: skip
+            for t in of_mode:
+                style = _plot_style(t["controller"])
+                ax_path.plot(t["states"][:, 0], t["states"][:, 1], lw=1.2, label=t["controller"],
+                             **style)  # fmt: skip
+                ax_err.plot(t["time"][1:], t["cross_track"], lw=1.2, label=t["controller"],
+                            **style)  # fmt: skip
+            ax_path.set_xlabel("X (m)")
+            ax_path.set_ylabel("Y (m, up-slope)")
+            ax_path.set_aspect("equal", adjustable="datalim")
+            ax_path.set_title(f"{vehicle} {scenario} at {speed:g} m/s, {mode} steering: paths")
+            ax_path.legend(fontsize=7)
+            ax_err.set_xlabel("time (s)")
+            ax_err.set_ylabel("cross-track error (m)")
+            ax_err.set_title(f"{mode} steering: errors over time")
         fig.tight_layout()
         path = out / f"paths_{vehicle}_{scenario}_{speed:g}.png"
         fig.savefig(path, dpi=90)
@@ -754,6 +775,7 @@ _SECTIONS = (
 def report(
     rows: list[dict], command: str, run_command: str | None = None,
     turns: list[dict] | None = None, turns_command: str | None = None,
+    kinematic: list[dict] | None = None,
 ) -> str:  # fmt: skip
     """A Markdown page of the results: the commands that made them (``run_command``: the
     benchmark run behind the CSV, when known), the summary sections of
@@ -781,7 +803,40 @@ def report(
             "", point_turn_table(turns),
         ]  # fmt: skip
     out += ["", "## Every case and controller", "", _table([dict(r) for r in rows])]
+    if kinematic:
+        out += [
+            "", "## The kinematic prediction", "",
+            "Minimum-radius steering held for a 10 m kinematic radius and the speed held: the "
+            "deviation after 10 m of travel between the dynamic model (eq. 27, integrated with "
+            "`solve_ivp`) and the kinematic prediction (`kinematic_prediction.csv` of the "
+            "same run).",
+            "", kinematic_table(kinematic),
+        ]  # fmt: skip
     return "\n".join(out) + "\n"
+
+
+def kinematic_table(rows: list[dict]) -> str:
+    """The kinematic-prediction rows (:func:`kinematic_prediction`) as a Markdown table."""
+    lines = [
+        "| vehicle | slope (deg) | V (m/s) | deviation after 10 m (m) |",
+        "|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['vehicle']} | {float(r['slope_deg']):g} | {float(r['speed']):g} | "
+            f"{float(r['deviation_after_10m']):.4g} |"
+        )
+    return "\n".join(lines)
+
+
+VERDICT_SECTION = 3  # the summary section of the verdict: cases of each certificate followed
+
+
+def verdict_table(rows: list[dict]) -> str:
+    """The verdict of the benchmark as one Markdown table: per vehicle and steering mode, the
+    cases of each certificate verdict, how many a non-privileged controller follows within
+    :data:`BAR` and how many the bound does (section 4 of :func:`summary_tables`)."""
+    return summary_tables(rows).split("\n\n")[VERDICT_SECTION]
 
 
 def _command_beside(csv: Path) -> str | None:
@@ -887,25 +942,43 @@ def main(argv=None) -> int:
         metavar="MD",
         help="with --summary-from: write the results page (summary and full table) to MD",
     )
+    parser.add_argument(
+        "--verdict",
+        default=None,
+        metavar="MD",
+        help="with --summary-from: write the verdict table alone (the README's) to MD",
+    )
     args = parser.parse_args(argv)
-    if args.report is not None and args.summary_from is None:
-        parser.error("--report needs --summary-from CSV")
+    for flag in ("report", "verdict"):
+        if getattr(args, flag) is not None and args.summary_from is None:
+            parser.error(f"--{flag} needs --summary-from CSV")
+        target = getattr(args, flag)
+        if target is not None and not Path(target).resolve().parent.is_dir():
+            parser.error(f"--{flag} {target}: its folder does not exist")
     if args.summary_from is not None:
         if not Path(args.summary_from).is_file():
             parser.error(f"--summary-from {args.summary_from} does not exist")
         rows = _read_csv(Path(args.summary_from))
+        if args.verdict is not None:
+            text = verdict_table(rows) + "\n"
+            atomic_write(args.verdict, lambda tmp: Path(tmp).write_text(text))
+            print(f"wrote {args.verdict}")
         if args.report is not None:
-            command = (f"python -m benchmarks.steering --summary-from {args.summary_from} "
-                       f"--report {args.report}")  # fmt: skip
+            command = f"python -m benchmarks.steering --summary-from {args.summary_from}"
+            command += f" --report {args.report}"
+            if args.verdict is not None:
+                command += f" --verdict {args.verdict}"
             run_command = _command_beside(Path(args.summary_from))
             turns, turns_command = None, None
             turns_csv = _turns_beside(Path(args.summary_from))
             if turns_csv is not None:
                 turns, turns_command = _read_csv(turns_csv), _command_beside(turns_csv)
-            text = report(rows, command, run_command, turns, turns_command)
+            kinematic_csv = Path(args.summary_from).with_name("kinematic_prediction.csv")
+            kinematic = _read_csv(kinematic_csv) if kinematic_csv.is_file() else None
+            text = report(rows, command, run_command, turns, turns_command, kinematic)
             atomic_write(args.report, lambda tmp: Path(tmp).write_text(text))
             print(f"wrote {args.report}")
-        else:
+        elif args.verdict is None:
             print(summary_tables(rows))
         return 0
     for model in args.model or []:

@@ -40,7 +40,7 @@ import time
 
 import numpy as np
 
-from rover_gym._cli import ArgumentParser
+from rover_gym._cli import ArgumentParser, table_to
 from rover_gym._io import write_json
 
 
@@ -357,8 +357,18 @@ def main(argv=None) -> int:
     parser = ArgumentParser(prog="python -m benchmarks.throughput", description=__doc__)
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--json", default=None)
+    parser.add_argument(
+        "--table", default=None, metavar="MD",
+        help="also write the printed table to MD (a code block, for the documentation)",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     parser.check_output_file("--json", args.json)
+    parser.check_output_file("--table", args.table)
+    with table_to(args.table):
+        return _run(args)
+
+
+def _run(args) -> int:
     repeats = 3 if args.quick else 7
     sizes = (1, 64, 1024, 4096)
     single = single_step_times(repeats, 200 if args.quick else 1000)

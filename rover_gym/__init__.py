@@ -1,7 +1,7 @@
 """rover_gym: conventional and slip steering of multi-wheel planetary rovers.
 
 Physics of G. Genta, "Conventional and slip steering for multi-wheel planetary rovers"
-(Acc. Sc. Torino, Memorie Sc. Fis. 34, 2010), with the signs of MODEL.md:
+(Acc. Sc. Torino, Memorie Sc. Fis. 34, 2010), with the signs of docs/model.md:
 
 - :mod:`rover_gym.vehicles`: parameters and the paper's presets (MER, LRV)
 - :mod:`rover_gym.tires`: tire laws (section 5.1)

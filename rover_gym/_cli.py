@@ -1,8 +1,12 @@
-"""The argument parser of every command-line tool of the project (RELIABILITY item 20)."""
+"""The argument parser of every command-line tool of the project: one-line errors with exit
+status 2, and outputs checked before any work."""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
+import sys
 import tempfile
 from pathlib import Path
 
@@ -58,3 +62,35 @@ def make_output_folder(option: str, path, error) -> Path:
         error(f"{option} {path}: cannot make the folder ({exc.strerror or exc})")
     _probe(option, path, folder, error)
     return folder
+
+
+class _Tee:
+    """A text stream that writes to several at once."""
+
+    def __init__(self, *streams):
+        self.streams = streams
+
+    def write(self, text):
+        for s in self.streams:
+            s.write(text)
+        return len(text)
+
+    def flush(self):
+        for s in self.streams:
+            s.flush()
+
+
+@contextlib.contextmanager
+def table_to(path):
+    """Print as usual and, where ``path`` is given, also write everything printed inside
+    the block to ``path`` (atomically, at its end) as a Markdown code block: the file a
+    documentation page includes (``--table`` of the benchmarks)."""
+    if path is None:
+        yield
+        return
+    from ._io import write_text
+
+    buffer = io.StringIO()
+    with contextlib.redirect_stdout(_Tee(sys.stdout, buffer)):
+        yield
+    write_text(path, "```\n" + buffer.getvalue() + "```\n")

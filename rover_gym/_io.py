@@ -1,4 +1,4 @@
-"""Atomic file writes for every output of the project (RELIABILITY items 17 and 20): a file
+"""Atomic file writes for every output of the project: a file
 is written in full under a temporary name beside its target, then renamed over it, so an
 interrupted or failing write never leaves a partial file."""
 

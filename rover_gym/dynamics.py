@@ -586,7 +586,10 @@ def relaxed_derivatives(
     Args:
         state: ``[X, Y, psi, u, v, r]``, shape (..., 6).
         slip: transient slips s, shape (..., 2n).
-        steer, drive, slope, interaction: as in :func:`derivatives`.
+        steer: as in :func:`derivatives`.
+        drive: as in :func:`derivatives`.
+        slope: as in :func:`derivatives`.
+        interaction: as in :func:`derivatives`.
         relaxation_length: sigma (m), positive.
         damping: k_d (N s/m); default :func:`critical_lag_damping`.
         drives: the drive limits of :mod:`rover_gym.drives`, with which ``drive`` is each

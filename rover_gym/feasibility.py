@@ -258,9 +258,11 @@ def certify(
         vehicle: a :class:`~rover_gym.vehicles.VehicleParams` or preset name.
         steering: ``"slip"`` or ``"conventional"``.
         path: a :class:`rover_gym.tasks.Path`.
-        steer_mode, max_steer_angle: the conventional env's steering law and angle limit.
-        curvature_step, heading_step: bin widths (1/m, rad) that group the path's samples
-            into distinct points.
+        steer_mode: the conventional env's steering law.
+        max_steer_angle: the conventional env's angle limit (rad).
+        curvature_step: the bin width (1/m) that groups the path's curvatures into
+            distinct points.
+        heading_step: the bin width (rad) that groups the path's headings.
     """
     vehicle, speed, slope = _check(vehicle, steering, speed, slope, steer_mode)
     if not isinstance(path, tasks.Path):

@@ -57,7 +57,8 @@ def kinematic_derivatives(
 
     Args:
         state: ``[X, Y, psi, u]`` of shape (..., 4): v and r follow from u (eq. 5).
-        delta_front, delta_rear: control angles delta_1 and delta_n (rad), scalar or (...).
+        delta_front: control angle delta_1 (rad), scalar or (...).
+        delta_rear: control angle delta_n (rad), scalar or (...).
         drive: drive force of every wheel along its mid-plane (N), scalar or (..., 2n); the
             wheels steer by the Ackermann law (eq. 6).
         slope: lateral slope of the ground (rad).

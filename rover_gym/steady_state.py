@@ -1,5 +1,5 @@
 """Steady-state solvers for dynamic (conventional) and slip steering (Genta 2010, sections
-3.3, 3.4, 4.2 and 4.3.1; MODEL.md "Steady states").
+3.3, 3.4, 4.2 and 4.3.1; docs/model.md "Steady states").
 
 - :func:`dynamic_steady_state`: steered wheels held at given angles (by default the
   minimum-radius Ackermann angles of a kinematic radius, eq. 34 and 6) at speed V. Unknowns
@@ -767,9 +767,10 @@ def slip_steady_state(
         radius: radius R of the path of G (m, signed: positive left; inf straight).
         speed: V (m/s), positive.
         interaction: apply the Fx-Fy interaction (section 5.1.4), as the paper does.
-        slope, heading: a side slope (rad) and the heading it holds for; with r != 0 a
-            quasi-steady snapshot. ``radius=inf`` with a slope is the straight traverse of
-            section 4.3.1 solved by Newton (compare :func:`slip_slope_straight`).
+        slope: a side slope (rad); with r != 0 a quasi-steady snapshot.
+        heading: the heading (rad) the slope's components are taken at; ``radius=inf``
+            with a slope is the straight traverse of section 4.3.1 solved by Newton
+            (compare :func:`slip_slope_straight`).
         initial_guess: a nearby solution to start Newton from (continuation).
         continuation: when the direct solve fails, follow the branch up from low speed.
 

@@ -6,7 +6,7 @@
   delta_n = -delta_1 for a kinematic radius R (eq. 34).
 - :func:`slip_drive_forces`: the slip-steering force split F_x -/+ dF_x (eq. 44).
 
-Signs (MODEL.md): positive angles steer to the left; a positive radius is a left turn
+Signs (docs/model.md): positive angles steer to the left; a positive radius is a left turn
 (counter-clockwise), a negative one a right turn, ``inf`` a straight line.
 
 Eqs. 6 and 44 are written once, as the compiled scalar functions :func:`ackermann_angle`
@@ -89,7 +89,8 @@ def _slip_loop(side, fx, dfx, out):
 
 
 def ackermann_angles(vehicle: VehicleParams, delta_front, delta_rear) -> np.ndarray:
-    """Ackermann steering angle of every wheel (rad), shape (..., 2n), MODEL.md order (eq. 6).
+    """Ackermann steering angle of every wheel (rad), shape (..., 2n), axle by axle, left
+    before right (eq. 6).
 
         tan(delta_ij) = ((b + x_i) tan(delta_1) + (a - x_i) tan(delta_n))
                         / (l -/+ (t_i/2) (tan(delta_1) - tan(delta_n)))   (minus: left wheel)

@@ -1,7 +1,7 @@
-"""Tire characteristics (Genta 2010, sections 5.1.1 and 5.1.4; MODEL.md "Tire characteristics").
+"""Tire characteristics (Genta 2010, sections 5.1.1 and 5.1.4; docs/model.md "Tire law").
 
 Pure functions of the wheel sideslip angle ``alpha`` (rad) and the normal load ``fz`` (N),
-batched over any broadcastable shapes. Signs (MODEL.md): a positive alpha (the wheel slides
+batched over any broadcastable shapes. Signs (docs/model.md): a positive alpha (the wheel slides
 to its left) gives a negative lateral force (to its right), so ``dF_y/dalpha = -C`` at 0,
 and a positive aligning moment.
 

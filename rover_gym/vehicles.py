@@ -3,12 +3,12 @@
 A rover is a rigid body with n axles at body coordinates ``x_i`` (front positive, from the
 centre of mass G), each carrying a left wheel at ``y = +t_i/2`` and a right wheel at
 ``y = -t_i/2``. Every per-wheel array in rover_gym is ordered axle by axle, left before
-right: ``[11, 12, 21, 22, ...]`` (MODEL.md, "Frames and conventions").
+right: ``[11, 12, 21, 22, ...]`` (docs/model.md, "Frames, state and conventions").
 
 The presets :data:`MER` (6-wheel Mars exploration rover, Table 1) and :data:`LRV` (4-wheel
 lunar buggy, Table 2) carry the paper's values. The paper gives no yaw inertia; we take a
 uniform rectangular plate of the wheelbase by the track, ``J_z = m (l^2 + t^2) / 12``
-(:func:`box_yaw_inertia`), which MODEL.md calls a fair start. Steady states do not depend
+(:func:`box_yaw_inertia`), a fair start where the paper gives none. Steady states do not depend
 on it; transients do. It gives 83.55 kg m^2 (MER) and 469.15 kg m^2 (LRV).
 """
 
@@ -159,7 +159,8 @@ class VehicleParams:
 
     @cached_property
     def wheel_x(self) -> np.ndarray:
-        """Body x coordinate of each wheel (m), shape (2n,), MODEL.md order (read-only)."""
+        """Body x coordinate of each wheel (m), shape (2n,), axle by axle, left before right
+        (read-only)."""
         return _frozen_array(np.repeat(self.axle_x, 2))
 
     @cached_property
@@ -234,7 +235,7 @@ MER = VehicleParams(
     track=(1.9, 1.9, 1.9),
     yaw_inertia=box_yaw_inertia(180.0, 1.4, 1.9),
     mu_y_max=0.6,
-    mu_x_max=0.6,  # not given: mu_x = mu_y (MODEL.md)
+    mu_x_max=0.6,  # not given: mu_x = mu_y (docs/model.md)
     cornering_stiffness=1100.0,
     aligning_m0=1.1,
     aligning_c1=20.0,

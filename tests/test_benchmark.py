@@ -229,14 +229,14 @@ def test_the_integrator_benchmark_drives_the_environment_s_own_integration():
 def test_stiffness_at_straight_running_is_at_least_the_lag_relaxation_rate():
     # exact eigenvalue: in straight running without drive (r = 0, so |v_l| = u at every
     # wheel), opposite slip changes at the two wheels of an axle cancel in the body's forces
-    # and moment, so that pair relaxes alone as sigma ds/dt = -u s (MODEL.md): -u / sigma is
+    # and moment, so that pair relaxes alone as sigma ds/dt = -u s (docs/model.md): -u / sigma is
     # an eigenvalue, and the largest modulus is at least u / sigma (finite differences: 1%)
     from benchmarks import integrators
 
     (row,) = integrators.stiffness(speeds=(2.0,), differentials=(0.0,))
     sigma = integrators._env().cfg.relaxation_length
     assert row["max_abs_lambda"] >= 0.99 * row["speed"] / sigma
-    # with zero drive the tires only dissipate (RELIABILITY 12): no growing mode
+    # with zero drive the tires only dissipate : no growing mode
     assert row["slowest_real_part"] <= 1e-6
 
 
@@ -490,6 +490,41 @@ def test_report_page_is_written_from_the_csv(tmp_path):
     assert out.returncode == 2 and "--summary-from" in out.stderr
 
 
+def test_verdict_file_and_kinematic_section_come_from_the_saved_csvs(tmp_path):
+    # --verdict writes the verdict section of the summary alone (the README's table), the
+    # same block as the report's; a kinematic_prediction.csv beside the results adds its
+    # table to the report, one row per experiment; --verdict alone needs --summary-from
+    from agents.evaluation import write_csv
+
+    rows = [
+        _row("mer", "circle", 1.0, "slip", "pid", 1.0, 0.30),
+        _row("mer", "circle", 1.0, "conventional", "pid", 1.0, 0.05),
+    ]
+    write_csv(tmp_path / "results.csv", rows)
+    kinematic = [
+        {"vehicle": "mer", "slope_deg": 0.0, "speed": v, "deviation_after_10m": 0.01 * v}
+        for v in (0.5, 1.0, 2.0)
+    ]
+    write_csv(tmp_path / "kinematic_prediction.csv", kinematic)
+    page, verdict = tmp_path / "page.md", tmp_path / "verdict.md"
+    args = ["--summary-from", str(tmp_path / "results.csv"), "--report", str(page)]
+    assert bench.main([*args, "--verdict", str(verdict)]) == 0
+    blocks = bench.summary_tables(bench._read_csv(tmp_path / "results.csv")).split("\n\n")
+    assert verdict.read_text() == blocks[bench.VERDICT_SECTION] + "\n"
+    assert blocks[bench.VERDICT_SECTION].startswith("| vehicle | steering | certificate |")
+    text = page.read_text()
+    assert "## The kinematic prediction" in text and "| mer | 0 | 2 | 0.02 |" in text
+    assert f"--verdict {verdict}" in text
+    for bad in (["--verdict", str(verdict)],
+                ["--summary-from", str(tmp_path / "results.csv"), "--verdict",
+                 str(tmp_path / "missing" / "v.md")]):  # fmt: skip
+        out = subprocess.run(
+            [sys.executable, "-m", "benchmarks.steering", *bad],
+            cwd=ROOT, capture_output=True, text=True,
+        )  # fmt: skip
+        assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
+
+
 def test_mppi_step_time_is_measured_on_the_rollouts():
     from benchmarks import throughput
 
@@ -514,3 +549,32 @@ def test_cases_run_in_processes_give_the_serial_rows():
         assert got.keys() == want.keys() and all(same(got[k], want[k]) for k in got), got
     with pytest.raises(ValueError, match="jobs"):
         bench.run_benchmark(grid, jobs=0)
+
+
+def test_path_plots_have_one_panel_row_per_steering_mode(tmp_path):
+    """A case's plot gives each steering mode its own row of panels (paths, errors), so the
+    controllers of one mode are not drawn over the other's: a case with both modes is twice
+    as tall as a case with one; each controller keeps one colour in every panel."""
+    import matplotlib.image as mpimg
+
+    from benchmarks.steering import _plot_style, _plots
+
+    def trace(mode, controller, scenario):
+        t = np.linspace(0.0, 2.0, 21)
+        states = np.zeros((21, 6))
+        states[:, 0] = t
+        return {"vehicle": "mer", "scenario": scenario, "speed": 1.0, "mode": mode,
+                "controller": controller, "states": states, "cross_track": np.zeros(20),
+                "time": t, "path_x": t, "path_y": 0.0 * t}  # fmt: skip
+
+    traces = [trace("slip", "lqr", "both"), trace("conventional", "lqr", "both"),
+              trace("slip", "pid", "one")]  # fmt: skip
+    rows = [{"mode": "slip", "controller": "lqr", "drive_energy_per_m": 1.0,
+             "sliding_energy_per_m": 0.1}]  # fmt: skip
+    written = _plots(tmp_path, rows, traces)
+    both = mpimg.imread(tmp_path / "paths_mer_both_1.png")
+    one = mpimg.imread(tmp_path / "paths_mer_one_1.png")
+    assert both.shape[0] == 2 * one.shape[0] and both.shape[1] == one.shape[1]
+    assert len(written) == 3
+    assert _plot_style("lqr") != _plot_style("pid")
+    assert _plot_style("lqr") == _plot_style("lqr")

@@ -1,5 +1,5 @@
 """Every command-line tool rejects bad arguments with exit status 2 and a one-line message,
-before writing anything (RELIABILITY item 20)."""
+before writing anything."""
 
 import subprocess
 import sys
@@ -93,3 +93,26 @@ def test_an_output_folder_that_cannot_be_made_is_rejected_before_the_work(tool, 
     assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
     assert f"error: {option} {blocker / 'out'}: cannot make the folder" in out.stderr
     assert blocker.read_text() == "x" and [p.name for p in tmp_path.iterdir()] == ["a_file"]
+
+
+def test_table_to_tees_the_printed_table_into_a_code_block(tmp_path, capsys):
+    """``--table`` of the benchmarks: what the block prints still reaches stdout, and the
+    same text lands in the file as one Markdown code block; a block that fails writes no
+    file (nothing half-written)."""
+    from rover_gym._cli import table_to
+
+    target = tmp_path / "table.md"
+    with table_to(target):
+        print("(a) step  20.6 us")
+        print("(b) vector 0.25 M")
+    assert capsys.readouterr().out == "(a) step  20.6 us\n(b) vector 0.25 M\n"
+    assert target.read_text() == "```\n(a) step  20.6 us\n(b) vector 0.25 M\n```\n"
+    failed = tmp_path / "failed.md"
+    with pytest.raises(RuntimeError):
+        with table_to(failed):
+            print("partial")
+            raise RuntimeError("measurement failed")
+    assert not failed.exists()
+    with table_to(None):
+        print("plain")
+    assert capsys.readouterr().out.endswith("plain\n")

@@ -12,7 +12,8 @@ from rover_gym.vehicles import LRV, MER
 
 
 def _reference_derivatives(veh, state, steer, drive, slope, interaction=True):
-    """Independent transcription of MODEL.md, wheel by wheel, written for this test."""
+    """Independent transcription of the equations (docs/model.md), wheel by wheel, written
+    for this test."""
     X, Y, psi, u, v, r = state
     fz = veh.mass * veh.gravity * math.cos(slope) / veh.n_wheels
     fx_sum = fy_sum = n_sum = 0.0

@@ -78,7 +78,7 @@ def test_action_scales_are_documented_attributes():
 
 
 def test_observations_beyond_the_bound_are_clipped_to_it():
-    # RELIABILITY 7: u = 40 m/s at a target of 1 m/s is 40 in the scaling and shows as the
+    # u = 40 m/s at a target of 1 m/s is 40 in the scaling and shows as the
     # bound 10, v = -30 as -10; the elements within the bound keep their values
     env = gym.make("ConventionalSteerRover-v0").unwrapped
     obs, _ = env.reset(seed=0, options={"initial_state": [0, 0.3, 0, 40.0, -30.0, 0.1]})
@@ -394,7 +394,7 @@ def test_halving_the_default_substep_changes_a_20s_path_by_under_1cm():
 
 
 def test_the_kernel_rk4_converges_at_fourth_order_to_solve_ivp_of_the_library_model():
-    # RELIABILITY 11: the environment's own integration (the compiled kernel's RK4) at 4 to
+    # the environment's own integration (the compiled kernel's RK4) at 4 to
     # 32 substeps against a tight DOP853 solution of the physics library's model
     # (dynamics.relaxed_rhs with the documented drive limits) under the same held inputs:
     # the error falls monotonically, by at least 2^3.5 per halving (RK4: 16; a third-order
@@ -500,7 +500,7 @@ def _lag_elastic_energy(vehicle, slip, relaxation_length=0.1):
 
 
 def test_energy_never_increases_when_coasting_on_flat_ground():
-    # RELIABILITY 12 with zero drive and no rolling resistance: in ordinary coasting the
+    # With zero drive and no rolling resistance: in ordinary coasting the
     # kinetic energy never increases; in every case kinetic plus the elastic energy of the
     # lagged tires never increases (at near standstill a spinning rover's tires give back
     # some of the energy they stored, which is physical for an elastic tire)

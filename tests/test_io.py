@@ -1,4 +1,4 @@
-"""Atomic writes of the project's outputs (RELIABILITY items 17 and 20)."""
+"""Atomic writes of the project's outputs."""
 
 import csv
 import json

@@ -25,7 +25,7 @@ def test_cornering_stiffness_and_saturation():
     slope0 = (
         tires.lateral_force(h, fz, 0.6, 1100.0) - tires.lateral_force(-h, fz, 0.6, 1100.0)
     ) / (2 * h)
-    assert slope0 == pytest.approx(-1100.0, rel=1e-6)  # dF_y/dalpha = -C at 0 (MODEL.md)
+    assert slope0 == pytest.approx(-1100.0, rel=1e-6)  # dF_y/dalpha = -C at 0 (docs/model.md)
     # saturates at mu_y F_z for large alpha (limit of the exponential law)
     assert tires.lateral_force(1.5, fz, 0.6, 1100.0) == pytest.approx(-0.6 * fz, rel=1e-6)
 
@@ -51,7 +51,7 @@ def test_analytic_slopes_match_finite_differences(alpha):
 
 def test_aligning_stiffness_matches_the_paper():
     # The paper quotes 17.85 N m/rad (MER) and 62.5 N m/rad (LRV); equal loads give
-    # C M_0 / (mu_y F_z) = 17.83 and 62.35, equal to the paper's rounding (MODEL.md).
+    # C M_0 / (mu_y F_z) = 17.83 and 62.35, equal to the paper's rounding (docs/model.md).
     mer = tires.aligning_stiffness(_fz(MER), 0.6, 1100.0, 1.1)
     lrv = tires.aligning_stiffness(_fz(LRV), 0.6, 5000.0, 2.0)
     assert mer == pytest.approx(17.85, abs=0.05)

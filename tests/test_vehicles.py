@@ -10,7 +10,7 @@ from rover_gym.vehicles import LRV, MER, VehicleParams
 
 
 def test_presets_match_tables_1_and_2():
-    # Table 1 and Table 2 of the paper, transcribed in MODEL.md "Presets".
+    # Table 1 and Table 2 of the paper, as docs/model.md lists them.
     assert (MER.mass, MER.gravity, MER.axle_x, MER.track) == (
         180,
         3.77,
@@ -42,7 +42,7 @@ def test_yaw_inertia_is_the_documented_box():
 
 
 def test_wheel_order_and_positions():
-    # MODEL.md order [11, 12, 21, 22, ...], left (y = +t/2) before right
+    # the documented order [11, 12, 21, 22, ...], left (y = +t/2) before right
     np.testing.assert_array_equal(MER.wheel_x, [0.6, 0.6, -0.1, -0.1, -0.8, -0.8])
     np.testing.assert_array_equal(MER.wheel_y, [0.95, -0.95] * 3)
     with pytest.raises(ValueError):

@@ -65,6 +65,9 @@ _DOC_COMMON = """
     | ``obs_noise`` | 0 (off) | Gaussian observation noise: one standard deviation or one per observation element, in the observation's (scaled) units; the result is clipped to the space. The info and the physics stay noise-free |
     | ``action_noise`` | 0 (off) | Gaussian actuator noise added to the applied action: one standard deviation or one per action element (action units, before clipping) |
     | ``action_delay`` | 0 | actions applied this many control periods late (zero action in an episode's first periods) |
+    | ``steer_mode`` | ``"ackermann"`` | conventional steering only: ``"ackermann"`` (minimum radius, eq. 34), ``"two_angle"`` (delta_1 and delta_n commanded) or ``"front"`` (front axle only) |
+    | ``max_steer_angle`` | 30 degrees | conventional steering only: the control angle (rad) at a steering action of 1 |
+    | ``max_steer_rate`` | None | conventional steering only: a steering rate limit (rad/s), applied once per control period |
     | ``backend`` | ``"auto"`` | ``"auto"`` or ``"numba"``: the env step has one implementation, compiled by numba; ``NUMBA_DISABLE_JIT=1`` (set before the import) runs the same functions as Python, for a debugger |
 
     ## Observation Space
@@ -348,7 +351,6 @@ class ConventionalSteerRoverEnv(RoverEnv):
     ``max_steer_rate`` (rad/s) moves the control angles towards the command once per
     control period. Actions beyond [-1, 1] are clipped; NaN or inf raise ``ValueError``.
 
-    Extra kwargs: ``steer_mode``, ``max_steer_angle`` (rad), ``max_steer_rate`` (rad/s).
     The observation ends with the current control angles delta_1, delta_n / max_steer_angle.
 """
         + _DOC_COMMON
