@@ -67,6 +67,10 @@ def build_parser(prog: str | None = None) -> ArgumentParser:
     p.add_argument("--eval-every", type=int, default=100_000, help="periodic evaluation (steps)")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     p.add_argument("--no-eval", action="store_true", help="skip the final evaluation table")
+    p.add_argument(
+        "--eval-agent-only", action="store_true",
+        help="evaluate the agent alone, without the reference controllers (tuning trials)",
+    )  # fmt: skip
     return p
 
 
@@ -170,9 +174,11 @@ def evaluate(
     episodes: int,
     out: Path | None,
     video: bool = False,
+    controllers: bool = True,
 ) -> list[dict]:
-    """The evaluation table: the agent and the reference controllers on the training paths
-    (seeds seed .. seed + episodes - 1) and on held-out paths (seeds from EVAL_SEED)."""
+    """The evaluation table: the agent and (``controllers``) the reference controllers on the
+    training paths (seeds seed .. seed + episodes - 1) and on held-out paths (seeds from
+    EVAL_SEED)."""
     import gymnasium as gym
 
     from rover_gym.envs.rover_env import steering_of
@@ -184,9 +190,11 @@ def evaluate(
     env = gym.make(env_id, **env_kwargs)
     policies = [("agent", agent)] if agent is not None else []
     steering = steering_of(env_id)
-    policies += [
-        (name, make_controller(name, env)) for name in controllers_for(steering, privileged=False)
-    ]
+    if controllers:
+        policies += [
+            (name, make_controller(name, env))
+            for name in controllers_for(steering, privileged=False)
+        ]
     rows = []
     for group, first in groups.items():
         for name, policy in policies:
@@ -329,7 +337,8 @@ def train(args, env_kwargs: dict, params: dict | None = None) -> int:
     )
     if not args.no_eval:
         agent = sb3_agents.load_agent(out / "model.zip", args.algo)
-        evaluate(args.env, env_kwargs, agent, args.seed, args.eval_episodes, out, args.video)
+        evaluate(args.env, env_kwargs, agent, args.seed, args.eval_episodes, out, args.video,
+                 controllers=not args.eval_agent_only)  # fmt: skip
     return 0
 
 
@@ -368,7 +377,8 @@ def main(argv=None, prog: str | None = None) -> int:
         if args.env_kwargs is None:
             env_kwargs = config.get("env_kwargs") or {}
         out = _run_folder(args)
-        evaluate(args.env, env_kwargs, agent, args.seed, args.eval_episodes, out, args.video)
+        evaluate(args.env, env_kwargs, agent, args.seed, args.eval_episodes, out, args.video,
+                 controllers=not args.eval_agent_only)  # fmt: skip
         return 0
     try:
         return train(args, env_kwargs, params)

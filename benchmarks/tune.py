@@ -1,5 +1,16 @@
 """Hyperparameter tuning of the SB3 agents: ``python -m benchmarks.tune --env ID --algo ppo``.
 
+Two ways. **An Optuna study** (``--n-trials N``; :mod:`benchmarks.study`): ``--storage`` a
+journal file (default ``<out>/study.log``) or an SQLAlchemy URL (PostgreSQL for many
+machines), ``--study-name`` (default ``<id>_<algo>``); a second worker is the same command
+started again wherever the storage is reachable, and ``--n-trials`` counts the study's
+trials over all workers. The named candidates below are queued first with their values
+(``--no-candidates`` leaves them out), the rest sampled (``--sampler tpe|random``) from
+:data:`benchmarks.study.SEARCH_SPACES`, each trained with every seed of ``--seeds`` and
+pruned on the running mean (``--pruner median|none``); ``trials.csv`` and ``best.yml`` (the
+best trial as a ready hyperparameter entry) go to ``--out``. ``optuna-dashboard <storage>``
+shows the study. **The named candidates alone** (without ``--n-trials``), as follows.
+
 The method (the same for every id): each named candidate overrides some entries of the
 untuned starting point (the ``_base`` entry of ``agents/hyperparams/<algo>.yml`` with the id's
 task settings, e.g. its slope range); every candidate is
@@ -234,6 +245,96 @@ def _combine(runs: list[dict]) -> dict:
     return row
 
 
+def _seeds(text: str, fail) -> list[int]:
+    """Comma-separated seeds (``0,1,2``) or a range (``0-4``), distinct non-negative ints."""
+    try:
+        if "-" in text and "," not in text:
+            low, high = (int(x) for x in text.split("-"))
+            seeds = list(range(low, high + 1))
+        else:
+            seeds = [int(x) for x in text.split(",")]
+    except ValueError:
+        fail(f"--seeds must be comma-separated integers or a range like 0-4, got {text!r}")
+    if not seeds or any(x < 0 for x in seeds) or len(set(seeds)) != len(seeds):
+        fail(f"--seeds must be distinct non-negative integers, got {text!r}")
+    return seeds
+
+
+def _optuna_main(args, parser) -> int:
+    """The Optuna study (``--n-trials``): see :mod:`benchmarks.study`."""
+    try:
+        import optuna
+    except ImportError:
+        parser.error("Optuna is not installed: pip install -e '.[tune]'")
+    from benchmarks import study as st
+    from rover_gym._io import write_text
+
+    if args.candidates is not None or args.seed is not None or args.timesteps is not None:
+        parser.error("--n-trials runs a study: use --n-timesteps and --seeds, not "
+                     "--candidates, --seed or --timesteps")  # fmt: skip
+    if args.n_trials < 1:
+        parser.error("--n-trials must be a positive integer")
+    if args.n_timesteps is not None and args.n_timesteps < 1:
+        parser.error("--n-timesteps must be a positive integer")
+    if args.heartbeat <= 0:
+        parser.error("--heartbeat must be a positive number of seconds")
+    if args.eval_episodes < 1:
+        parser.error("--eval-episodes must be a positive integer")
+    seeds = _seeds(args.seeds or "0", parser.error)
+    try:
+        base = tuning_base(args.algo, args.env)
+    except ValueError as exc:
+        parser.error(f"--env {args.env}: {exc}")
+    out = parser.make_output_folder(
+        "--out", args.out or ROOT / "runs" / "tune" / f"{args.env}_{args.algo}"
+    )
+    storage_spec = args.storage or str(out / "study.log")
+    try:
+        storage = st.make_storage(storage_spec)
+    except ValueError as exc:
+        parser.error(str(exc))
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    candidates = {}
+    budgets = None
+    if args.n_timesteps is None:
+        budgets = sorted({int(base["n_timesteps"])} | {
+            int(o["n_timesteps"]) for o in CANDIDATES[args.algo].values() if "n_timesteps" in o
+        })  # fmt: skip
+    budget = args.n_timesteps or int(base["n_timesteps"])
+    if not args.no_candidates:
+        for name, overrides in CANDIDATES[args.algo].items():
+            values = st.params_of_entry(candidate_params(base, overrides), args.algo, budgets)
+            if values is not None and values not in candidates.values():  # one of equals
+                candidates[name] = values
+    sampler = (optuna.samplers.RandomSampler(seed=args.sampler_seed) if args.sampler == "random"
+               else optuna.samplers.TPESampler(seed=args.sampler_seed))  # fmt: skip
+    pruner = (optuna.pruners.MedianPruner(n_startup_trials=2) if args.pruner == "median"
+              else optuna.pruners.NopPruner())  # fmt: skip
+    meta = {"env": args.env, "algo": args.algo, "n_timesteps": args.n_timesteps,
+            "seeds": seeds}  # fmt: skip
+    name = args.study_name or f"{args.env}_{args.algo}"
+    try:
+        study = st.open_study(storage, name, meta, args.n_trials, candidates, sampler, pruner)
+    except st.StudyMismatch as exc:
+        parser.error(str(exc))
+    runner = st.trial_runner(args.env, args.algo, base, budget, budgets, seeds, out,
+                             args.eval_episodes)  # fmt: skip
+    ran = st.run_worker(study, runner, args.heartbeat)
+    rows = st.trials_table(study)
+    columns = list(dict.fromkeys(k for r in rows for k in r))
+    write_csv(out / "trials.csv", rows, columns)
+    best = st.best_entry(study, base, args.algo, budget)
+    print(f"\n{name}: this worker ran {ran} trial(s); the study has "
+          f"{sum(r['state'] == 'COMPLETE' for r in rows)} complete of {len(rows)} "
+          f"({out / 'trials.csv'})")  # fmt: skip
+    if best is not None:
+        number, entry = best
+        write_text(out / "best.yml", f"# best trial: {number} of study {name} ({storage_spec})\n"
+                   + yaml.safe_dump({args.env: entry}, sort_keys=False))  # fmt: skip
+        print(f"best trial {number}: {out / 'best.yml'} (train.py --hyperparams takes it)")
+    return 0
+
+
 def main(argv=None) -> int:
     parser = ArgumentParser(prog="python -m benchmarks.tune", description=__doc__)
     parser.add_argument("--env", default="SlipSteerRover-v0")
@@ -243,7 +344,32 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=None, help="one seed (default 0)")
     parser.add_argument("--seeds", default=None, help="comma-separated seeds, e.g. 0,1,2")
     parser.add_argument("--out", default=None, help="default runs/tune/<env>_<algo>")
+    study = parser.add_argument_group("Optuna study (given --n-trials)")
+    study.add_argument("--n-trials", type=int, default=None,
+                       help="the study's trials, counted over all its workers")  # fmt: skip
+    study.add_argument(
+        "--storage", default=None,
+        help="a journal file (default <out>/study.log) or an SQLAlchemy URL",
+    )  # fmt: skip
+    study.add_argument("--study-name", default=None, help="default <env>_<algo>")
+    study.add_argument(
+        "--n-timesteps", type=int, default=None,
+        help="every trial's budget (default: searched over the candidates')",
+    )  # fmt: skip
+    study.add_argument("--sampler", choices=("tpe", "random"), default="tpe")
+    study.add_argument("--sampler-seed", type=int, default=None)
+    study.add_argument("--pruner", choices=("median", "none"), default="median")
+    study.add_argument("--eval-episodes", type=int, default=10)
+    study.add_argument("--heartbeat", type=float, default=30.0,
+                       help="seconds between a running trial's heartbeats")  # fmt: skip
+    study.add_argument("--no-candidates", action="store_true",
+                       help="do not queue the named candidates first")  # fmt: skip
     args = parser.parse_args(argv)
+    optuna_flags = ("storage", "study_name", "n_timesteps")
+    if args.n_trials is not None:
+        return _optuna_main(args, parser)
+    if any(getattr(args, f) is not None for f in optuna_flags):
+        parser.error("--storage, --study-name and --n-timesteps belong to a study: give --n-trials")
     table = CANDIDATES[args.algo]
     names = list(table) if args.candidates is None else args.candidates.split(",")
     unknown = [n for n in names if n not in table]
