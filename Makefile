@@ -14,11 +14,13 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet torch==2.13.0
 	$(PY) -m pip install --quiet -e '.[dev]'
-	@# headless Chromium for the test that opens the built site (Debian's package, as root);
-	@# without it that test is skipped and says why
-	@command -v chromium >/dev/null 2>&1 || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1 \
-		&& (apt-get update -qq && apt-get install -y -qq chromium) >/dev/null 2>&1; } \
-		|| echo "setup: Chromium not installed (apt-get install chromium); the browser test will be skipped"
+	@# Debian's packages for two tests, as root: headless Chromium (the built site opened in a
+	@# browser) and a PostgreSQL server (a tuning study on it, started by the test itself);
+	@# without them those tests are skipped and say why
+	@{ command -v chromium >/dev/null 2>&1 && ls /usr/lib/postgresql/*/bin/initdb >/dev/null 2>&1; } \
+		|| { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1 \
+		&& (apt-get update -qq && apt-get install -y -qq chromium postgresql) >/dev/null 2>&1; } \
+		|| echo "setup: Chromium or PostgreSQL not installed (apt-get install chromium postgresql); their tests will be skipped"
 	touch $(STAMP)
 
 test: $(STAMP)

@@ -63,6 +63,10 @@ def build_parser(prog: str | None = None) -> ArgumentParser:
     p.add_argument("--eval-episodes", type=int, default=10, help="episodes per group (default 10)")
     p.add_argument("--video", action="store_true", help="record an evaluation episode (mp4)")
     p.add_argument("--device", default="cpu", help="torch device (default cpu)")
+    p.add_argument(
+        "--torch-threads", type=int, default=None,
+        help="torch's threads (default: the cores the process may run on)",
+    )  # fmt: skip
     p.add_argument("--checkpoint-every", type=int, default=50_000)
     p.add_argument("--eval-every", type=int, default=100_000, help="periodic evaluation (steps)")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -120,6 +124,8 @@ def _validate(args, fail) -> tuple[dict, dict | None]:
         fail("--n-envs must be a positive integer")
     if args.eval_episodes < 1:
         fail("--eval-episodes must be a positive integer")
+    if args.torch_threads is not None and args.torch_threads < 1:
+        fail("--torch-threads must be a positive integer")
     if args.eval_only and not args.model:
         fail("--eval-only needs --model PATH")
     if args.model and not args.eval_only:
@@ -242,7 +248,7 @@ def train(args, env_kwargs: dict, params: dict | None = None) -> int:
     from . import sb3_agents
     from .callbacks import AtomicCheckpoint, SaveStatsOnBest
 
-    torch.set_num_threads(sb3_agents.available_cores())
+    torch.set_num_threads(args.torch_threads or sb3_agents.available_cores())
     resume = Path(args.resume) if args.resume else None
     if resume is not None:
         config = yaml.safe_load((resume / "config.yml").read_text())

@@ -179,6 +179,7 @@ PRETRAINED_IDS = {
 def run_benchmark(
     grid, model_path=None, progress=print, record: bool = True, mppi=MPPI_DEFAULTS,
     mppi_min_speed: float = 0.0, pretrained: bool = False, jobs: int = 1,
+    ray: bool = False, address: str | None = None,
 ):  # fmt: skip
     """Run every controller (and the agents) on every (vehicle, scenario, speed).
 
@@ -189,8 +190,9 @@ def run_benchmark(
     case's preset), as ``pretrained``. ``mppi`` holds the keyword arguments of the ``mppi``
     controller (None: leave it out); it runs on the cases of at least ``mppi_min_speed``
     (m/s) only (its cost grows with the number of steps). ``jobs`` > 1 runs the cases in
-    that many processes; every case is seeded and independent of the others, so the rows
-    are the serial run's, in the same order.
+    that many processes; ``ray`` runs them as Ray tasks (one CPU each, retried when their
+    worker dies) on this machine or the cluster at ``address``; every case is seeded and
+    independent of the others, so the rows are the serial run's, in the same order.
 
     Returns ``(rows, traces)``: one summary row per case and controller (with the case's
     certificate, :func:`certify_case`, and whether the controller is ``privileged``), and
@@ -208,7 +210,9 @@ def run_benchmark(
     cases = [(setup, case) for case in grid]
     rows, traces = [], []
     start = time.time()
-    if jobs == 1:
+    if ray:
+        results = _ray_results(cases, address)
+    elif jobs == 1:
         results = map(_run_case, cases)
     else:
         import multiprocessing
@@ -226,9 +230,29 @@ def run_benchmark(
                 f"({time.time() - start:.0f} s)"
             )
     finally:
-        if jobs > 1:
+        if jobs > 1 and not ray:
             pool.terminate()
     return rows, traces
+
+
+def _ray_results(cases, address: str | None):
+    """The cases' results from Ray tasks, in the grid's order (a generator: each is
+    reported as soon as it and the ones before it are in)."""
+    import ray
+
+    if address is None:
+        from agents.sb3_agents import available_cores
+
+        ray.init(num_cpus=available_cores(), include_dashboard=False, log_to_driver=False)
+    else:
+        ray.init(address=address, log_to_driver=False)
+    try:
+        task = ray.remote(num_cpus=1, max_retries=2)(_run_case)
+        refs = [task.remote(case) for case in cases]
+        for ref in refs:
+            yield ray.get(ref)
+    finally:
+        ray.shutdown()
 
 
 _LOADED: dict = {}  # a process's agents, loaded once: (kind, key) -> (policy, reads speed)
@@ -887,6 +911,10 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--jobs", type=int, default=1, help="cases run in this many processes (same results)"
     )
+    parser.add_argument(
+        "--ray", action="store_true", help="cases as Ray tasks (same results as the serial run)"
+    )
+    parser.add_argument("--address", default=None, help="with --ray: a cluster (auto, HOST:PORT)")
     parser.add_argument("--out", default="benchmarks/results", help="output folder")
     parser.add_argument("--no-plots", action="store_true")
     parser.add_argument(
@@ -1007,6 +1035,21 @@ def main(argv=None) -> int:
     vehicles = tuple(v for v in args.vehicles.split(",") if v)
     if not vehicles or set(vehicles) - {"mer", "lrv"}:
         parser.error("--vehicles must be among mer, lrv")
+    if args.address is not None and not args.ray:
+        parser.error("--address needs --ray")
+    if args.ray and args.jobs != 1:
+        parser.error("give --ray or --jobs, not both")
+    if args.ray:
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            parser.error("Ray is not installed: pip install -e '.[ray]'")
+        if args.address is not None:
+            from benchmarks.seeds import _reachable
+
+            why = _reachable(args.address)
+            if why is not None:
+                parser.error(f"--address {args.address} cannot be reached: {why}")
     if args.jobs < 1:
         parser.error("--jobs must be at least 1")
     if args.mppi_samples < 1 or args.mppi_horizon < 1:
@@ -1044,6 +1087,7 @@ def main(argv=None) -> int:
     rows, traces = run_benchmark(
         grid, args.model, progress=progress, record=not args.no_plots, mppi=mppi,
         mppi_min_speed=args.mppi_min_speed, pretrained=not args.no_agents, jobs=args.jobs,
+        ray=args.ray, address=args.address,
     )  # fmt: skip
     write_csv(out / "results.csv", rows)
     atomic_write(out / "results.command.txt", lambda tmp: Path(tmp).write_text(ran + "\n"))

@@ -200,11 +200,18 @@ def make_storage(spec: str):
     from optuna.storages.journal import JournalFileBackend
 
     if "://" in spec:
-        try:
-            return optuna.storages.RDBStorage(spec)
-        except Exception as exc:  # SQLAlchemy's errors: the driver, the host, the login
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise ValueError(f"cannot open storage {spec}: {first}") from None
+        for attempt in range(5):
+            try:
+                return optuna.storages.RDBStorage(spec)
+            except Exception as exc:  # SQLAlchemy's errors: the driver, the host, the login
+                text = str(exc).strip()
+                # workers that open a fresh database together race to create its tables:
+                # the loser sees the winner's (a unique violation) and tries again
+                if attempt < 4 and ("UniqueViolation" in text or "already exists" in text):
+                    time.sleep(0.5 + attempt)
+                    continue
+                first = text.splitlines()[0] if text else type(exc).__name__
+                raise ValueError(f"cannot open storage {spec}: {first}") from None
     path = Path(spec)
     if not path.parent.is_dir():
         raise ValueError(f"storage {spec}: folder {path.parent} does not exist")

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import csv
 import os
+import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -199,7 +201,6 @@ def test_optuna_dashboard_reads_the_journal_file(tmp_path):
     file format the tuning writes."""
     pytest.importorskip("optuna_dashboard", reason="the dashboard extra")
     import json
-    import socket
     import urllib.request
 
     storage = st.make_storage(str(tmp_path / "study.log"))
@@ -227,3 +228,73 @@ def test_optuna_dashboard_reads_the_journal_file(tmp_path):
     finally:
         server.terminate()
         server.wait(timeout=30)
+
+
+def _pg_bin() -> Path | None:
+    """The server's programs: Debian's versioned folder first, else initdb on the PATH."""
+    versions = sorted(Path("/usr/lib/postgresql").glob("*/bin/pg_ctl"))
+    if versions:
+        return versions[-1].parent
+    found = shutil.which("initdb")
+    return Path(found).parent if found else None
+
+
+@pytest.fixture
+def postgres(tmp_path):
+    """A PostgreSQL server of the test's own: a temporary data directory, localhost only,
+    trust authentication, started and stopped here (as the ``postgres`` user when the tests
+    run as root, which the server refuses)."""
+    pytest.importorskip("psycopg", reason="the postgres extra: pip install -e '.[postgres]'")
+    bindir = _pg_bin()
+    if bindir is None:
+        pytest.skip("no PostgreSQL server: apt-get install postgresql (make setup tries it)")
+    import tempfile
+
+    # its own folder under the system's temporary folder: pytest's is private to this user
+    data = Path(tempfile.mkdtemp(prefix="rover_gym_pg_")) / "pgdata"
+    data.mkdir()
+    as_user: list[str] = []
+    if os.geteuid() == 0:
+        import pwd
+
+        try:
+            user = pwd.getpwnam("postgres")
+        except KeyError:
+            pytest.skip("running as root and there is no postgres user to run the server")
+        for path in (data.parent, data):
+            os.chown(path, user.pw_uid, user.pw_gid)
+        as_user = ["runuser", "-u", "postgres", "--"]
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+
+    def run(*cmd):
+        done = subprocess.run([*as_user, *cmd], capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+
+    run(str(bindir / "initdb"), "-D", str(data), "-U", "postgres", "--auth=trust")
+    options = f"-p {port} -c listen_addresses=127.0.0.1 -k {data}"
+    run(str(bindir / "pg_ctl"), "-D", str(data), "-o", options, "-l", str(data / "log"),
+        "-w", "start")  # fmt: skip
+    try:
+        run(str(bindir / "createdb"), "-h", "127.0.0.1", "-p", str(port), "-U", "postgres",
+            "tuning")  # fmt: skip
+        yield f"postgresql://postgres@127.0.0.1:{port}/tuning"
+    finally:
+        subprocess.run([*as_user, str(bindir / "pg_ctl"), "-D", str(data), "-m", "fast",
+                        "-w", "stop"], capture_output=True, timeout=120)  # fmt: skip
+        shutil.rmtree(data.parent, ignore_errors=True)
+
+
+def test_two_workers_on_postgresql(postgres, tmp_path):
+    """Two workers on a PostgreSQL storage (the many-machines setup) complete exactly the
+    study's 3 trials between them."""
+    args = ("--n-trials", "3", "--n-timesteps", "64", "--no-candidates", "--heartbeat", "1",
+            "--storage", postgres, "--study-name", "pg")  # fmt: skip
+    workers = [_tune(tmp_path / f"w{i}", *args) for i in range(2)]
+    for w in workers:
+        _, stderr = w.communicate(timeout=300)
+        assert w.returncode == 0, stderr[-2000:]
+    study = optuna.load_study(study_name="pg", storage=postgres)
+    assert _states(study) == {"COMPLETE": 3}
+    assert sorted(t.number for t in study.trials) == [0, 1, 2]
