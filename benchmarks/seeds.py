@@ -18,6 +18,7 @@ the reference its results are tested equal to.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import os
@@ -29,7 +30,15 @@ from rover_gym._cli import ArgumentParser
 
 ROOT = Path(__file__).resolve().parents[1]
 
-__all__ = ["train_and_evaluate", "run_grid", "collect", "main"]
+__all__ = [
+    "train_and_evaluate",
+    "jobs_of",
+    "run_grid",
+    "ray_session",
+    "check_ray",
+    "collect",
+    "main",
+]
 
 
 def _command(env_id, algo, seed, out, n_timesteps, eval_episodes, threads) -> list[str]:
@@ -102,18 +111,40 @@ def run_grid(jobs: list[dict], address: str | None = None, cpus: int = 1, retrie
         return [train_and_evaluate(job) for job in jobs]
     import ray
 
+    with ray_session(address):
+        task = ray.remote(num_cpus=cpus, max_retries=retries)(train_and_evaluate)
+        return ray.get([task.remote(job) for job in jobs])
+
+
+@contextlib.contextmanager
+def ray_session(address: str | None):
+    """Ray, started here with this process's cores (``address`` None) or connected to the
+    cluster at ``address``, for the block; shut down after it."""
+    import ray
+
     if address is None:
         from agents.sb3_agents import available_cores
 
-        ray.init(num_cpus=available_cores(), include_dashboard=False,
-                 log_to_driver=False)  # fmt: skip
+        ray.init(num_cpus=available_cores(), include_dashboard=False, log_to_driver=False)
     else:
         ray.init(address=address, log_to_driver=False)
     try:
-        task = ray.remote(num_cpus=cpus, max_retries=retries)(train_and_evaluate)
-        return ray.get([task.remote(job) for job in jobs])
+        yield
     finally:
         ray.shutdown()
+
+
+def check_ray(address: str | None, fail) -> None:
+    """``fail(message)`` (one line) unless Ray is installed and, where ``address`` is given,
+    a cluster may answer there: the commands' check before any work."""
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        fail("Ray is not installed: pip install -e '.[ray]'")
+    if address is not None:
+        why = _reachable(address)
+        if why is not None:
+            fail(f"--address {address} cannot be reached: {why}")
 
 
 def collect(jobs: list[dict]) -> list[dict]:
@@ -124,12 +155,6 @@ def collect(jobs: list[dict]) -> list[dict]:
             for r in csv.DictReader(fh):
                 rows.append({"env": job["env"], "algo": job["algo"], "seed": job["seed"], **r})
     return rows
-
-
-def _seeds(text: str, fail) -> list[int]:
-    from benchmarks.tune import _seeds as parse
-
-    return parse(text, fail)
 
 
 def _reachable(address: str) -> str | None:
@@ -182,6 +207,8 @@ def main(argv=None) -> int:
     algos = [a for a in args.algo.split(",") if a]
     if not algos or any(a not in ("ppo", "sac", "td3") for a in algos):
         parser.error(f"--algo must be among ppo, sac, td3, got {args.algo!r}")
+    from benchmarks.tune import _seeds
+
     seeds = _seeds(args.seeds, parser.error)
     for flag in ("n_timesteps", "eval_episodes", "cpus_per_task"):
         value = getattr(args, flag)
@@ -192,14 +219,7 @@ def main(argv=None) -> int:
     if args.serial and args.address:
         parser.error("--serial runs without Ray: no --address")
     if not args.serial:
-        try:
-            import ray  # noqa: F401
-        except ImportError:
-            parser.error("Ray is not installed: pip install -e '.[ray]'")
-        if args.address is not None:
-            why = _reachable(args.address)
-            if why is not None:
-                parser.error(f"--address {args.address} cannot be reached: {why}")
+        check_ray(args.address, parser.error)
     out = parser.make_output_folder("--out", args.out)
     jobs = jobs_of(env_ids, algos, seeds, out, args.n_timesteps, args.eval_episodes,
                    args.cpus_per_task)  # fmt: skip

@@ -240,19 +240,13 @@ def _ray_results(cases, address: str | None):
     reported as soon as it and the ones before it are in)."""
     import ray
 
-    if address is None:
-        from agents.sb3_agents import available_cores
+    from benchmarks.seeds import ray_session
 
-        ray.init(num_cpus=available_cores(), include_dashboard=False, log_to_driver=False)
-    else:
-        ray.init(address=address, log_to_driver=False)
-    try:
+    with ray_session(address):
         task = ray.remote(num_cpus=1, max_retries=2)(_run_case)
         refs = [task.remote(case) for case in cases]
         for ref in refs:
             yield ray.get(ref)
-    finally:
-        ray.shutdown()
 
 
 _LOADED: dict = {}  # a process's agents, loaded once: (kind, key) -> (policy, reads speed)
@@ -1040,16 +1034,9 @@ def main(argv=None) -> int:
     if args.ray and args.jobs != 1:
         parser.error("give --ray or --jobs, not both")
     if args.ray:
-        try:
-            import ray  # noqa: F401
-        except ImportError:
-            parser.error("Ray is not installed: pip install -e '.[ray]'")
-        if args.address is not None:
-            from benchmarks.seeds import _reachable
+        from benchmarks.seeds import check_ray
 
-            why = _reachable(args.address)
-            if why is not None:
-                parser.error(f"--address {args.address} cannot be reached: {why}")
+        check_ray(args.address, parser.error)
     if args.jobs < 1:
         parser.error("--jobs must be at least 1")
     if args.mppi_samples < 1 or args.mppi_horizon < 1:

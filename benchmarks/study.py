@@ -66,17 +66,20 @@ class StudyMismatch(ValueError):
 
 # The search space: name -> ("float_log", low, high) or ("categorical", choices). The reward
 # weights are those that mattered in the candidates (cross-track, control rate).
+_SHARED = {
+    "gamma": ("categorical", [0.98, 0.99, 0.995]),
+    "net_width": ("categorical", [64, 128, 256]),
+    "cross_track_weight": ("categorical", [1.0, 2.0, 4.0, 8.0]),
+}
 SEARCH_SPACES = {
     "ppo": {
         "learning_rate": ("float_log", 1e-5, 1e-3),
         "n_steps": ("categorical", [128, 256, 512]),
         "batch_size": ("categorical", [256, 512, 1024]),
         "n_epochs": ("categorical", [5, 10, 20]),
-        "gamma": ("categorical", [0.98, 0.99, 0.995]),
         "gae_lambda": ("categorical", [0.9, 0.95, 0.98]),
         "ent_coef": ("categorical", [0.0, 1e-4, 1e-3, 1e-2]),
-        "net_width": ("categorical", [64, 128, 256]),
-        "cross_track_weight": ("categorical", [1.0, 2.0, 4.0, 8.0]),
+        **_SHARED,
         "control_rate_weight": ("categorical", [0.1, 0.3, 1.0]),
         # "random": a target speed drawn per episode over the benchmark's speeds, observed
         "target_speed": ("categorical", ["fixed", "random"]),
@@ -84,10 +87,8 @@ SEARCH_SPACES = {
     "sac": {
         "learning_rate": ("float_log", 1e-4, 3e-3),
         "batch_size": ("categorical", [128, 256, 512]),
-        "gamma": ("categorical", [0.98, 0.99, 0.995]),
         "tau": ("categorical", [0.005, 0.01, 0.02]),
-        "net_width": ("categorical", [64, 128, 256]),
-        "cross_track_weight": ("categorical", [1.0, 2.0, 4.0, 8.0]),
+        **_SHARED,
         "norm_reward": ("categorical", [True, False]),
     },
 }
