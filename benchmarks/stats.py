@@ -212,8 +212,10 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--task", default="vehicle,scenario,speed", help="comma-separated task (stratum) columns"
     )
-    parser.add_argument("--versus", default=None, metavar="A,B",
-                        help="also P(A improves on B) over their common tasks")  # fmt: skip
+    parser.add_argument(
+        "--versus", action="append", default=None, metavar="A,B",
+        help="also P(A improves on B) over their common tasks (repeatable)",
+    )  # fmt: skip
     parser.add_argument("--higher-is-better", action="store_true")
     parser.add_argument("--resamples", type=int, default=N_RESAMPLES)
     parser.add_argument("--seed", type=int, default=0, help="of the bootstrap's resampling")
@@ -235,25 +237,30 @@ def main(argv=None) -> int:
     if not table:
         parser.error(f"no finite {args.metric} in {', '.join(args.csv)}")
     text = summary_markdown(table, by)
-    versus = None
-    if args.versus:
-        names = args.versus.split(",")
-        groups = _groups(rows, args.metric, by, task)
+    versus, versus_rows = [], []
+    groups = _groups(rows, args.metric, by, task) if args.versus else {}
+    for pair in args.versus or []:
+        names = pair.split(",")
         keys = [tuple(n.split("/")) for n in names]
         if len(keys) != 2 or any(k not in groups for k in keys):
             parser.error(f"--versus takes two of the groups {sorted('/'.join(k) for k in groups)}")
         common = sorted(set(groups[keys[0]]) & set(groups[keys[1]]))
         if not common:
             parser.error(f"--versus: {names[0]} and {names[1]} share no task")
+        versus.append((names, common))
+    if versus:
+        text += "\n"
+    for names, common in versus:
+        keys = [tuple(n.split("/")) for n in names]
         p, low, high = probability_of_improvement(
             [groups[keys[0]][t] for t in common], [groups[keys[1]][t] for t in common],
             lower_is_better=not args.higher_is_better, n_resamples=args.resamples,
             seed=args.seed,
         )  # fmt: skip
-        versus = {"a": names[0], "b": names[1], "metric": args.metric, "p": p,
-                  "ci_low": low, "ci_high": high, "tasks": len(common)}  # fmt: skip
+        versus_rows.append({"a": names[0], "b": names[1], "metric": args.metric, "p": p,
+                            "ci_low": low, "ci_high": high, "tasks": len(common)})  # fmt: skip
         text += (
-            f"\n\nP({names[0]} improves on {names[1]}) on {args.metric} over {len(common)} "
+            f"\nP({names[0]} improves on {names[1]}) on {args.metric} over {len(common)} "
             f"tasks: {p:.3f} [{low:.3f}, {high:.3f}] (95% stratified bootstrap)"
         )
     print(text)
@@ -263,8 +270,8 @@ def main(argv=None) -> int:
 
         write_csv(out / "stats.csv", table)
         write_text(out / "stats.md", text + "\n")
-        if versus is not None:
-            write_csv(out / "versus.csv", [versus])
+        if versus_rows:
+            write_csv(out / "versus.csv", versus_rows)
     return 0
 
 

@@ -175,3 +175,11 @@ def test_the_grid_reuses_finished_runs(tmp_path):
     again = grid.run_grid(jobs, serial=True)
     assert not first[0]["reused"] and again[0]["reused"]
     shutil.rmtree(tmp_path / "g")
+
+
+def test_missing_ray_names_the_extra(monkeypatch, capsys, tmp_path):
+    monkeypatch.setitem(sys.modules, "ray", None)
+    with pytest.raises(SystemExit) as exc:
+        grid.main(["--seeds", "0", "--out", str(tmp_path / "g")])
+    assert exc.value.code == 2
+    assert "pip install -e '.[ray]'" in capsys.readouterr().err

@@ -129,6 +129,18 @@ def test_summary_per_group_and_the_command(tmp_path):
     )  # fmt: skip
     assert out.returncode == 0, out.stderr
     assert "P(agent improves on pid)" in out.stdout
+    again = subprocess.run(
+        [sys.executable, "-m", "benchmarks.stats", str(tmp_path / "runs.csv"), "--versus",
+         "agent,pid", "--versus", "pid,agent", "--resamples", "2000", "--out",
+         str(tmp_path / "two")], cwd=ROOT, capture_output=True, text=True,
+    )  # fmt: skip
+    assert again.returncode == 0, again.stderr
+    import csv
+
+    pairs = list(csv.DictReader((tmp_path / "two" / "versus.csv").open()))
+    assert [(r["a"], r["b"]) for r in pairs] == [("agent", "pid"), ("pid", "agent")]
+    # P(A better than B) + P(B better than A) = 1 with no ties (continuous scores)
+    assert float(pairs[0]["p"]) + float(pairs[1]["p"]) == pytest.approx(1.0)
     assert (tmp_path / "stats" / "stats.csv").is_file()
     assert "| agent | rms_cross_track |" in (tmp_path / "stats" / "stats.md").read_text()
 
