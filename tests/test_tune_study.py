@@ -295,6 +295,11 @@ def test_two_workers_on_postgresql(postgres, tmp_path):
     for w in workers:
         _, stderr = w.communicate(timeout=300)
         assert w.returncode == 0, stderr[-2000:]
-    study = optuna.load_study(study_name="pg", storage=postgres)
-    assert _states(study) == {"COMPLETE": 3}
-    assert sorted(t.number for t in study.trials) == [0, 1, 2]
+    storage = optuna.storages.RDBStorage(postgres)
+    try:
+        study = optuna.load_study(study_name="pg", storage=storage)
+        assert _states(study) == {"COMPLETE": 3}
+        assert sorted(t.number for t in study.trials) == [0, 1, 2]
+    finally:  # close its connections: left open they warn in whichever test runs next
+        storage.remove_session()
+        storage.engine.dispose()
