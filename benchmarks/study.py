@@ -27,7 +27,6 @@ median pruner stops a trial whose first seeds are worse than the median of the o
 from __future__ import annotations
 
 import copy
-import csv
 import math
 import os
 import signal
@@ -373,11 +372,6 @@ def _die_with_parent():  # pragma: no cover - runs in the child before exec
         pass
 
 
-def _agent_rows(run_dir: Path) -> dict:
-    with open(run_dir / "eval.csv") as fh:
-        return {r["group"]: r for r in csv.DictReader(fh) if r["policy"] == "agent"}
-
-
 def trial_runner(
     env_id: str, algo: str, base: dict, n_timesteps: int, budgets: list[int] | None,
     seeds: list[int], out: Path, eval_episodes: int = 10,
@@ -386,6 +380,8 @@ def trial_runner(
     ``out/trial_<n>/hyperparams.yml``, trained by ``train.py`` with each seed into
     ``out/trial_<n>/seed_<s>``, evaluated on the training and held-out paths (agent only)."""
     import optuna
+
+    from benchmarks.tune import _agent_rows  # the agent's rows of a run's eval.csv
 
     def run_trial(trial) -> float:
         params = suggest(trial, algo, budgets)

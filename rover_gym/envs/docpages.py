@@ -21,19 +21,18 @@ __all__ = ["env_page", "index_page", "pages", "documented_kwargs", "main"]
 _KWARG_ROW = re.compile(r"^\s*\|\s*``(\w+)``\s*\|", re.MULTILINE)
 
 
+def _env_class(env_id: str):
+    from .rover_env import env_class
+
+    return env_class(env_id)
+
+
 def _spec(env_id: str):
     import gymnasium as gym
 
     import rover_gym  # noqa: F401  (registers the ids)
 
     return gym.spec(env_id)
-
-
-def _env_class(env_id: str):
-    import importlib
-
-    module, _, name = _spec(env_id).entry_point.partition(":")
-    return getattr(importlib.import_module(module), name)
 
 
 def documented_kwargs(env_id: str) -> list[str]:

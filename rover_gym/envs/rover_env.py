@@ -15,6 +15,7 @@ __all__ = [
     "ConventionalSteerRoverEnv",
     "ENV_KWARGS",
     "steering_of",
+    "env_class",
 ]
 
 ENV_KWARGS = tuple(f.name for f in fields(EnvConfig) if f.name != "steering")
@@ -283,9 +284,9 @@ class RoverEnv(ActionScales, gym.Env):
         return state
 
 
-def steering_of(env_id: str) -> str:
-    """The steering mode (``"slip"`` or ``"conventional"``) of a registered rover id, from
-    the class its registration names; ValueError for an id that is not a rover env."""
+def env_class(env_id: str) -> type[RoverEnv]:
+    """The rover env class a registered id's entry point names; ValueError for an id that
+    is not a rover env."""
     import importlib
 
     try:
@@ -294,10 +295,18 @@ def steering_of(env_id: str) -> str:
         raise ValueError(f"unknown env id {env_id!r}: {exc}") from None
     module, _, name = entry.partition(":") if isinstance(entry, str) else ("", "", "")
     cls = getattr(importlib.import_module(module), name, None) if module else entry
-    steering = getattr(cls, "steering", None)
-    if not (isinstance(cls, type) and issubclass(cls, RoverEnv)) or steering is None:
+    if (
+        not (isinstance(cls, type) and issubclass(cls, RoverEnv))
+        or getattr(cls, "steering", None) is None
+    ):
         raise ValueError(f"{env_id!r} is not a rover_gym env")
-    return steering
+    return cls
+
+
+def steering_of(env_id: str) -> str:
+    """The steering mode (``"slip"`` or ``"conventional"``) of a registered rover id, from
+    the class its registration names; ValueError for an id that is not a rover env."""
+    return env_class(env_id).steering
 
 
 class SlipSteerRoverEnv(RoverEnv):
