@@ -561,17 +561,34 @@ class LQRController(SteadyStateFeedforward):
             RMS without the scaling (before the speed loop's band), 0.024 m with it; 10
             and 15 degrees at 2.5 m/s 0.044 and 0.047 m with the feedback scaled by ramp,
             0.034 and 0.036 m by sqrt(ramp).
+        max_yaw_slip: slip steering on a slope: the largest slip angle (rad) a yaw rate
+            away from the path's may give the wheels, l |r - u k| / u with l the farthest
+            axle's distance from the centre of mass; the feedback that drives the yaw past
+            it is faded out, linearly to nothing at twice it (0: no limit). On a slope the
+            tires' lateral grip holds the rover against gravity; a skid-turn spends it, and
+            at low speed, where a small yaw rate is a large slip angle, the heading
+            feedback skid-turned the rover: the buggy's 15 degree traverse at 0.2 m/s
+            started with the whole differential, r = 0.17 rad/s at u = 0.1 m/s, and slid
+            0.1 m down the slope (0.027 m RMS over the traverse, conventional steering's
+            best 0.009 m; with the limit 0.009 m). Off on flat ground, where a skid-turn
+            costs no hold and the slalom and random paths need the fast yaw (0.05 rad
+            there: the buggy's slalom at 1 m/s 0.15 -> 0.78 m).
     """
 
     name = "lqr"
 
     def __init__(
         self, env, weights=None, integral_limit: float = 1.0, grip_budget: bool = True,
-        low_speed: float = 0.8, **kwargs,
+        low_speed: float = 0.8, max_yaw_slip: float = 0.1, **kwargs,
     ):  # fmt: skip
         kwargs.setdefault("feedback", False)
         super().__init__(env, **kwargs)
         self.grip_budget = bool(grip_budget)
+        if not (isinstance(max_yaw_slip, (int, float)) and math.isfinite(max_yaw_slip)
+                and max_yaw_slip >= 0):  # fmt: skip
+            raise ValueError(f"max_yaw_slip must be a non-negative angle (rad), got {max_yaw_slip!r}")
+        self.max_yaw_slip = float(max_yaw_slip)
+        self._arm = float(np.max(np.abs(self.vehicle.axle_x)))  # the farthest axle (m)
         if not (isinstance(low_speed, (int, float)) and 0.0 < low_speed <= 1.0):
             raise ValueError(f"low_speed must lie in (0, 1], got {low_speed!r}")
         self.low_speed = float(low_speed)
@@ -654,6 +671,19 @@ class LQRController(SteadyStateFeedforward):
         use = min(lateral / (self.vehicle.mu_y_max * g * max(cos_slope, 1e-3)), 1.0)
         return max(math.sqrt(1.0 - use * use), 0.2)
 
+    def _yaw_governor(self, d, kappa: float, feedback: float) -> float:
+        """The feedback, faded out where it drives the yaw rate's departure from the path's
+        past u max_yaw_slip / l on a slope (slip steering; see ``max_yaw_slip``)."""
+        if self.mode != "slip" or self.max_yaw_slip <= 0 or d["sin_slope"] < 1e-3:
+            return feedback
+        u = max(d["u"], 0.0)
+        departure = d["r"] - u * kappa
+        limit = u * self.max_yaw_slip / self._arm
+        over = abs(departure) - limit
+        if over > 0 and feedback * departure > 0:
+            feedback *= max(0.0, 1.0 - over / max(limit, 1e-6))
+        return feedback
+
     def _act(self, d, state):
         # a start from rest (see low_speed): the gains of low_speed V_ref, the crab angle
         # scaled by V / (low_speed V_ref), the path errors by its square root
@@ -670,7 +700,7 @@ class LQRController(SteadyStateFeedforward):
         z = state[1]
         x = np.array([beta - beta_ss, d["r"] - speed * kappa, e, d["heading_error"] + beta_ss, z])
         x[2:] *= math.sqrt(ramp)
-        command -= float(self._gain_at(speed, kappa) @ x)
+        command += self._yaw_governor(d, kappa, -float(self._gain_at(speed, kappa) @ x))
         state[1] = float(np.clip(z + e * self.cfg.control_dt, -self.integral_limit,
                                  self.integral_limit))  # fmt: skip
         if self.mode == "slip":

@@ -294,13 +294,37 @@ def test_lqr_holds_slip_steered_straight_traverses(vehicle, slope_deg):
     assert info["success"]
     assert np.sqrt(np.mean(errors**2)) < 0.02
     assert np.max(np.abs(errors[-50:])) < 0.01  # and it settles (the integral's work)
-    # from the env's own start (offset, heading error, speed from rest) within the
-    # benchmark's bar of 0.10 m, half of it but on the buggy's 15 degrees (0.12 m before
-    # the start from rest was scaled, see LQRController's low_speed; checked: it fails
-    # without the scaling)
+    # from the env's own start (offset, heading error, speed from rest) within half the
+    # benchmark's bar of 0.10 m (the buggy's 15 degrees: 0.12 m before the start from rest
+    # was scaled, see LQRController's low_speed; checked: it fails without the scaling)
     errors, info = _traverse(vehicle, slope_deg)
-    bar = 0.10 if (vehicle, slope_deg) == ("lrv", 15.0) else 0.05
-    assert info["success"] and np.sqrt(np.mean(errors**2)) < bar
+    assert info["success"] and np.sqrt(np.mean(errors**2)) < 0.05
+
+
+def test_lqr_yaw_governor_keeps_a_slow_start_across_a_slope_from_sliding():
+    # the buggy's 15 degree traverse at 0.2 m/s from the env's start (7 cm offset, heading
+    # error): the heading feedback asked for the whole differential at rest, the rover
+    # skid-turned (r 0.17 rad/s at u 0.1 m/s: slip angles of l r / u ~ 60 degrees), the
+    # tires' lateral grip went to the yaw and the rover slid down the slope. The governor
+    # (max_yaw_slip) fades the feedback that turns the wheels' yaw slip past 0.1 rad: the
+    # slide and the error it leaves are cut to less than half of what they are without it
+    # (0 turns it off; measured 0.19 -> 0.06 m/s peak, 0.042 -> 0.015 m at 10 s)
+    results = {}
+    for max_yaw_slip in (0.1, 0.0):
+        env = gym.make(
+            "SlipSteerRover-v0", task="straight", path_length=20.0, slope_deg=15.0,
+            vehicle="lrv", target_speed=0.2,
+        )  # fmt: skip
+        ctrl = make_controller("lqr", env, max_yaw_slip=max_yaw_slip)
+        obs, _ = env.reset(seed=0)
+        slide = 0.0
+        for _ in range(100):  # 10 s
+            obs, _, term, trunc, info = env.step(ctrl.predict(obs)[0])
+            slide = max(slide, abs(float(env.unwrapped.core.y[0, 4])))
+            assert not (term or trunc)
+        results[max_yaw_slip] = slide, abs(info["cross_track"])
+    (slide, error), (slide_off, error_off) = results[0.1], results[0.0]
+    assert slide < 0.5 * slide_off and error < 0.5 * error_off
 
 
 def test_lqr_integral_takes_up_what_the_feedforward_misses():
@@ -336,6 +360,9 @@ def test_lqr_refuses_bad_weights():
     for low_speed in (0.0, 1.5, float("nan"), "fast"):
         with pytest.raises(ValueError, match="low_speed"):
             make_controller("lqr", env, low_speed=low_speed)
+    for max_yaw_slip in (-0.1, float("inf"), "x"):
+        with pytest.raises(ValueError, match="max_yaw_slip"):
+            make_controller("lqr", env, max_yaw_slip=max_yaw_slip)
 
 
 def test_the_speed_loop_does_not_wind_up_on_a_start_from_rest():
