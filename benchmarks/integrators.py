@@ -13,10 +13,19 @@ env kernel integrates):
     straight running and in a slip-steered turn at several speeds; the largest |lambda|
     times the substep of 1 to 4 substeps, against RK4's stability bound on the negative
     real axis (2.785): an explicit method's substep must stay under it at every speed.
-(b) accuracy per cost: RK4 and two three-stage third-order methods (Kutta's and Heun's,
-    :mod:`rover_gym.integrators`) at 3 to 5 substeps: right-hand-side evaluations per
-    control period, and the position error after the 20 s drive of
-    ``benchmarks.throughput`` (f) against RK4 at 80 substeps.
+(b) accuracy per cost: RK4, two three-stage third-order methods (Kutta's and Heun's) and
+    two linearly implicit, L-stable methods, the two-stage Rosenbrock W-method ROS2 and the
+    four-stage third-order ROS34PW2 (:mod:`rover_gym.integrators`), at 1 to 5 substeps: right-hand-side evaluations per control period, and the position error
+    after two 20 s drives against a tight-tolerance reference (``scipy.integrate.solve_ivp``,
+    DOP853, rtol 1e-11, atol 1e-12, restarted at every control period, where the action
+    changes): the smooth drive of ``benchmarks.throughput`` (f) and a drive of uniformly
+    random actions. The implicit methods run with the exact Jacobian (central
+    differences): the accuracy the method itself allows; the Jacobian and its
+    factorisation are not counted among the evaluations.
+(c) stability at the top wheel speed: full drive from rest for 10 s with the wheel-speed
+    limit raised to 10 m/s (the env refuses that limit at its default substeps), the last
+    2 s turning (drive 0.5, differential 0.5), each method at 4 substeps: the speed reached
+    and the error of the velocities against the reference.
 
 Prints a table; ``--json PATH`` writes the numbers.
 """
@@ -35,7 +44,46 @@ METHODS = {
     "rk4": (integrators.rk4_step, 4),
     "kutta3": (integrators.kutta3_step, 3),
     "heun3": (integrators.heun3_step, 3),
+    # linearly implicit, with the Jacobian of the model (central differences)
+    "ros2": (None, 2),  # integrators.ros2_step
+    "ros34pw2": (None, 4),  # integrators.rosenbrock_step with integrators.ROS34PW2
 }
+SUBSTEPS = {"rk4": (3, 4, 5), "kutta3": (3, 4, 5), "heun3": (3, 4, 5), "ros2": (1, 2, 4),
+            "ros34pw2": (1, 2, 4)}  # fmt: skip
+TOP_WHEEL_SPEED = 10.0  # m/s: the issue's bar for the wheel-speed limit
+
+
+def jacobian(f, y, command) -> np.ndarray:
+    """d f / d y (d, d) by central differences (steps 1e-6 max(1, |y_j|))."""
+    jac = np.empty((y.size, y.size))
+    for j in range(y.size):
+        e = 1e-6 * max(1.0, abs(y[j]))
+        plus, minus = y.copy(), y.copy()
+        plus[j] += e
+        minus[j] -= e
+        jac[:, j] = (f(plus, command) - f(minus, command)) / (2 * e)
+    return jac
+
+
+def _stepper(method: str, f):
+    """step(y, command, h) of ``method`` on the right-hand side f."""
+    if method in ("ros2", "ros34pw2"):
+        solve = integrators.dense_w_solve(lambda y, command: jacobian(f, y, command))
+        if method == "ros2":
+            return lambda y, command, h: integrators.ros2_step(f, solve, y, command, h)
+        return lambda y, command, h: integrators.rosenbrock_step(f, solve, y, command, h)
+    step = METHODS[method][0]
+    return lambda y, command, h: step(f, y, command, h)
+
+
+def _reference_period(f, y, command, dt):
+    from scipy.integrate import solve_ivp
+
+    sol = solve_ivp(lambda t, z: f(z, command), (0.0, dt), y, method="DOP853", rtol=1e-11,
+                    atol=1e-12)  # fmt: skip
+    if not sol.success:
+        raise RuntimeError(f"the reference integration failed: {sol.message}")
+    return sol.y[:, -1]
 
 
 def _env(**kwargs):
@@ -73,38 +121,79 @@ def model(env):
     return f, commands
 
 
-def drive(method: str, substeps: int, actions: np.ndarray) -> np.ndarray:
-    """Final state of the accuracy drive (from 0.5 m/s along the path) integrated with
-    ``method`` at ``substeps`` per control period, each action held over its period."""
-    stepper = METHODS[method][0]
-    env = _env()
-    env.reset(seed=0, options={"initial_state": [0.0, 0.0, 0.0, 0.5, 0.0, 0.0]})
+def random_actions(seed: int = 1, steps: int = 200) -> np.ndarray:
+    """The random-action drive: ``steps`` actions uniform in [-1, 1]^2, a new one every
+    control period."""
+    return np.random.default_rng(seed).uniform(-1.0, 1.0, size=(steps, 2)).astype(np.float32)
+
+
+def drive(method: str, substeps: int, actions: np.ndarray, env=None,
+          initial_speed: float = 0.5) -> np.ndarray:  # fmt: skip
+    """Final state of a drive (from ``initial_speed`` along the path) integrated with
+    ``method`` at ``substeps`` per control period, each action held over its period;
+    ``method`` "reference" is the tight-tolerance solve_ivp solution."""
+    env = _env() if env is None else env
+    env.reset(seed=0, options={"initial_state": [0.0, 0.0, 0.0, initial_speed, 0.0, 0.0]})
     f, commands = model(env)
     y = env.core.y[0].copy()
-    h = env.cfg.control_dt / substeps
+    dt = env.cfg.control_dt
+    h = dt / substeps
+    step = None if method == "reference" else _stepper(method, f)
     with np.errstate(all="ignore"):
         for action in actions:
             command = commands(action)
+            if step is None:
+                y = _reference_period(f, y, command, dt)
+                continue
             for _ in range(substeps):
-                y = stepper(f, y, command, h)
+                y = step(y, command, h)
     return y
 
 
-def accuracy(counts=(3, 4, 5)) -> dict:
-    """(b): per method and substep count, evaluations per period and the 20 s position
-    error (m) against RK4 at 80 substeps."""
+def accuracy(drives=None) -> dict:
+    """(b): per drive, method and substep count, evaluations per period and the 20 s
+    position error (m) against the solve_ivp reference."""
     from benchmarks.throughput import drive_actions
 
-    actions = drive_actions()
-    reference = drive("rk4", 80, actions)[:2]
+    drives = drives or {"smooth": drive_actions(), "random": random_actions()}
     out = {}
-    for name, (_, stages) in METHODS.items():
-        for substeps in counts:
-            end = drive(name, substeps, actions)[:2]
-            out[f"{name}@{substeps}"] = {
-                "evaluations": stages * substeps,
-                "error_20s_m": float(np.hypot(*(end - reference))),
-            }
+    for label, actions in drives.items():
+        reference = drive("reference", 1, actions)[:2]
+        for name, (_, stages) in METHODS.items():
+            for substeps in SUBSTEPS[name]:
+                end = drive(name, substeps, actions)[:2]
+                row = out.setdefault(f"{name}@{substeps}", {"evaluations": stages * substeps})
+                error = float(np.hypot(*(end - reference)))
+                row[f"error_{label}_m"] = error if np.isfinite(error) else float("inf")
+    return out
+
+
+def top_speed(seconds: float = 10.0, substeps: int = 4) -> dict:
+    """(c): per method at ``substeps``, full drive from rest with the wheel-speed limit at
+    :data:`TOP_WHEEL_SPEED`, the last 2 s turning (drive and differential 0.5): the speed
+    after ``seconds`` and the largest error of u (m/s), v (m/s), r (rad/s) against the
+    solve_ivp reference (inf where the integration diverged)."""
+    import gymnasium as gym
+
+    import rover_gym  # noqa: F401
+
+    needed = int(np.ceil(1.5 * TOP_WHEEL_SPEED * 0.1 / 0.1 / 2.5)) + 1  # what the env asks
+    env = gym.make(
+        "SlipSteerRover-v0", task="straight", path_length=400.0, max_cross_track=50.0,
+        max_wheel_speed=TOP_WHEEL_SPEED, substeps=needed,
+    ).unwrapped  # fmt: skip
+    actions = np.tile(np.array([1.0, 0.0], dtype=np.float32), (int(seconds * 10), 1))
+    actions[-20:] = (0.5, 0.5)  # then 2 s of a turn: the lag's transients excited
+    out, reference = {}, None
+    for name in ("reference", *METHODS):
+        y = drive(name, 1 if name == "reference" else substeps, actions, env, 0.0)
+        reference = y if reference is None else reference
+        finite = bool(np.all(np.isfinite(y)))
+        out[name] = {
+            "speed": float(np.hypot(y[3], y[4])) if finite else float("nan"),
+            "velocity_error": float(np.max(np.abs(y[3:6] - reference[3:6]))) if finite
+            else float("inf"),
+        }  # fmt: skip
     return out
 
 
@@ -174,12 +263,19 @@ def _run(args) -> int:
         )
     print(f"    * beyond RK4's real-axis stability bound {RK4_REAL_BOUND}")
     acc = accuracy()
-    print("(b) 20 s drive: evaluations of the right-hand side per 0.1 s, error vs RK4 x 80")
+    print("(b) 20 s drives: evaluations of the right-hand side per 0.1 s, position error vs")
+    print("    solve_ivp (DOP853, rtol 1e-11); ros* with the exact Jacobian, not counted")
+    print(f"    {'method':<10} {'evals':>5} {'smooth':>12} {'random':>12}")
     for name, row in acc.items():
-        error_mm = row["error_20s_m"] * 1e3
-        print(f"    {name:<10} {row['evaluations']:>3} evaluations {error_mm:>8.2f} mm")
+        errors = "".join(f"{row[k] * 1e3:>9.2f} mm" for k in ("error_smooth_m", "error_random_m"))
+        print(f"    {name:<10} {row['evaluations']:>5} {errors}")
+    top = top_speed()
+    print(f"(c) full drive from rest, wheel-speed limit {TOP_WHEEL_SPEED:g} m/s, 8 s straight and")
+    print("    2 s turning (drive and differential 0.5), 4 substeps: the speed reached")
+    for name, row in top.items():
+        print(f"    {name:<10} {row['speed']:6.2f} m/s, velocity error {row['velocity_error']:.2e}")
     if args.json:
-        write_json(args.json, {"stiffness": stiff, "accuracy": acc})
+        write_json(args.json, {"stiffness": stiff, "accuracy": acc, "top_speed": top})
     return 0
 
 
