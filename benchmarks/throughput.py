@@ -18,7 +18,8 @@ the machine's speed affects every env alike):
     drive against 80 substeps (how the default of 4 was chosen);
 (g) where the time of (b) goes at N=4096: the kernel's cost per RK4 substep and its fixed
     per-rover work (one thread, fitted over 3 to 8 substeps), the threaded kernel, and the
-    resets, beside the budget that 1e6 steps/s leaves (``benchmarks.integrators`` says why
+    resets (one compiled call for the rows whose episodes ended; one rover's reset_row
+    beside it), beside the budget that 1e6 steps/s leaves (``benchmarks.integrators`` says why
     the substeps cannot be fewer);
 (h) compile time from a cold cache: in a fresh process with numba's cache pointed at an empty
     folder (``NUMBA_CACHE_DIR``, the package's own cache untouched), the import and first
@@ -29,7 +30,9 @@ the machine's speed affects every env alike):
     rover-steps per second.
 
 Prints a table and writes JSON (``--json PATH``). ``--quick`` uses fewer repeats and
-shorter runs. The last column says whether the Performance issue's target is met.
+shorter runs. The last column says whether the performance targets are met (single step
+<= 1.5x Pendulum, >= 1e6 vector steps/s at N = 4096, PPO within 10% of Pendulum, one mppi
+step <= 25 ms).
 """
 
 from __future__ import annotations
@@ -235,12 +238,19 @@ def vector_breakdown(repeats: int, n: int = 4096, counts=(3, 4, 6, 8)) -> dict:
         _, _, term, trunc, _ = vec.step(actions[j % 16])
         ends += int((term | trunc).sum())
     core = vec.unwrapped.core
+    per_step = max(int(round(ends / steps)), 1)
+    rows = np.arange(per_step) * (n // per_step)
 
-    def resets(k):
+    def batch_resets(k):  # the vector env's: one compiled call for the step's rows
+        for _ in range(k):
+            core.reset_rows(rows)
+
+    def python_resets(k):  # one rover's reset (the single env's, and with options)
         for i in range(k):
             core.reset_row(i % n)
 
-    reset_s = _median(resets, 50, repeats)
+    reset_s = _median(batch_resets, 20, repeats) / per_step
+    python_reset_s = _median(python_resets, 50, repeats)
     return {
         "serial_s_per_rover": serial,
         "substep_s_per_rover": float(slope),
@@ -248,6 +258,7 @@ def vector_breakdown(repeats: int, n: int = 4096, counts=(3, 4, 6, 8)) -> dict:
         "parallel_s_per_rover": parallel,
         "resets_per_step": ends / steps,
         "reset_s": reset_s,
+        "python_reset_s": python_reset_s,
         "reset_s_per_rover_step": ends / steps * reset_s / n,
     }
 
@@ -386,7 +397,7 @@ def _run(args) -> int:
         label, value = "(a) step " + name, single[name]
         target = ""
         if name in ("SlipSteerRover-v0", "ConventionalSteerRover-v0"):
-            target = _verdict(value / pend <= 2.0, "<= 2x Pendulum")
+            target = _verdict(value / pend <= 1.5, "<= 1.5x Pendulum")
         print(f"{label:<46} {value * 1e6:>11.1f} us {value / pend:>9.1f}x  {target}")
     for n in sizes:
         ours, cart = vector[f"SlipSteerRover-v0@{n}"], vector[f"CartPole-v1@{n}"]
@@ -421,7 +432,8 @@ def _run(args) -> int:
         print(f"{label:<46} {parts[key] * us:>8.2f} us/rover")
     print(
         f"    ({parts['resets_per_step']:.0f} resets per step of 4096 under random actions, "
-        f"{parts['reset_s'] * us:.0f} us each)"
+        f"{parts['reset_s'] * us:.0f} us each in the compiled batch reset;\n"
+        f"    one rover's reset_row {parts['python_reset_s'] * us:.0f} us)"
     )
     from agents.sb3_agents import available_cores
 

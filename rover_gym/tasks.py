@@ -157,20 +157,62 @@ class Path:
             raise ValueError("curvature must be a finite 1-D array of at least 2 samples")
         if not (spacing > 0 and math.isfinite(spacing)):
             raise ValueError(f"spacing must be positive, got {spacing}")
-        seg = 0.5 * (kappa[1:] + kappa[:-1])  # curvature of each arc
-        turn = seg * spacing
-        heading = np.concatenate([[0.0], np.cumsum(turn)])
-        half = 0.5 * turn
-        # chord of an arc: length 2 sin(k ds / 2) / k, direction heading + k ds / 2
-        chord = spacing * np.sinc(half / np.pi)
-        direction = heading[:-1] + half
-        x = np.concatenate([[0.0], np.cumsum(chord * np.cos(direction))])
-        y = np.concatenate([[0.0], np.cumsum(chord * np.sin(direction))])
+        x, y, heading = np.empty(kappa.size), np.empty(kappa.size), np.empty(kappa.size)
+        integrate_arcs(kappa, kappa.size, spacing, x, y, heading)
         return cls(name=name, curvature=kappa, x=x, y=y, heading=heading, spacing=spacing)
 
     def batch(self) -> PathBatch:
         """This path as a batch of one (for :func:`path_errors`)."""
         return PathBatch.stack([self])
+
+
+@njit(**JIT_OPTIONS)
+def integrate_arcs(kappa, n, spacing, x, y, heading):
+    """The first n samples of x, y, heading (m, m, rad) of the path of circular arcs whose
+    curvature samples (1/m) are ``kappa``, from the origin heading +X: the arc between
+    samples k and k + 1 has the mean curvature of its ends, so it turns by
+    t = (kappa_k + kappa_k+1) ds / 2, and its chord, of length ds sin(t / 2) / (t / 2),
+    points along heading_k + t / 2 (the operations of numpy's sinc and cumsum, in order)."""
+    x[0], y[0], heading[0] = 0.0, 0.0, 0.0
+    for k in range(n - 1):
+        turn = 0.5 * (kappa[k + 1] + kappa[k]) * spacing
+        half = 0.5 * turn
+        q = half / math.pi
+        arg = math.pi * (q if q != 0.0 else 1.0e-20)
+        chord = spacing * (math.sin(arg) / arg)
+        direction = heading[k] + half
+        heading[k + 1] = heading[k] + turn if k > 0 else turn
+        x[k + 1] = x[k] + chord * math.cos(direction) if k > 0 else chord * math.cos(direction)
+        y[k + 1] = y[k] + chord * math.sin(direction) if k > 0 else chord * math.sin(direction)
+
+
+@njit(**JIT_OPTIONS)
+def random_curvature(rng, n, spacing, min_radius, modes, out):
+    """The curvature samples of :func:`random_path` (n of them, ``spacing`` apart) into
+    ``out``, drawn from the numpy Generator ``rng`` in its order: ``modes`` wavelengths
+    U(8, 40) m, ``modes`` phases U(0, 2 pi), ``modes`` standard normal weights, then the
+    peak's share U(0.3, 1). The same function draws the paths of a reset in Python and in
+    the compiled reset of the vector env (:mod:`rover_gym.envs.kernels`)."""
+    wavelengths, phases, weights = np.empty(modes), np.empty(modes), np.empty(modes)
+    for m in range(modes):
+        wavelengths[m] = rng.uniform(8.0, 40.0)
+    for m in range(modes):
+        phases[m] = rng.uniform(0.0, 2.0 * math.pi)
+    for m in range(modes):
+        weights[m] = rng.normal()
+    two_pi = 2.0 * math.pi
+    largest = 0.0
+    for k in range(n):
+        arc = two_pi * (k * spacing)
+        total = weights[0] * math.sin(arc / wavelengths[0] + phases[0])
+        for m in range(1, modes):
+            total = total + weights[m] * math.sin(arc / wavelengths[m] + phases[m])
+        out[k] = total
+        largest = max(largest, abs(total))
+    peak = rng.uniform(0.3, 1.0) / min_radius
+    scale = peak / max(largest, 1e-12)
+    for k in range(n):
+        out[k] = out[k] * scale * clip((k * spacing) / 3.0, 0.0, 1.0)
 
 
 def _samples(length: float, spacing: float = PATH_SPACING) -> int:
@@ -218,9 +260,13 @@ def traverse_turn(leg: float = 15.0, radius: float = 5.0) -> Path:
     return Path.from_curvature(kappa, name="traverse_turn")
 
 
+RANDOM_PATH_MODES = 4  # sinusoids in a random path's curvature
+
+
 def random_path(
-    rng: np.random.Generator, length: float = 60.0, min_radius: float = 5.0, modes: int = 4
-) -> Path:
+    rng: np.random.Generator, length: float = 60.0, min_radius: float = 5.0,
+    modes: int = RANDOM_PATH_MODES,
+) -> Path:  # fmt: skip
     """A smooth random curvature profile drawn from ``rng``.
 
     kappa(s) is a sum of ``modes`` sinusoids with wavelengths in [8, 40] m and random phases,
@@ -230,16 +276,8 @@ def random_path(
     if not (min_radius > 0):
         raise ValueError(f"min_radius must be positive, got {min_radius}")
     n = _samples(length)
-    s = np.arange(n) * PATH_SPACING
-    wavelengths = rng.uniform(8.0, 40.0, modes)
-    phases = rng.uniform(0.0, 2 * math.pi, modes)
-    weights = rng.normal(size=modes)
-    kappa = (
-        weights[:, None] * np.sin(2 * math.pi * s / wavelengths[:, None] + phases[:, None])
-    ).sum(0)
-    peak = rng.uniform(0.3, 1.0) / min_radius
-    kappa *= peak / max(np.abs(kappa).max(), 1e-12)
-    kappa *= np.clip(s / 3.0, 0.0, 1.0)
+    kappa = np.empty(n)
+    random_curvature(rng, n, PATH_SPACING, float(min_radius), int(modes), kappa)
     return Path.from_curvature(kappa, name="random")
 
 

@@ -278,13 +278,18 @@ def _run_singles(env_id, n, seed, actions, **kw):
 NOISE = {"obs_noise": 0.05, "action_noise": 0.1, "action_delay": 2}
 
 
+@pytest.mark.parametrize(
+    "randomize", [True, {"slope": 0.2}], ids=["vehicle-randomised", "compiled-resets"]
+)
 @pytest.mark.parametrize("noise", [{}, NOISE], ids=["noise-free", "noisy"])
 @pytest.mark.parametrize("env_id", ["SlipSteerRover-v0", "ConventionalSteerRoverSlope-v0"])
-def test_vector_env_equals_single_envs(env_id, noise):
+def test_vector_env_equals_single_envs(env_id, noise, randomize):
     # with noise and delay too: each rover's noise comes from its own generator, seeded
-    # from its RNG at every reset, so a batch draws what N single envs draw
+    # from its RNG at every reset, so a batch draws what N single envs draw. The vector
+    # env's resets run in one compiled call (RoverCore.reset_rows) unless the vehicle is
+    # randomised or noise is on (then row by row in Python): both routes
     n, steps = 4, 100
-    kw = {"task": "random", "path_length": 6.0, "randomize": True, "max_episode_steps": 40}
+    kw = {"task": "random", "path_length": 6.0, "randomize": randomize, "max_episode_steps": 40}
     kw.update(noise)
     rng = np.random.default_rng(1)
     actions = rng.uniform(-1, 1, (steps, n, 2)).astype(np.float32)
@@ -305,6 +310,80 @@ def test_vector_env_equals_single_envs(env_id, noise):
     for act in actions:
         sync_obs.append(sync.step(act)[0])
     np.testing.assert_array_equal(np.array(sync_obs), single_obs)
+
+
+def test_compiled_resets_draw_what_the_reset_of_one_rover_draws(monkeypatch):
+    # RoverCore.reset_rows (one compiled call for the rows) against reset_row (the vehicle
+    # draws and the options in Python, the same compiled draw and start functions) on
+    # twin cores seeded alike: every array of the episode's start bit for bit, and the
+    # Generators left in the same state; the configurations reach every draw
+    from rover_gym.envs.core import RoverCore
+    from rover_gym.envs.rover_env import _build_config
+
+    configs = [
+        ("slip", {"task": "random", "target_speed_range": (0.3, 2.0)}),
+        ("conventional", {"task": "random", "vehicle": "lrv", "randomize": {"slope": 0.3},
+                          "slope_deg": 8.0, "initial_offset": (0.5, 0.2, 1.0)}),
+        ("slip", {"task": "point_turn"}),
+        ("slip", {"task": "straight", "slope_deg_range": (0.0, 20.0), "path_length": 8.0}),
+    ]  # fmt: skip
+    for steering, kwargs in configs:
+        cores = [RoverCore(_build_config(steering, dict(kwargs)), 5) for _ in range(2)]
+        for core in cores:
+            for i in range(5):
+                core.seed(i, 100 + i)
+        rows = np.array([4, 1, 3])
+        with monkeypatch.context() as m:  # the batch must not fall back to reset_row
+            m.setattr(RoverCore, "reset_row", lambda *a, **k: pytest.fail("Python reset"))
+            cores[0].reset_rows(rows)
+        for i in rows:
+            cores[1].reset_row(int(i))
+        a, b = cores
+        for name in ("y", "table", "prev_action", "control_angles", "steps", "path_index",
+                     "progress", "pending"):  # fmt: skip
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+        for name in ("x", "y", "heading", "curvature", "n_points"):
+            np.testing.assert_array_equal(getattr(a.paths, name), getattr(b.paths, name))
+        assert [r.random() for r in a.rngs] == [r.random() for r in b.rngs]
+        if kwargs["task"] == "point_turn":  # a drawn turn of either sign, |angle| >= pi/6
+            headings = a.paths.heading[rows, 0]
+            assert np.all(np.abs(headings) >= np.pi / 6 - 1e-12)
+
+
+def test_compiled_resets_give_back_the_task_path_after_an_episode_on_ones_own():
+    # a vector env row reset with options={"path": ...} follows that path for one episode;
+    # its next reset (compiled, no options) restores the task's circle
+    vec = gym.make_vec("SlipSteerRover-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                       task="circle", radius=10.0)  # fmt: skip
+    vec.reset(seed=0, options={"path": [[0, 0], [5, 0], [10, 1], [15, 3]]})
+    core = vec.unwrapped.core
+    assert core._own_path.all() and core.paths.curvature[0, 5] != 0.1
+    core.reset_rows(np.array([1]))
+    assert core._own_path.tolist() == [True, False]
+    circle = gym.make("SlipSteerRover-v0", task="circle", radius=10.0).unwrapped.core.paths
+    n = int(circle.n_points[0])
+    np.testing.assert_array_equal(core.paths.x[1, :n], circle.x[0, :n])
+    assert core.paths.n_points[1] == n
+
+
+def test_reset_options_are_checked_before_anything_changes():
+    env = gym.make("SlipSteerRover-v0", task="circle")
+    env.reset(seed=0)
+    core = env.unwrapped.core
+    before = core.y.copy(), core.table.copy(), core.rngs[0].bit_generator.state
+    for options, match in (
+        ({"initial_state": [0.0] * 5}, "initial_state"),
+        ({"target_speed": -1.0}, "target_speed"),
+        ({"slope_deg": 95.0}, "slope_deg"),
+        ({"slope_deg": "steep"}, "slope_deg"),
+        ({"colour": 1}, "unknown reset options"),
+        ({"path": [[0, 0], [1, 0]], "bogus": 2}, "unknown reset options"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            core.reset_row(0, options)
+        np.testing.assert_array_equal(core.y, before[0])
+        np.testing.assert_array_equal(core.table, before[1])
+        assert core.rngs[0].bit_generator.state == before[2]
 
 
 @pytest.mark.parametrize("noise", [{}, NOISE], ids=["noise-free", "noisy"])

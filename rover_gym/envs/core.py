@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 from gymnasium.utils import seeding
+from numba import typed
 
 from .. import dynamics, tasks
 from ..drives import DriveLimits
@@ -32,6 +33,8 @@ from .layout import (
     WHEEL_INFO,
     ActionLayout,
     Cfg,
+    Draw,
+    Drawn,
     Flag,
     Geom,
     ICfg,
@@ -184,6 +187,8 @@ class RoverCore:
         self._obs_codes, self._obs_scales = self.obs_layout.codes(), self.obs_layout.scales()
         self._out = None  # the outputs of the last step (the info hands out views of them)
         self._one = None  # step_one's reused per-rover outputs and flags
+        self._draw = self._draw_config()
+        self._rngs_listed = self._rngs_typed = None  # see _rng_list
         self._kernel = StepKernel(num_envs)
         self._compile()
 
@@ -276,9 +281,25 @@ class RoverCore:
             kernels.observe_rows(rows, self._state(), self._model(), self._paths(), out[0])
             kernels.reset_slips(self.y[0], self._geom)
             self._project(0)
+            # the resets, on copies (nothing of this core changes)
+            state, model, paths = (tuple(np.copy(a) for a in arrays) for arrays in
+                                   (self._state(), self._model(), self._paths()))  # fmt: skip
+            spare = np.random.default_rng(0)
+            drawn = np.empty(len(Drawn))
+            kernels.draw_episode(spare, 0, self._draw, model[0], paths, self.paths.spacing,
+                                 drawn)  # fmt: skip
+            kernels.start_episode(0, drawn, np.full(6, np.nan), state, np.copy(self.pending),
+                                  model, paths)  # fmt: skip
+            kernels.reset_rows(rows, typed.List([spare]), self._draw, state, np.copy(self.pending),
+                               model, paths)  # fmt: skip
 
         action = np.zeros((self.n, self.action_dim))
         self._kernel.prepare((action, self._state(), self._model(), self._paths(), out), warmup)
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state["_rngs_listed"] = state["_rngs_typed"] = None  # a typed list does not pickle
+        return state
 
     def __setstate__(self, state):
         self.__dict__.update(state)
@@ -289,20 +310,96 @@ class RoverCore:
     def seed(self, i: int, seed: int | None) -> None:
         self.rngs[i] = seeding.np_random(seed)[0]
 
-    def reset_row(self, i: int, options: dict | None = None) -> None:
-        """Draw a new episode for rover i from its own RNG (the same draws in any env)."""
-        cfg, rng = self.cfg, self.rngs[i]
+    # the options of reset_row (and the env's reset)
+    RESET_OPTIONS = ("path", "turn_angle", "slope_deg", "target_speed", "initial_state")
+    _VEHICLE_DRAWS = ("mass", "yaw_inertia", "cornering_stiffness", "mu")
+
+    def _draw_config(self) -> np.ndarray:
+        """What :func:`kernels.draw_episode` needs of the configuration (layout.Draw)."""
+        cfg = self.cfg
+        d = np.zeros(len(Draw))
+        d[Draw.SLOPE_DEG] = cfg.slope_deg
+        d[Draw.SLOPE_LO], d[Draw.SLOPE_HI] = (
+            cfg.slope_deg_range if cfg.slope_deg_range is not None else (1.0, -1.0)
+        )
+        d[Draw.SLOPE_RAND] = cfg.randomize.get("slope", 0.0)
+        if cfg.task == "random":
+            kwargs = cfg.path_kwargs()
+            d[Draw.RANDOM_PATH] = 1.0
+            d[Draw.PATH_SAMPLES] = tasks._samples(kwargs.get("length", 60.0))
+            d[Draw.MIN_RADIUS] = kwargs["min_radius"]
+            d[Draw.MODES] = tasks.RANDOM_PATH_MODES
+        d[Draw.POINT_TURN] = float(cfg.task == tasks.POINT_TURN)
+        d[Draw.TURN_ANGLE] = math.nan if cfg.turn_angle is None else cfg.turn_angle
+        d[Draw.TURN_LO], d[Draw.TURN_HI] = tasks.TURN_ANGLE_RANGE
+        d[Draw.LATERAL], d[Draw.HEADING], d[Draw.SPEED_FRAC] = cfg.initial_offset
+        d[Draw.TARGET] = cfg.target_speed
+        d[Draw.TARGET_LO], d[Draw.TARGET_HI] = (
+            cfg.target_speed_range if cfg.target_speed_range is not None else (1.0, -1.0)
+        )
+        return d
+
+    def _checked_options(self, options: dict | None) -> dict:
+        """The reset options, checked before anything changes (ValueError naming the bad
+        one); a path fitted and checked against the batch."""
+        cfg = self.cfg
         options = dict(options or {})
-        path, turn_angle = None, None
+        unknown = set(options) - set(self.RESET_OPTIONS)
+        if unknown:
+            raise ValueError(f"unknown reset options {sorted(unknown)}")
         if cfg.task == tasks.POINT_TURN and "path" in options:
             raise ValueError("options['path'] does not apply to the point_turn task")
-        if "turn_angle" in options:  # checked first too
+        if "turn_angle" in options:
             if cfg.task != tasks.POINT_TURN:
                 raise ValueError("options['turn_angle'] applies to the point_turn task only")
-            turn_angle = tasks.check_turn_angle("options['turn_angle']", options.pop("turn_angle"))
-        if "path" in options:  # checked first: a bad path changes nothing
-            path = tasks.as_path(options.pop("path"), cfg.min_path_radius)
-            self.paths.check(path)
+            options["turn_angle"] = tasks.check_turn_angle(
+                "options['turn_angle']", options["turn_angle"]
+            )
+        if "path" in options:
+            options["path"] = tasks.as_path(options["path"], cfg.min_path_radius)
+            self.paths.check(options["path"])
+        if "slope_deg" in options:
+            slope = options["slope_deg"]
+            if (
+                isinstance(slope, bool)
+                or not isinstance(slope, (int, float, np.floating, np.integer))
+                or not (math.isfinite(slope) and abs(slope) < 90.0)
+            ):
+                raise ValueError(
+                    f"options['slope_deg'] must be an angle in (-90, 90) degrees, got {slope!r}"
+                )
+            options["slope_deg"] = float(slope)
+        if "target_speed" in options:
+            target = options["target_speed"]
+            if (
+                isinstance(target, bool)
+                or not isinstance(target, (int, float))
+                or not (math.isfinite(target) and target > 0)
+            ):
+                raise ValueError(f"options['target_speed'] must be positive (m/s), got {target!r}")
+        if "initial_state" in options:
+            state = np.asarray(options["initial_state"], dtype=float)
+            if state.shape != (6,) or not np.all(np.isfinite(state)):
+                raise ValueError(
+                    "options['initial_state'] must be 6 finite numbers [X, Y, psi, u, v, r]"
+                )
+            options["initial_state"] = state
+        return options
+
+    def _restore_task_path(self, i: int) -> None:
+        """After an episode on a path of the options: the task's own path back in row i."""
+        if self._own_path[i]:
+            if self._task_path is not None:
+                self.paths.set(i, self._task_path)
+            self._own_path[i] = False
+
+    def reset_row(self, i: int, options: dict | None = None) -> None:
+        """Draw a new episode for rover i from its own RNG (the same draws in any env): the
+        vehicle's randomisation here, the rest by the compiled functions the vector env's
+        resets run (:func:`kernels.draw_episode`, :func:`kernels.start_episode`); the
+        options then replace what they name (the draws are made all the same)."""
+        cfg, rng = self.cfg, self.rngs[i]
+        options = self._checked_options(options)
         params = self.nominal
         rand = cfg.randomize
         if rand:
@@ -316,76 +413,53 @@ class RoverCore:
                 changes["mu_y_max"] = params.mu_y_max * scale
             params = params.replace(**changes)
         self._set_vehicle(i, params)
-        if cfg.slope_deg_range is not None:
-            slope_deg = rng.uniform(*cfg.slope_deg_range)
-        else:
-            slope_deg = cfg.slope_deg
-        if "slope" in rand:
-            slope_deg *= rng.uniform(1 - rand["slope"], 1 + rand["slope"])
+        self._restore_task_path(i)
+        drawn = np.empty(len(Drawn))
+        kernels.draw_episode(rng, i, self._draw, self.table, self._paths(), self.paths.spacing,
+                             drawn)  # fmt: skip
         if "slope_deg" in options:
-            slope_deg = float(options.pop("slope_deg"))
-        self.slope[i] = math.radians(slope_deg)
-        if cfg.task == "random":
-            self.paths.set(i, tasks.random_path(rng, **cfg.path_kwargs()))
-        if cfg.task == tasks.POINT_TURN and cfg.turn_angle is None:  # drawn, even if given
-            drawn = rng.uniform(*tasks.TURN_ANGLE_RANGE) * (1.0 if rng.uniform() < 0.5 else -1.0)
-            turn_angle = drawn if turn_angle is None else turn_angle
-        elif cfg.task == tasks.POINT_TURN and turn_angle is None:
-            turn_angle = cfg.turn_angle
-        if path is not None:  # this episode's path (after the draws: they stay the same)
-            self.paths.set(i, path)
+            self.slope[i] = math.radians(options["slope_deg"])
+        if "path" in options:  # this episode's path (after the draws: they stay the same)
+            self.paths.set(i, options["path"])
             self._own_path[i] = True
-        elif self._own_path[i]:
-            if self._task_path is not None:
-                self.paths.set(i, self._task_path)
-            self._own_path[i] = False
-        lateral, heading, speed_frac = cfg.initial_offset
-        offset = rng.uniform(-lateral, lateral)
-        dpsi = rng.uniform(-heading, heading)
-        speed_draw = rng.uniform(0.0, speed_frac)
-        # drawn last, so that a range of one speed gives the episode of a fixed target_speed
-        target = cfg.target_speed
-        if cfg.target_speed_range is not None:
-            target = rng.uniform(*cfg.target_speed_range)
+        if "turn_angle" in options:
+            drawn[Drawn.TURN_ANGLE] = options["turn_angle"]
         if "target_speed" in options:
-            target = options.pop("target_speed")
-            if (
-                isinstance(target, bool)
-                or not isinstance(target, (int, float))
-                or not (math.isfinite(target) and target > 0)
-            ):
-                raise ValueError(f"options['target_speed'] must be positive (m/s), got {target!r}")
-        self.target_speed[i] = target
-        # at the path's start pose (the named tasks': the origin heading +X, where this is
-        # exactly [0, offset, dpsi]), offset along the path's left normal
-        x0, y0, h0 = self.paths.start_pose(i)
-        state = np.array(
-            [x0 - offset * math.sin(h0), y0 + offset * math.cos(h0), h0 + dpsi,
-             speed_draw * target, 0.0, 0.0]
-        )  # fmt: skip
-        if turn_angle is not None:  # at rest at the origin, its heading offset drawn
-            state = np.array([0.0, 0.0, dpsi, 0.0, 0.0, 0.0])
-            self.paths.set(i, tasks.point_turn(turn_angle))
-        if "initial_state" in options:
-            state = np.asarray(options.pop("initial_state"), dtype=float)
-            if state.shape != (6,) or not np.all(np.isfinite(state)):
-                raise ValueError(
-                    "options['initial_state'] must be 6 finite numbers [X, Y, psi, u, v, r]"
-                )
-        if options:
-            raise ValueError(f"unknown reset options {sorted(options)}")
+            drawn[Drawn.TARGET] = self.target_speed[i] = options["target_speed"]
+        initial = options.get("initial_state", np.full(6, np.nan))
         if cfg.noisy:  # drawn last
             self.noise_rngs[i] = np.random.default_rng(int(rng.integers(2**63)))
-        self.pending[i] = 0.0
-        self.y[i] = 0.0
-        self.y[i, :6] = state
-        # transient slips at their quasi-static values of the unsteered wheels
-        self.y[i, 6 : 6 + self.n_wheels] = kernels.reset_slips(self.y[i], self._geom)
-        self.prev_action[i] = 0.0
-        self.control_angles[i] = 0.0
-        self.steps[i] = 0
-        self.path_index[i] = 0
-        self.path_index[i], self.progress[i] = self._project(i)
+        kernels.start_episode(i, drawn, initial, self._state(), self.pending, self._model(),
+                              self._paths())  # fmt: skip
+
+    def reset_rows(self, rows) -> None:
+        """New episodes (no options) for ``rows``, the draws of :meth:`reset_row` for each:
+        in one compiled call (:func:`kernels.reset_rows`) unless the vehicle is randomised
+        or noise is on (their draws are made in Python), then row by row."""
+        rows = np.asarray(rows, dtype=np.int64).reshape(-1)
+        if rows.size == 0:
+            return
+        cfg = self.cfg
+        if cfg.noisy or any(key in cfg.randomize for key in self._VEHICLE_DRAWS):
+            for i in rows:
+                self.reset_row(int(i))
+            return
+        for i in rows[self._own_path[rows]]:
+            self._restore_task_path(int(i))
+        kernels.reset_rows(rows, self._rng_list(rows), self._draw, self._state(), self.pending,
+                           self._model(), self._paths())  # fmt: skip
+
+    def _rng_list(self, rows) -> typed.List:
+        """The rovers' Generators as a numba typed list (the same objects: a draw in
+        compiled code advances the Python Generator), rebuilt where a row's was replaced."""
+        if self._rngs_listed is None or len(self._rngs_listed) != self.n:
+            self._rngs_listed = list(self.rngs)
+            self._rngs_typed = typed.List(self.rngs)
+        for i in rows:
+            if self._rngs_listed[i] is not self.rngs[i]:
+                self._rngs_listed[i] = self.rngs[i]
+                self._rngs_typed[i] = self.rngs[i]
+        return self._rngs_typed
 
     def _project(self, i: int) -> tuple:
         """Rover i's closest segment and progress on its path (searched from the hint)."""

@@ -44,7 +44,14 @@ from ..dynamics import (
     yaw_moment,
 )
 from ..steering import ackermann_angle, slip_wheel_force
-from ..tasks import curvature_at, reward_terms_one, task_errors, turn_done
+from ..tasks import (
+    curvature_at,
+    integrate_arcs,
+    random_curvature,
+    reward_terms_one,
+    task_errors,
+    turn_done,
+)
 from ..tires import friction_utilisation
 from .layout import (
     BLOCK,
@@ -53,6 +60,8 @@ from .layout import (
     REWARD_COLUMNS,
     SIMD_MIN,
     Cfg,
+    Draw,
+    Drawn,
     Flag,
     Geom,
     ICfg,
@@ -69,6 +78,7 @@ from .layout import (
 
 N_LANE = len(Lane)
 N_WORK = len(Work)
+N_DRAWN = len(Drawn)
 N_TERMS = len(REWARD_COLUMNS)  # the reward terms are the first rows of ScalarOut
 
 # Environments are forked by AsyncVectorEnv and SB3's SubprocVecEnv, and numba's GNU OpenMP
@@ -561,6 +571,115 @@ def reset_slips(y, geom):
                                   1.0, 0.0, False)  # fmt: skip
         out[w] = vt / max(abs(vl), 1e-9) if abs(vl) > 1e-9 else 0.0
     return out
+
+
+@njit(**JIT_OPTIONS)
+def _pad_path(i, n, paths):
+    """Row i of the paths beyond its n samples: the last sample repeated, curvature 0 (the
+    path goes straight on), as :meth:`rover_gym.tasks.PathBatch.set` pads."""
+    px, py, ph, pk, n_points = paths
+    for j in range(n, px.shape[1]):
+        px[i, j], py[i, j], ph[i, j], pk[i, j] = px[i, n - 1], py[i, n - 1], ph[i, n - 1], 0.0
+    n_points[i] = n
+
+
+@njit(**JIT_OPTIONS)
+def draw_episode(rng, i, draw, table, paths, spacing, out):
+    """Rover i's draws of a new episode from its numpy Generator ``rng``, in the order of
+    :meth:`rover_gym.envs.core.RoverCore.reset_row` after the vehicle's randomisation: the
+    slope (range, then its randomisation), the random task's path (written into row i of
+    ``paths``), the turn angle of the point_turn task, the lateral, heading and speed
+    offsets, the target speed. Writes the slope and target speed into row i of ``table``
+    and the drawn values into ``out`` (:data:`.layout.Drawn`)."""
+    slope_deg = draw[Draw.SLOPE_DEG]
+    if draw[Draw.SLOPE_HI] >= draw[Draw.SLOPE_LO]:
+        slope_deg = rng.uniform(draw[Draw.SLOPE_LO], draw[Draw.SLOPE_HI])
+    share = draw[Draw.SLOPE_RAND]
+    if share > 0.0:
+        slope_deg *= rng.uniform(1.0 - share, 1.0 + share)
+    out[Drawn.SLOPE] = math.radians(slope_deg)
+    table[i, Rover.SLOPE] = out[Drawn.SLOPE]
+    if draw[Draw.RANDOM_PATH] != 0.0:
+        px, py, ph, pk, _ = paths
+        n = int(draw[Draw.PATH_SAMPLES])
+        kappa = pk[i]
+        random_curvature(rng, n, spacing, draw[Draw.MIN_RADIUS], int(draw[Draw.MODES]), kappa)
+        integrate_arcs(kappa, n, spacing, px[i], py[i], ph[i])
+        _pad_path(i, n, paths)
+    turn = math.nan
+    if draw[Draw.POINT_TURN] != 0.0:
+        turn = draw[Draw.TURN_ANGLE]
+        if math.isnan(turn):  # |angle| in TURN_ANGLE_RANGE, either sign
+            turn = rng.uniform(draw[Draw.TURN_LO], draw[Draw.TURN_HI])
+            turn = turn * (1.0 if rng.uniform() < 0.5 else -1.0)
+    out[Drawn.TURN_ANGLE] = turn
+    out[Drawn.OFFSET] = rng.uniform(-draw[Draw.LATERAL], draw[Draw.LATERAL])
+    out[Drawn.DPSI] = rng.uniform(-draw[Draw.HEADING], draw[Draw.HEADING])
+    out[Drawn.SPEED_SHARE] = rng.uniform(0.0, draw[Draw.SPEED_FRAC])
+    target = draw[Draw.TARGET]
+    if draw[Draw.TARGET_HI] >= draw[Draw.TARGET_LO]:
+        target = rng.uniform(draw[Draw.TARGET_LO], draw[Draw.TARGET_HI])
+    out[Drawn.TARGET] = target
+    table[i, Rover.TARGET_SPEED] = target
+
+
+@njit(**JIT_OPTIONS)
+def start_episode(i, drawn, initial, state, pending, model, paths):
+    """Rover i at the start of its episode from its draws ``drawn`` (:data:`.layout.Drawn`):
+    at the path's start pose offset along its left normal, or at rest at the origin for a
+    turn on the spot (whose target marker goes into row i of ``paths``, as
+    :func:`rover_gym.tasks.point_turn` builds it), unless ``initial`` ([X, Y, psi, u, v, r])
+    is finite; the transient slips at their quasi-static values, the previous action,
+    control angles, steps and pending actions zero, the closest path segment and the
+    progress on it."""
+    y, prev_action, control_angles, steps, path_index, progress = state
+    rover, flat_loads, geom, cfg, icfg, lookahead, codes, scales = model
+    px, py, ph, pk, n_points = paths
+    turn = drawn[Drawn.TURN_ANGLE]
+    start = np.zeros(6)
+    if not math.isnan(turn):
+        spacing = cfg[Cfg.SPACING]
+        target = 0.0 + turn
+        px[i, 0], py[i, 0], ph[i, 0], pk[i, 0] = 0.0, 0.0, target, 0.0
+        px[i, 1] = 0.0 + spacing * math.cos(target)
+        py[i, 1] = 0.0 + spacing * math.sin(target)
+        ph[i, 1], pk[i, 1] = target, 0.0
+        _pad_path(i, 2, paths)
+        start[2] = drawn[Drawn.DPSI]
+    else:
+        x0, y0, h0 = px[i, 0], py[i, 0], ph[i, 0]
+        offset = drawn[Drawn.OFFSET]
+        start[0] = x0 - offset * math.sin(h0)
+        start[1] = y0 + offset * math.cos(h0)
+        start[2] = h0 + drawn[Drawn.DPSI]
+        start[3] = drawn[Drawn.SPEED_SHARE] * drawn[Drawn.TARGET]
+    if math.isfinite(initial[0]):
+        start[:] = initial
+    pending[i] = 0.0
+    y[i] = 0.0
+    y[i, :6] = start
+    y[i, 6 : 6 + geom.shape[1]] = reset_slips(y[i], geom)
+    prev_action[i] = 0.0
+    control_angles[i] = 0.0
+    steps[i] = 0
+    path_index[i] = 0
+    seg, prog, _, _, _ = _path_errors(i, y, path_index, paths, cfg, icfg)
+    path_index[i], progress[i] = seg, prog
+
+
+@njit(**JIT_OPTIONS, parallel=True)
+def reset_rows(rows, rngs, draw, state, pending, model, paths):
+    """New episodes for the given rows, each from its own Generator ``rngs[i]`` (a typed
+    list): :func:`draw_episode` then :func:`start_episode`, the same functions the Python
+    reset of one rover calls, so a vector env and N single envs draw the same episodes.
+    The rows run in parallel threads: each touches only its own rows of the arrays and its
+    own Generator."""
+    table, cfg = model[0], model[3]
+    for k in prange(rows.shape[0]):
+        i = rows[k]
+        drawn = np.empty(N_DRAWN)
+        draw_episode(rngs[i], i, draw, table, paths, cfg[Cfg.SPACING], drawn)
+        start_episode(i, drawn, np.full(6, np.nan), state, pending, model, paths)
 
 
 @njit(cache=True)

@@ -23,6 +23,8 @@ __all__ = [
     "Rover",
     "Geom",
     "Cfg",
+    "Draw",
+    "Drawn",
     "ICfg",
     "Mode",
     "WheelOut",
@@ -92,6 +94,19 @@ Cfg = _layout(
     ],
 )
 REWARD_COLUMNS = tuple(Cfg[name] for name in REWARD_WEIGHT_NAMES)
+# what an episode's draws need (len(Draw),), set from the configuration: the slope (deg, a
+# range lo..hi when HI >= LO, else SLOPE_DEG; its randomisation share, 0 for none), the
+# random task's path (PATH_SAMPLES samples, MIN_RADIUS, MODES; RANDOM_PATH 1), the turn on
+# the spot (POINT_TURN 1; TURN_ANGLE, NaN: drawn, |angle| in TURN_LO..TURN_HI), the initial offsets and the target speed
+# (a range when TARGET_HI >= TARGET_LO)
+Draw = _layout(
+    "Draw",
+    "SLOPE_DEG SLOPE_LO SLOPE_HI SLOPE_RAND RANDOM_PATH PATH_SAMPLES MIN_RADIUS MODES "
+    "POINT_TURN TURN_ANGLE TURN_LO TURN_HI LATERAL HEADING SPEED_FRAC TARGET TARGET_LO TARGET_HI",
+)
+# an episode's drawn values (len(Drawn),): slope (rad), turn angle (rad, NaN: no turn),
+# lateral offset (m), heading offset (rad), initial speed share, target speed (m/s)
+Drawn = _layout("Drawn", "SLOPE TURN_ANGLE OFFSET DPSI SPEED_SHARE TARGET")
 # configuration integers (len(ICfg),)
 ICfg = _layout("ICfg", "MODE SUBSTEPS INTERACTION MAX_STEPS BACK AHEAD POINT_TURN")
 Mode = _layout("Mode", "SLIP ACKERMANN TWO_ANGLE FRONT")
@@ -160,6 +175,8 @@ ENUMS = (
     Rover,
     Geom,
     Cfg,
+    Draw,
+    Drawn,
     ICfg,
     Mode,
     WheelOut,

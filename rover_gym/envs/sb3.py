@@ -48,12 +48,13 @@ class RoverSB3VecEnv(VecEnv):
         obs, reward, terminated, truncated = self.core.step_batch(self._actions)
         dones = terminated | truncated
         infos = self.core.row_infos()
-        for i in np.flatnonzero(dones):
+        ended = np.flatnonzero(dones)
+        for i in ended:
             infos[i]["terminal_observation"] = obs[i].copy()
             infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-            self.core.reset_row(i)
-        if dones.any():
-            obs[dones] = self.core.observe(np.flatnonzero(dones))
+        if ended.size:
+            self.core.reset_rows(ended)  # one compiled call
+            obs[dones] = self.core.observe(ended)
         return obs, reward.astype(np.float32), dones, infos
 
     def close(self):

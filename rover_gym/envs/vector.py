@@ -69,8 +69,11 @@ class RoverVectorEnv(ActionScales, VectorEnv):
                     self.core.seed(i, s)
         if options and "path" in options:  # fitted once for all the rovers
             options = dict(options, path=tasks.as_path(options["path"], self.cfg.min_path_radius))
-        for i in range(self.num_envs):
-            self.core.reset_row(i, options)
+        if options:
+            for i in range(self.num_envs):
+                self.core.reset_row(i, options)
+        else:
+            self.core.reset_rows(np.arange(self.num_envs))
         self._autoreset[:] = False
         obs = self.core.observe()
         info = {
@@ -83,10 +86,10 @@ class RoverVectorEnv(ActionScales, VectorEnv):
     def step(self, actions):
         obs, reward, terminated, truncated, info = self.core.step(actions)
         if self._autoreset.any():
-            for i in np.flatnonzero(self._autoreset):
-                self.core.reset_row(i)
+            ended = np.flatnonzero(self._autoreset)
+            self.core.reset_rows(ended)  # one compiled call
             rows = self._autoreset
-            obs[rows] = self.core.observe(np.flatnonzero(rows))
+            obs[rows] = self.core.observe(ended)
             reward[rows] = 0.0
             terminated[rows] = False
             truncated[rows] = False
