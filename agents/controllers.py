@@ -735,6 +735,18 @@ class MPPIController(Controller):
     the path (or whose integration fails) costs ``failure`` for each step left in the
     horizon; one that reaches the path's end stops costing.
 
+    In slip steering the rollouts close a loop on the path errors (``feedback``): the action
+    applied at each step of a rollout, and to the rover, is the plan's plus a linear
+    feedback of the cross-track and heading errors on the differential, with the path-error
+    gains of the ``lqr`` controller's Riccati solution at the rover's speed and curvature;
+    the plan holds what the feedback does not. With open-loop plans the bound missed the
+    slip-steered traverses at 0.2 m/s, where the heading answers slowly (the buggy's, under
+    ``lqr``, takes 25 s to fall from 0.075 to 0.023 rad) against a horizon of 2.5 s: the
+    buggy's 15 degree traverse at 0.46 m RMS, 0.044 m with the loop closed (K = 128,
+    H = 25). Measured on that traverse, the loop matters more than its sign (a reversed gain
+    holds it too, the plan working against it; no gain: 0.19 m over 40 s): the samples are
+    of a closed-loop system whose errors answer within the horizon.
+
     Where the horizon is shorter than ``lookahead`` (H steps at the target speed V_ref
     cover V_ref H dt: 0.5 m at 0.2 m/s and H = 25), a rollout still running at its end adds
     the terminal cost ``terminal (D / lookahead) (e_H + D de/ds)^2``: its cross-track error
@@ -759,6 +771,8 @@ class MPPIController(Controller):
         cost_weights: overrides of :attr:`COST_WEIGHTS`.
         lookahead: the distance (m) a plan must see ahead; the terminal cost makes up for
             the part the horizon does not reach (0: no terminal cost).
+        feedback: close the rollouts' loop on the path errors (see above); default (None):
+            on in slip steering, off in conventional steering, which it does not apply to.
     """
 
     name = "mppi"
@@ -775,10 +789,21 @@ class MPPIController(Controller):
     def __init__(
         self, env, samples: int = 512, horizon: int = 30, temperature: float = 0.1,
         noise=0.1, smoothing: float = 0.8, seed: int | None = 0,
-        cost_weights: dict | None = None, lookahead: float = 1.0, **kwargs,
+        cost_weights: dict | None = None, lookahead: float = 1.0, feedback: bool | None = None,
+        **kwargs,
     ):  # fmt: skip
         super().__init__(env, **kwargs)
         from rover_gym.envs.rollout import Rollouts
+
+        if feedback is None:
+            feedback = self.mode == "slip"
+        if not isinstance(feedback, (bool, np.bool_)):
+            raise ValueError(f"feedback must be True, False or None, got {feedback!r}")
+        if feedback and self.mode != "slip":
+            raise ValueError("feedback acts on the differential: slip steering only")
+        # the path-error gains of the lqr's Riccati solution (model knowledge, as the rest)
+        self._lqr = LQRController(env) if feedback else None
+        self.feedback = bool(feedback)
 
         if not (isinstance(lookahead, (int, float)) and math.isfinite(lookahead)
                 and lookahead >= 0):  # fmt: skip
@@ -885,11 +910,17 @@ class MPPIController(Controller):
             noise[:, t] = c * noise[:, t - 1] + root * white[:, t]
         noise *= self.noise
         noise[0] = 0.0  # the plan itself is one of the samples
-        actions = np.clip(plan[None] + noise, -1.0, 1.0)
         core = self._core
+        feedback, correction = None, np.zeros(a)
+        if self.feedback:
+            gains = self._feedback_gains(row)
+            errors = np.array(core.path_errors(row))
+            feedback, correction = (gains, errors), gains @ errors
+        actions = np.clip(plan[None] + noise, -1.0, 1.0)
         self._rollouts.load(core, row)
+        result = self._rollouts.run(actions, feedback=feedback)
         cost = self.costs(
-            self._rollouts.run(actions), actions, core.prev_action[row].copy(),
+            result, result.actions, core.prev_action[row].copy(),
             float(core.progress[row]), float(core.target_speed[row]),
         )  # fmt: skip
         best = float(cost.min())
@@ -898,7 +929,20 @@ class MPPIController(Controller):
         plan = np.tensordot(weights / weights.sum(), actions, axes=1)
         self.last_plan = plan  # (H, A): the plan whose first action is applied now
         self._plans[row] = np.concatenate([plan[1:], plan[-1:]])
-        return plan[0]
+        return np.clip(plan[0] - correction, -1.0, 1.0)
+
+    def _feedback_gains(self, row: int) -> np.ndarray:
+        """(A, 2): the lqr's gains on the cross-track and heading errors, in differential
+        action per m and per rad, at rover ``row``'s speed and its path's curvature there
+        (the lqr's own floor at the start from rest)."""
+        core, lqr = self._core, self._lqr
+        speed = float(np.hypot(core.y[row, 3], core.y[row, 4]))
+        speed = max(speed, lqr.low_speed * float(core.target_speed[row]), 0.05)
+        kappa = float(core.paths.curvature[row, core.path_index[row]])
+        gain = lqr._gain_at(speed, kappa)
+        out = np.zeros((self._action_size, 2))
+        out[1] = gain[2:4] / self.max_differential_force  # [drive, differential]
+        return out
 
 
 class BreakawayTurn(Controller):

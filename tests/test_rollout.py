@@ -76,6 +76,47 @@ def test_rollouts_leave_the_source_alone_and_load_a_new_path():
                                   core.paths.x[0, : core.paths.n_points[0]])  # fmt: skip
 
 
+def test_a_rollout_with_feedback_is_the_env_stepped_with_that_feedback():
+    # the feedback law applied by hand on a twin: a_t = clip(seq_t - G [e, e_psi]) with the
+    # errors before the step (the loaded state's first, then each step's info); with zero
+    # gains the rollout is the one without feedback, bit for bit
+    env = _env(slope_deg=10.0)
+    env.reset(seed=2)
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        env.step(rng.uniform(-1, 1, 2))
+    core = env.unwrapped.core
+    actions = rng.uniform(-0.5, 0.5, (3, 20, 2))
+    gains = np.array([[0.0, 0.0], [8.0, 20.0]])
+    errors = np.array(core.path_errors(0))
+    rollouts = Rollouts(env, 3)
+    rollouts.load(core)
+    plain = rollouts.run(actions)
+    rollouts.load(core)
+    zero = rollouts.run(actions, feedback=(np.zeros((2, 2)), errors))
+    np.testing.assert_array_equal(zero.cross_track, plain.cross_track)
+    np.testing.assert_array_equal(zero.actions, actions)
+    rollouts.load(core)
+    closed = rollouts.run(actions, feedback=(gains, errors))
+    assert not np.array_equal(closed.cross_track, plain.cross_track)
+    twin = _env(slope_deg=10.0)
+    twin.reset(seed=2)
+    tc = twin.unwrapped.core
+    for name in ("y", "prev_action", "control_angles", "table", "flat_loads", "steps",
+                 "path_index", "progress"):  # fmt: skip
+        getattr(tc, name)[:] = getattr(core, name)
+    tc.paths = core.paths
+    e = errors
+    for t in range(actions.shape[1]):
+        applied = np.clip(actions[1, t] - gains @ e, -1.0, 1.0)
+        np.testing.assert_array_equal(closed.actions[1, t], applied)
+        _, _, terminated, _, info = twin.step(applied)
+        assert closed.cross_track[1, t] == info["cross_track"]
+        e = np.array([info["cross_track"], info["heading_error"]])
+        if terminated:
+            break
+
+
 def test_rollouts_refuse_bad_input():
     env = _env()
     env.reset(seed=0)
@@ -92,6 +133,10 @@ def test_rollouts_refuse_bad_input():
     other = _env(target_speed=2.0)
     with pytest.raises(ValueError, match="configuration"):
         rollouts.load(other.unwrapped.core)
+    rollouts.load(env.unwrapped.core)
+    for feedback in ((np.zeros((2, 3)), np.zeros(2)), (np.zeros((2, 2)), np.array([np.nan, 0]))):
+        with pytest.raises(ValueError, match="feedback"):
+            rollouts.run(np.zeros((2, 3, 2)), feedback=feedback)
 
 
 # ---------------------------------------------------------------- mppi
@@ -108,20 +153,24 @@ def test_mppi_follows_a_circle_and_is_reproducible():
     assert first["max_cross_track"] < 0.3
 
 
-def test_mppi_lowers_the_cost_of_its_plan():
+@pytest.mark.parametrize("feedback", [False, True])
+def test_mppi_lowers_the_cost_of_its_plan(feedback):
     # one iteration moves the plan to the weighted mean of the samples: its rollout costs
-    # less than the zero plan it started from (an independent check of the update's sign)
+    # less than the zero plan it started from (an independent check of the update's sign);
+    # with the feedback, both rollouts closed by it
     env = _env(task="circle", radius=5.0)
     env.reset(seed=0)
-    ctrl = make_controller("mppi", env, samples=256, horizon=20, seed=0)
+    ctrl = make_controller("mppi", env, samples=256, horizon=20, seed=0, feedback=feedback)
     zero = np.zeros((1, 20, 2))
     rollouts = Rollouts(env, 1)
     core = env.unwrapped.core
     start = (core.prev_action[0].copy(), float(core.progress[0]), float(core.target_speed[0]))
+    closed = (ctrl._feedback_gains(0), np.array(core.path_errors(0))) if feedback else None
 
     def cost(plan):
         rollouts.load(core)
-        return float(ctrl.costs(rollouts.run(plan), plan, *start)[0])
+        result = rollouts.run(plan, feedback=closed)
+        return float(ctrl.costs(result, result.actions, *start)[0])
 
     ctrl.plan_step(0)
     assert cost(ctrl.last_plan[None]) < cost(zero)
@@ -194,6 +243,37 @@ def test_mppi_refuses_bad_arguments_naming_them(kwargs, match):
     env = gym.make("SlipSteerRover-v0")
     with pytest.raises(ValueError, match=match):
         make_controller("mppi", env, **kwargs)
+
+
+def test_mppi_feedback_is_for_slip_steering_and_on_there_by_default():
+    slip, steered = gym.make("SlipSteerRover-v0"), gym.make("ConventionalSteerRover-v0")
+    assert make_controller("mppi", slip, samples=4, horizon=2).feedback
+    assert not make_controller("mppi", steered, samples=4, horizon=2).feedback
+    with pytest.raises(ValueError, match="slip steering only"):
+        make_controller("mppi", steered, feedback=True)
+    with pytest.raises(ValueError, match="feedback"):
+        make_controller("mppi", slip, feedback="yes")
+
+
+def test_mppi_feedback_holds_a_slow_slip_steered_traverse():
+    # the buggy's 15 degree traverse at 0.2 m/s: open-loop plans of the 2.5 s horizon let
+    # the rover drift off the path (0.46 m RMS in the benchmark), the rollouts closed by the
+    # lqr's path-error gains hold it (0.044 m there). Here 25 s of it, K = 64: the error at
+    # the end is less than half of the open-loop plans'. Checked failing when the feedback
+    # is in the rollouts but not in the action applied (the plan then answers a model the
+    # rover does not follow); a reversed gain holds the traverse too (MPPI plans around
+    # the loop it knows), so the test is about having the loop, not its sign
+    env = gym.make("SlipSteerRover-v0", task="straight", path_length=20.0, slope_deg=15.0,
+                   vehicle="lrv", target_speed=0.2)  # fmt: skip
+    finals = {}
+    for feedback in (True, False):
+        ctrl = make_controller("mppi", env, samples=64, horizon=25, feedback=feedback)
+        obs, _ = env.reset(seed=0)
+        for _ in range(250):
+            obs, _, term, trunc, info = env.step(ctrl.predict(obs)[0])
+            assert not (term or trunc)
+        finals[feedback] = abs(info["cross_track"])
+    assert finals[True] < 0.5 * finals[False]
 
 
 def test_mppi_steps_only_the_env_it_was_built_on():

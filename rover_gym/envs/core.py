@@ -463,13 +463,23 @@ class RoverCore:
 
     def _project(self, i: int) -> tuple:
         """Rover i's closest segment and progress on its path (searched from the hint)."""
+        seg, progress, _, _ = self._task_errors(i)
+        return seg, progress
+
+    def _task_errors(self, i: int) -> tuple:
         p = self.paths
-        seg, progress, _, _, _ = tasks.task_errors(
+        seg, progress, cross, heading, _ = tasks.task_errors(
             self.cfg.task == tasks.POINT_TURN, p.x[i], p.y[i], p.heading[i],
             int(p.n_points[i]), p.spacing, *self.y[i, :3].tolist(), int(self.path_index[i]),
             tasks.PATH_SEARCH_BACK, tasks.PATH_SEARCH_AHEAD,
         )  # fmt: skip
-        return seg, progress
+        return seg, progress, cross, heading
+
+    def path_errors(self, i: int) -> tuple[float, float]:
+        """Rover i's cross-track and heading errors now (m, rad), noise-free: what the
+        observation shows of them before its noise (a privileged controller's view)."""
+        _, _, cross, heading = self._task_errors(i)
+        return float(cross), float(heading)
 
     def path_length(self, i: int) -> float:
         """Rover i's path length (m; 0 for a turn on the spot)."""

@@ -6,7 +6,8 @@ core of that configuration (pose and velocities, every wheel's transient slip, t
 energies, the previous action and control angles, the step count, the path, the closest
 path segment and the progress on it, and the rover's own, possibly randomised, parameters)
 into all K rows; :meth:`Rollouts.run` steps the K rovers through K action sequences of
-horizon H with the env's own compiled step (the same function the env steps with, so a
+horizon H (optionally with a linear feedback on the path errors added at each step) with
+the env's own compiled step (the same function the env steps with, so a
 rollout of one sequence is the env's trajectory under it, bit for bit) and returns, per
 step, the reward, the info quantities a cost is made of and the episode ends. No env objects
 are created per call.
@@ -34,6 +35,8 @@ class RolloutResult:
             path, reached its end, or the integration went unstable).
         success: reached the end of the path at or before this step.
         states: (K, H, 6) ``[X, Y, psi, u, v, r]`` after each step, when asked for.
+        actions: (K, H, A) the actions applied (with a feedback: the sequences given plus
+            the feedback, clipped to the action space).
     """
 
     def __init__(self, k: int, h: int, states: bool):
@@ -45,6 +48,7 @@ class RolloutResult:
         self.terminated = np.zeros((k, h), dtype=bool)
         self.success = np.zeros((k, h), dtype=bool)
         self.states = np.empty((k, h, 6)) if states else None
+        self.actions = None
 
 
 class Rollouts:
@@ -91,10 +95,16 @@ class Rollouts:
             dst.paths = tasks.PathBatch.stack([source.paths.path(row)] * self.k)
             self._path_of = (x.copy(), y.copy())
 
-    def run(self, actions, states: bool = False) -> RolloutResult:
+    def run(self, actions, states: bool = False, feedback=None) -> RolloutResult:
         """Step every rollout through its action sequence, ``actions`` of shape (K, H, A)
         in the action space's units; returns a :class:`RolloutResult`. The loaded state is
-        consumed: load again before the next run."""
+        consumed: load again before the next run.
+
+        ``feedback`` = ``(gains, errors)`` closes a linear loop on the path errors inside
+        the rollouts: the action applied at step t is ``actions[:, t] - gains @ [e, e_psi]``
+        with e, e_psi each rollout's cross-track and heading errors before the step
+        (``errors`` (2,) before the first, then those the step before returned); ``gains``
+        (A, 2) per action element, clipped to [-1, 1] after."""
         actions = np.asarray(actions, dtype=np.float64)
         if actions.ndim != 3 or actions.shape[0] != self.k or actions.shape[2] != self.action_dim:
             raise ValueError(
@@ -103,13 +113,31 @@ class Rollouts:
         h = actions.shape[1]
         if h < 1:
             raise ValueError("actions must hold at least one step (H >= 1)")
+        if feedback is not None:
+            gains, errors = (np.asarray(a, dtype=np.float64) for a in feedback)
+            if gains.shape != (self.action_dim, 2) or errors.shape != (2,):
+                raise ValueError(
+                    f"feedback must be (gains ({self.action_dim}, 2), errors (2,)), got "
+                    f"{gains.shape} and {errors.shape}"
+                )
+            if not (np.all(np.isfinite(gains)) and np.all(np.isfinite(errors))):
+                raise ValueError("feedback gains and errors must be finite")
+            current = np.broadcast_to(errors, (self.k, 2)).copy()
         out = RolloutResult(self.k, h, states)
+        out.actions = actions if feedback is None else np.empty_like(actions)
         ended = np.zeros(self.k, dtype=bool)
         won = np.zeros(self.k, dtype=bool)
         core = self.core
         for t in range(h):
-            _, reward, terminated, _ = core.step_batch(np.ascontiguousarray(actions[:, t]))
+            step = actions[:, t]
+            if feedback is not None:
+                step = np.clip(step - current @ gains.T, -1.0, 1.0)
+                out.actions[:, t] = step
+            _, reward, terminated, _ = core.step_batch(np.ascontiguousarray(step))
             _, scalar, flags = core._out
+            if feedback is not None:
+                current[:, 0] = scalar[ScalarOut.CROSS_TRACK]
+                current[:, 1] = scalar[ScalarOut.HEADING_ERROR]
             out.reward[:, t] = reward
             out.cross_track[:, t] = scalar[ScalarOut.CROSS_TRACK]
             out.heading_error[:, t] = scalar[ScalarOut.HEADING_ERROR]
