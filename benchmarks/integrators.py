@@ -177,10 +177,11 @@ def top_speed(seconds: float = 10.0, substeps: int = 4) -> dict:
 
     import rover_gym  # noqa: F401
 
-    needed = int(np.ceil(1.5 * TOP_WHEEL_SPEED * 0.1 / 0.1 / 2.5)) + 1  # what the env asks
+    # the env is built only for its model (the drives integrate it here); 8 substeps pass
+    # its check of the substep against the wheel-speed limit
     env = gym.make(
         "SlipSteerRover-v0", task="straight", path_length=400.0, max_cross_track=50.0,
-        max_wheel_speed=TOP_WHEEL_SPEED, substeps=needed,
+        max_wheel_speed=TOP_WHEEL_SPEED, substeps=8,
     ).unwrapped  # fmt: skip
     actions = np.tile(np.array([1.0, 0.0], dtype=np.float32), (int(seconds * 10), 1))
     actions[-20:] = (0.5, 0.5)  # then 2 s of a turn: the lag's transients excited

@@ -279,8 +279,7 @@ class RoverCore:
 
         def warmup():
             kernels.observe_rows(rows, self._state(), self._model(), self._paths(), out[0])
-            kernels.reset_slips(self.y[0], self._geom)
-            self._project(0)
+            self._task_errors(0)
             # the resets, on copies (nothing of this core changes)
             state, model, paths = (tuple(np.copy(a) for a in arrays) for arrays in
                                    (self._state(), self._model(), self._paths()))  # fmt: skip
@@ -461,12 +460,9 @@ class RoverCore:
                 self._rngs_typed[i] = self.rngs[i]
         return self._rngs_typed
 
-    def _project(self, i: int) -> tuple:
-        """Rover i's closest segment and progress on its path (searched from the hint)."""
-        seg, progress, _, _ = self._task_errors(i)
-        return seg, progress
-
     def _task_errors(self, i: int) -> tuple:
+        """Rover i's closest segment, progress, cross-track and heading errors on its path
+        (searched from the hint)."""
         p = self.paths
         seg, progress, cross, heading, _ = tasks.task_errors(
             self.cfg.task == tasks.POINT_TURN, p.x[i], p.y[i], p.heading[i],
