@@ -671,6 +671,11 @@ class LQRController(SteadyStateFeedforward):
         use = min(lateral / (self.vehicle.mu_y_max * g * max(cos_slope, 1e-3)), 1.0)
         return max(math.sqrt(1.0 - use * use), 0.2)
 
+    def scheduled_speed(self, speed: float, target_speed: float) -> float:
+        """The speed the gains and steady states are taken at: the rover's, but at least
+        ``low_speed`` times the target speed (the start from rest) and 0.05 m/s."""
+        return max(speed, self.low_speed * target_speed, 0.05)
+
     def _yaw_governor(self, d, kappa: float, feedback: float) -> float:
         """The feedback, faded out where it drives the yaw rate's departure from the path's
         past u max_yaw_slip / l on a slope (slip steering; see ``max_yaw_slip``)."""
@@ -688,7 +693,7 @@ class LQRController(SteadyStateFeedforward):
         # a start from rest (see low_speed): the gains of low_speed V_ref, the crab angle
         # scaled by V / (low_speed V_ref), the path errors by its square root
         floor = self.low_speed * d["target_speed"]
-        speed = max(d["speed"], floor, 0.05)
+        speed = self.scheduled_speed(d["speed"], d["target_speed"])
         ramp = min(max(d["speed"], 0.0) / floor, 1.0) if floor > 0 else 1.0
         kappa = self._preview_curvature(d, self.preview)
         command = self._lookup(kappa, speed) + self._slope_term(d)
@@ -936,8 +941,8 @@ class MPPIController(Controller):
         action per m and per rad, at rover ``row``'s speed and its path's curvature there
         (the lqr's own floor at the start from rest)."""
         core, lqr = self._core, self._lqr
-        speed = float(np.hypot(core.y[row, 3], core.y[row, 4]))
-        speed = max(speed, lqr.low_speed * float(core.target_speed[row]), 0.05)
+        speed = lqr.scheduled_speed(float(np.hypot(core.y[row, 3], core.y[row, 4])),
+                                    float(core.target_speed[row]))  # fmt: skip
         kappa = float(core.paths.curvature[row, core.path_index[row]])
         gain = lqr._gain_at(speed, kappa)
         out = np.zeros((self._action_size, 2))

@@ -15,10 +15,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["rk4_step", "kutta3_step", "heun3_step", "ros2_step", "ROS2_GAMMA", "dense_w_solve",
-           "rosenbrock_step", "ROS34PW2", "RosenbrockTableau", "rk4", "euler"]
-
-ROS2_GAMMA = 1.0 + 1.0 / np.sqrt(2.0)  # ROS2's gamma: L-stable
+__all__ = ["rk4_step", "kutta3_step", "heun3_step", "ros2_step", "dense_w_solve",
+           "rosenbrock_step", "ROS2", "ROS34PW2", "RosenbrockTableau", "rk4", "euler"]
 
 
 def rk4_step(f: Callable, x: np.ndarray, u, dt: float) -> np.ndarray:
@@ -46,23 +44,6 @@ def heun3_step(f: Callable, x: np.ndarray, u, dt: float) -> np.ndarray:
     return x + (0.25 * dt) * (k1 + 3.0 * k3)
 
 
-def ros2_step(f: Callable, w_solve: Callable, x: np.ndarray, u, dt: float) -> np.ndarray:
-    """One step of the two-stage Rosenbrock W-method ROS2 (second order for any matrix W,
-    L-stable where W is the Jacobian of f):
-
-        (I - gamma dt W) k1 = f(x)
-        (I - gamma dt W) k2 = f(x + dt k1) - 2 k1
-        x+ = x + dt (3 k1 + k2) / 2,     gamma = 1 + 1/sqrt(2).
-
-    ``w_solve(x, u, c, b)`` returns k solving (I - c W(x, u)) k = b (batched like x). W
-    needs only to hold the stiff part of the Jacobian: where it is 0 the step is Heun's
-    explicit second-order method. Two evaluations of f and one factorisation per step."""
-    c = ROS2_GAMMA * dt
-    k1 = w_solve(x, u, c, f(x, u))
-    k2 = w_solve(x, u, c, f(x + dt * k1, u) - 2.0 * k1)
-    return x + (0.5 * dt) * (3.0 * k1 + k2)
-
-
 class RosenbrockTableau:
     """A Rosenbrock (W-)method given as (gamma_ij including the diagonal gamma, alpha_ij,
     b_i) of the form (I - gamma dt W) k_i = dt f(x + sum_j alpha_ij k_j) + dt W sum_j
@@ -85,6 +66,13 @@ class RosenbrockTableau:
         self.c = np.diag(1.0 / np.diag(g)) - inverse
         self.m = b @ inverse
 
+
+# Verwer et al.'s ROS2: two stages, order 2 for any W, L-stable with gamma = 1 + 1/sqrt(2)
+_G2 = 1.0 + 1.0 / np.sqrt(2.0)
+ROS2 = RosenbrockTableau(
+    "ros2", 2, gamma=[[_G2, 0.0], [-2.0 * _G2, _G2]], alpha=[[0.0, 0.0], [1.0, 0.0]],
+    b=[0.5, 0.5],
+)  # fmt: skip
 
 # Rang & Angermann's ROS34PW2: four stages, order 3 for any W (a W-method), L-stable,
 # stiffly accurate
@@ -109,8 +97,10 @@ ROS34PW2 = RosenbrockTableau(
 def rosenbrock_step(
     f: Callable, w_solve: Callable, x: np.ndarray, u, dt: float, tableau=ROS34PW2
 ) -> np.ndarray:
-    """One step of a Rosenbrock (W-)method ``tableau`` (:class:`RosenbrockTableau`) with
-    ``w_solve`` as in :func:`ros2_step`: one evaluation of f per stage, one factorisation."""
+    """One step of a Rosenbrock (W-)method ``tableau`` (:class:`RosenbrockTableau`): one
+    evaluation of f per stage, one factorisation. ``w_solve(x, u, c, b)`` returns k solving
+    (I - c W(x, u)) k = b (batched like x); W needs only to hold the stiff part of the
+    Jacobian (where it is 0 the method is explicit)."""
     t = tableau
     c = t.gamma * dt
     stages = []
@@ -127,8 +117,19 @@ def rosenbrock_step(
     return out
 
 
+def ros2_step(f: Callable, w_solve: Callable, x: np.ndarray, u, dt: float) -> np.ndarray:
+    """One step of ROS2 (:data:`ROS2`, by :func:`rosenbrock_step`):
+
+        (I - gamma dt W) k1 = f(x)
+        (I - gamma dt W) k2 = f(x + dt k1) - 2 k1
+        x+ = x + dt (3 k1 + k2) / 2,     gamma = 1 + 1/sqrt(2);
+
+    with W = 0 it is Heun's explicit second-order method. Two evaluations of f."""
+    return rosenbrock_step(f, w_solve, x, u, dt, ROS2)
+
+
 def dense_w_solve(jacobian: Callable) -> Callable:
-    """A ``w_solve`` for :func:`ros2_step` from ``jacobian(x, u)`` (..., d, d), by dense
+    """A ``w_solve`` for :func:`rosenbrock_step` from ``jacobian(x, u)`` (..., d, d), by dense
     LU (numpy.linalg.solve)."""
 
     def solve(x, u, c, b):
