@@ -586,7 +586,9 @@ class LQRController(SteadyStateFeedforward):
         self.grip_budget = bool(grip_budget)
         if not (isinstance(max_yaw_slip, (int, float)) and math.isfinite(max_yaw_slip)
                 and max_yaw_slip >= 0):  # fmt: skip
-            raise ValueError(f"max_yaw_slip must be a non-negative angle (rad), got {max_yaw_slip!r}")
+            raise ValueError(
+                f"max_yaw_slip must be a non-negative angle (rad), got {max_yaw_slip!r}"
+            )
         self.max_yaw_slip = float(max_yaw_slip)
         self._arm = float(np.max(np.abs(self.vehicle.axle_x)))  # the farthest axle (m)
         if not (isinstance(low_speed, (int, float)) and 0.0 < low_speed <= 1.0):

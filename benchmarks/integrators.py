@@ -15,7 +15,8 @@ env kernel integrates):
     real axis (2.785): an explicit method's substep must stay under it at every speed.
 (b) accuracy per cost: RK4, two three-stage third-order methods (Kutta's and Heun's) and
     two linearly implicit, L-stable methods, the two-stage Rosenbrock W-method ROS2 and the
-    four-stage third-order ROS34PW2 (:mod:`rover_gym.integrators`), at 1 to 5 substeps: right-hand-side evaluations per control period, and the position error
+    four-stage third-order ROS34PW2 (:mod:`rover_gym.integrators`), at 1 to 5 substeps:
+    right-hand-side evaluations per control period, and the position error
     after two 20 s drives against a tight-tolerance reference (``scipy.integrate.solve_ivp``,
     DOP853, rtol 1e-11, atol 1e-12, restarted at every control period, where the action
     changes): the smooth drive of ``benchmarks.throughput`` (f) and a drive of uniformly

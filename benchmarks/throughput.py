@@ -26,8 +26,10 @@ the machine's speed affects every env alike):
     step of ``gym.make("SlipSteerRover-v0")`` and then the first step of a vector env of 128
     (the threaded kernel), median over repeats;
 (i) one control step of the ``mppi`` controller (K = 512 rollouts of H = 30 steps through
-    :class:`rover_gym.envs.rollout.Rollouts`) on SlipSteerRover-v0, and the rollouts'
-    rover-steps per second.
+    :class:`rover_gym.envs.rollout.Rollouts`) on SlipSteerRover-v0, the rollouts'
+    rover-steps per second, and the rollouts alone (one compiled call of the whole horizon,
+    with the step's feedback) per rover step against the threaded kernel of (g): at 1x the
+    rollouts run at the kernel's throughput.
 
 Prints a table and writes JSON (``--json PATH``). ``--quick`` uses fewer repeats and
 shorter runs. The last column says whether the performance targets are met (single step
@@ -343,7 +345,25 @@ def mppi_step_time(repeats: int, samples: int = 512, horizon: int = 30) -> dict:
             ctrl.plan_step(0)
 
     step = _median(steps, 3, repeats)  # per step: _median divides by ``number``
-    return {"step_s": step, "rover_steps_per_s": samples * horizon / step}
+    # the rollouts alone (load and one compiled run of the K sequences), with the feedback
+    # of the step's slip steering
+    rollouts, core = ctrl._rollouts, env.unwrapped.core
+    white = np.random.default_rng(0).standard_normal((samples, horizon, 2))
+    actions = np.clip(ctrl.last_plan[None] + ctrl.noise * white, -1.0, 1.0)  # as the step's
+    feedback = (ctrl._feedback_gains(0), np.array(core.path_errors(0)))
+
+    def runs(number):
+        for _ in range(number):
+            rollouts.load(core, 0)
+            rollouts.run(actions, feedback=feedback)
+
+    run = _median(runs, 3, repeats)
+    return {
+        "step_s": step,
+        "rover_steps_per_s": samples * horizon / step,
+        "rollouts_s": run,
+        "rollout_s_per_rover_step": run / (samples * horizon),
+    }
 
 
 def _verdict(ok: bool, target: str) -> str:
@@ -450,7 +470,15 @@ def _run(args) -> int:
         f"{'(i) one mppi step, K=512, H=30':<46} {mppi['step_s'] * 1e3:>11.1f} ms "
         f"{'':>10}  {_verdict(mppi['step_s'] <= 0.025, '<= 25 ms')}"
     )
-    print(f"{'    its rollouts, rover-steps/s':<46} {mppi['rover_steps_per_s']:>14,.0f}")
+    per_step = mppi["rollout_s_per_rover_step"]
+    print(
+        f"{'    its rollouts alone (one compiled call)':<46} {mppi['rollouts_s'] * 1e3:>11.1f} ms "
+        f"{mppi['rollouts_s'] / mppi['step_s']:>9.2f}x"
+    )
+    print(
+        f"{'    per rover step, against (g) threaded':<46} {per_step * us:>8.2f} us/rover "
+        f"{per_step / parts['parallel_s_per_rover']:>5.2f}x"
+    )
     if args.json:
         write_json(
             args.json,

@@ -15,8 +15,19 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["rk4_step", "kutta3_step", "heun3_step", "ros2_step", "dense_w_solve",
-           "rosenbrock_step", "ROS2", "ROS34PW2", "RosenbrockTableau", "rk4", "euler"]
+__all__ = [
+    "rk4_step",
+    "kutta3_step",
+    "heun3_step",
+    "ros2_step",
+    "dense_w_solve",
+    "rosenbrock_step",
+    "ROS2",
+    "ROS34PW2",
+    "RosenbrockTableau",
+    "rk4",
+    "euler",
+]
 
 
 def rk4_step(f: Callable, x: np.ndarray, u, dt: float) -> np.ndarray:

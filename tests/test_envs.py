@@ -327,8 +327,8 @@ def test_compiled_resets_draw_what_the_reset_of_one_rover_draws(monkeypatch):
         ("slip", {"task": "point_turn"}),
         ("slip", {"task": "straight", "slope_deg_range": (0.0, 20.0), "path_length": 8.0}),
     ]  # fmt: skip
-    for steering, kwargs in configs:
-        cores = [RoverCore(_build_config(steering, dict(kwargs)), 5) for _ in range(2)]
+    for mode, kwargs in configs:
+        cores = [RoverCore(_build_config(mode, dict(kwargs)), 5) for _ in range(2)]
         for core in cores:
             for i in range(5):
                 core.seed(i, 100 + i)

@@ -79,17 +79,20 @@ def test_rollouts_leave_the_source_alone_and_load_a_new_path():
 def test_a_rollout_with_feedback_is_the_env_stepped_with_that_feedback():
     # the feedback law applied by hand on a twin: a_t = clip(seq_t - G [e, e_psi]) with the
     # errors before the step (the loaded state's first, then each step's info); with zero
-    # gains the rollout is the one without feedback, bit for bit
+    # gains the rollout is the one without feedback, bit for bit. K = 37 rollouts make two
+    # blocks of the compiled rollout (32 and 5 rovers, in parallel threads): a row of each
+    # is replayed
     env = _env(slope_deg=10.0)
     env.reset(seed=2)
     rng = np.random.default_rng(4)
     for _ in range(5):
         env.step(rng.uniform(-1, 1, 2))
     core = env.unwrapped.core
-    actions = rng.uniform(-0.5, 0.5, (3, 20, 2))
+    k = 37
+    actions = rng.uniform(-0.5, 0.5, (k, 20, 2))
     gains = np.array([[0.0, 0.0], [8.0, 20.0]])
     errors = np.array(core.path_errors(0))
-    rollouts = Rollouts(env, 3)
+    rollouts = Rollouts(env, k)
     rollouts.load(core)
     plain = rollouts.run(actions)
     rollouts.load(core)
@@ -99,22 +102,23 @@ def test_a_rollout_with_feedback_is_the_env_stepped_with_that_feedback():
     rollouts.load(core)
     closed = rollouts.run(actions, feedback=(gains, errors))
     assert not np.array_equal(closed.cross_track, plain.cross_track)
-    twin = _env(slope_deg=10.0)
-    twin.reset(seed=2)
-    tc = twin.unwrapped.core
-    for name in ("y", "prev_action", "control_angles", "table", "flat_loads", "steps",
-                 "path_index", "progress"):  # fmt: skip
-        getattr(tc, name)[:] = getattr(core, name)
-    tc.paths = core.paths
-    e = errors
-    for t in range(actions.shape[1]):
-        applied = np.clip(actions[1, t] - gains @ e, -1.0, 1.0)
-        np.testing.assert_array_equal(closed.actions[1, t], applied)
-        _, _, terminated, _, info = twin.step(applied)
-        assert closed.cross_track[1, t] == info["cross_track"]
-        e = np.array([info["cross_track"], info["heading_error"]])
-        if terminated:
-            break
+    for row in (1, k - 1):
+        twin = _env(slope_deg=10.0)
+        twin.reset(seed=2)
+        tc = twin.unwrapped.core
+        for name in ("y", "prev_action", "control_angles", "table", "flat_loads", "steps",
+                     "path_index", "progress"):  # fmt: skip
+            getattr(tc, name)[:] = getattr(core, name)
+        tc.paths = core.paths
+        e = errors
+        for t in range(actions.shape[1]):
+            applied = np.clip(actions[row, t] - gains @ e, -1.0, 1.0)
+            np.testing.assert_array_equal(closed.actions[row, t], applied)
+            _, _, terminated, _, info = twin.step(applied)
+            assert closed.cross_track[row, t] == info["cross_track"]
+            e = np.array([info["cross_track"], info["heading_error"]])
+            if terminated:
+                break
 
 
 def test_rollouts_refuse_bad_input():

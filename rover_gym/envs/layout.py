@@ -97,8 +97,8 @@ REWARD_COLUMNS = tuple(Cfg[name] for name in REWARD_WEIGHT_NAMES)
 # what an episode's draws need (len(Draw),), set from the configuration: the slope (deg, a
 # range lo..hi when HI >= LO, else SLOPE_DEG; its randomisation share, 0 for none), the
 # random task's path (PATH_SAMPLES samples, MIN_RADIUS, MODES; RANDOM_PATH 1), the turn on
-# the spot (POINT_TURN 1; TURN_ANGLE, NaN: drawn, |angle| in TURN_LO..TURN_HI), the initial offsets and the target speed
-# (a range when TARGET_HI >= TARGET_LO)
+# the spot (POINT_TURN 1; TURN_ANGLE, NaN: drawn, |angle| in TURN_LO..TURN_HI), the initial
+# offsets and the target speed (a range when TARGET_HI >= TARGET_LO)
 Draw = _layout(
     "Draw",
     "SLOPE_DEG SLOPE_LO SLOPE_HI SLOPE_RAND RANDOM_PATH PATH_SAMPLES MIN_RADIUS MODES "

@@ -6,11 +6,12 @@ core of that configuration (pose and velocities, every wheel's transient slip, t
 energies, the previous action and control angles, the step count, the path, the closest
 path segment and the progress on it, and the rover's own, possibly randomised, parameters)
 into all K rows; :meth:`Rollouts.run` steps the K rovers through K action sequences of
-horizon H (optionally with a linear feedback on the path errors added at each step) with
-the env's own compiled step (the same function the env steps with, so a
-rollout of one sequence is the env's trajectory under it, bit for bit) and returns, per
-step, the reward, the info quantities a cost is made of and the episode ends. No env objects
-are created per call.
+horizon H (optionally with a linear feedback on the path errors added at each step) in one
+compiled call, :func:`rover_gym.envs.kernels.rollout`, which steps blocks of rovers in
+parallel threads through the whole horizon with the env's own compiled step (the same
+function the env steps with, so a rollout of one sequence is the env's trajectory under it,
+bit for bit) and returns, per step, the reward, the info quantities a cost is made of and
+the episode ends. No env objects are created per call, and no Python runs per step.
 """
 
 from __future__ import annotations
@@ -18,8 +19,8 @@ from __future__ import annotations
 import numpy as np
 
 from .. import tasks
+from . import kernels
 from .core import RoverCore
-from .layout import Flag, ScalarOut
 
 __all__ = ["Rollouts", "RolloutResult"]
 
@@ -35,20 +36,17 @@ class RolloutResult:
             path, reached its end, or the integration went unstable).
         success: reached the end of the path at or before this step.
         states: (K, H, 6) ``[X, Y, psi, u, v, r]`` after each step, when asked for.
-        actions: (K, H, A) the actions applied (with a feedback: the sequences given plus
+        actions: (K, H, A) the actions given (with a feedback: the sequences given plus
             the feedback, clipped to the action space).
     """
 
-    def __init__(self, k: int, h: int, states: bool):
-        self.reward = np.empty((k, h))
-        self.cross_track = np.empty((k, h))
-        self.heading_error = np.empty((k, h))
-        self.speed = np.empty((k, h))
-        self.progress = np.empty((k, h))
-        self.terminated = np.zeros((k, h), dtype=bool)
-        self.success = np.zeros((k, h), dtype=bool)
+    def __init__(self, k: int, h: int, a: int, states: bool):
+        self._values = np.empty((5, k, h))  # the compiled rollout's outputs
+        self._ends = np.empty((2, k, h), dtype=bool)
+        self.reward, self.cross_track, self.heading_error, self.speed, self.progress = self._values
+        self.terminated, self.success = self._ends
         self.states = np.empty((k, h, 6)) if states else None
-        self.actions = None
+        self.actions = np.empty((k, h, a))
 
 
 class Rollouts:
@@ -70,6 +68,8 @@ class Rollouts:
         self.k = int(num_rollouts)
         self.action_dim = self.core.action_dim
         self._path_of = None  # (x, y) of the path last loaded
+        self._out = None  # the step's outputs for K rovers, reused (scratch of a run)
+        self._no_states = np.empty((self.k, 0, 6))
 
     def load(self, source: RoverCore, row: int = 0) -> None:
         """Copy the full state of rover ``row`` of ``source`` (a core of the same
@@ -113,6 +113,10 @@ class Rollouts:
         h = actions.shape[1]
         if h < 1:
             raise ValueError("actions must hold at least one step (H >= 1)")
+        if not np.all(np.isfinite(actions)):
+            bad = tuple(int(i) for i in np.argwhere(~np.isfinite(actions))[0])
+            raise ValueError(f"actions must be finite, got {actions[bad]} at index {bad}")
+        gains, errors = np.zeros((0, 2)), np.zeros(2)
         if feedback is not None:
             gains, errors = (np.asarray(a, dtype=np.float64) for a in feedback)
             if gains.shape != (self.action_dim, 2) or errors.shape != (2,):
@@ -122,31 +126,15 @@ class Rollouts:
                 )
             if not (np.all(np.isfinite(gains)) and np.all(np.isfinite(errors))):
                 raise ValueError("feedback gains and errors must be finite")
-            current = np.broadcast_to(errors, (self.k, 2)).copy()
-        out = RolloutResult(self.k, h, states)
-        out.actions = actions if feedback is None else np.empty_like(actions)
-        ended = np.zeros(self.k, dtype=bool)
-        won = np.zeros(self.k, dtype=bool)
+            gains = np.ascontiguousarray(gains)
+        out = RolloutResult(self.k, h, self.action_dim, states)
         core = self.core
-        for t in range(h):
-            step = actions[:, t]
-            if feedback is not None:
-                step = np.clip(step - current @ gains.T, -1.0, 1.0)
-                out.actions[:, t] = step
-            _, reward, terminated, _ = core.step_batch(np.ascontiguousarray(step))
-            _, scalar, flags = core._out
-            if feedback is not None:
-                current[:, 0] = scalar[ScalarOut.CROSS_TRACK]
-                current[:, 1] = scalar[ScalarOut.HEADING_ERROR]
-            out.reward[:, t] = reward
-            out.cross_track[:, t] = scalar[ScalarOut.CROSS_TRACK]
-            out.heading_error[:, t] = scalar[ScalarOut.HEADING_ERROR]
-            out.speed[:, t] = scalar[ScalarOut.SPEED]
-            out.progress[:, t] = scalar[ScalarOut.PROGRESS]
-            won |= flags[Flag.SUCCESS] & ~ended
-            ended |= terminated
-            out.terminated[:, t] = ended
-            out.success[:, t] = won
-            if states:
-                out.states[:, t] = core.y[:, :6]
+        if self._out is None:
+            self._out = core._new_outputs()
+        recorded = out.states if states else self._no_states
+        kernels.rollout(
+            np.ascontiguousarray(actions), gains, errors, core.pending, core._state(),
+            core._model(), core._paths(), self._out, out.actions, out._values, out._ends,
+            recorded,
+        )  # fmt: skip
         return out
