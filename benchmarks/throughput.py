@@ -18,9 +18,9 @@ the machine's speed affects every env alike):
     drive against 80 substeps (how the default of 4 was chosen);
 (g) where the time of (b) goes at N=4096: the kernel's cost per RK4 substep and its fixed
     per-rover work (one thread, fitted over 3 to 8 substeps), the threaded kernel, and the
-    resets (one compiled call for the rows whose episodes ended; one rover's reset_row
-    beside it), beside the budget that 1e6 steps/s leaves (``benchmarks.integrators`` says why
-    the substeps cannot be fewer);
+    resets (the compiled draw and start of the rows whose episodes ended, which the step
+    runs inside its call; one rover's reset_row beside it), beside the budget that 1e6
+    steps/s leaves (``benchmarks.integrators`` says why the substeps cannot be fewer);
 (h) compile time from a cold cache: in a fresh process with numba's cache pointed at an empty
     folder (``NUMBA_CACHE_DIR``, the package's own cache untouched), the import and first
     step of ``gym.make("SlipSteerRover-v0")`` and then the first step of a vector env of 128
@@ -243,7 +243,7 @@ def vector_breakdown(repeats: int, n: int = 4096, counts=(3, 4, 6, 8)) -> dict:
     per_step = max(int(round(ends / steps)), 1)
     rows = np.arange(per_step) * (n // per_step)
 
-    def batch_resets(k):  # the vector env's: one compiled call for the step's rows
+    def batch_resets(k):  # the draw and start functions the vector env's step runs
         for _ in range(k):
             core.reset_rows(rows)
 

@@ -312,6 +312,30 @@ def test_vector_env_equals_single_envs(env_id, noise, randomize):
     np.testing.assert_array_equal(np.array(sync_obs), single_obs)
 
 
+def test_a_threaded_vector_env_with_resets_in_its_step_equals_single_envs(monkeypatch):
+    # 70 rovers: the threaded kernel (from 64 rovers on) in blocks of 32, 32 and 6, with the
+    # next-step autoresets inside its call (kernels.step_reset_parallel); the reference is
+    # 70 single envs reset by hand. The fused route must not fall back to reset_rows
+    n, steps = 70, 60
+    kw = {"task": "random", "path_length": 5.0, "randomize": {"slope": 0.2}, "slope_deg": 5.0,
+          "max_episode_steps": 25}  # fmt: skip
+    actions = np.random.default_rng(3).uniform(-1, 1, (steps, n, 2)).astype(np.float32)
+    single_obs, single_rew = _run_singles("SlipSteerRover-v0", n, 20, actions, **kw)
+    vec = gym.make_vec("SlipSteerRover-v0", num_envs=n, vectorization_mode="vector_entry_point",
+                       **kw)  # fmt: skip
+    obs, _ = vec.reset(seed=20)
+    monkeypatch.setattr(type(vec.core), "reset_rows", lambda *a: pytest.fail("Python reset"))
+    vec_obs, vec_rew, resets = [obs], [], 0
+    for act in actions:
+        obs, rew, term, trunc, info = vec.step(act)
+        vec_obs.append(obs)
+        vec_rew.append(rew)
+        resets += int(np.sum(term | trunc))
+    assert resets >= n  # every row ended at least once
+    np.testing.assert_array_equal(np.array(vec_obs), single_obs)
+    np.testing.assert_array_equal(np.array(vec_rew), single_rew)
+
+
 def test_compiled_resets_draw_what_the_reset_of_one_rover_draws(monkeypatch):
     # RoverCore.reset_rows (one compiled call for the rows) against reset_row (the vehicle
     # draws and the options in Python, the same compiled draw and start functions) on
@@ -407,6 +431,9 @@ def test_sb3_adapter_matches_dummy_vec_env(noise):
         np.testing.assert_array_equal(r1, r2)
         np.testing.assert_array_equal(d1, d2)
         for a, b, done in zip(i1, i2, d1, strict=True):
+            # the info of an episode's last step is of that step, not of the new episode
+            np.testing.assert_array_equal(a["state"], b["state"])
+            assert a["reward_terms"] == b["reward_terms"]
             if done:
                 ended += 1
                 np.testing.assert_array_equal(a["terminal_observation"], b["terminal_observation"])

@@ -22,11 +22,16 @@ PARALLEL_MIN_ENVS = 64  # batches from this size step on all of numba's threads 
 
 
 def _entry(n: int, args: tuple):
-    """The compiled step for these argument types, looked up (compiled, or loaded from
-    numba's cache, if needed) once. Safe to call directly because the core always passes
-    arrays of the same dtypes, dimensions and C layout (actions are made C-contiguous
-    float64 first). With ``NUMBA_DISABLE_JIT=1`` it is the Python function itself."""
-    step = kernels.step_parallel if n >= PARALLEL_MIN_ENVS else kernels.step_serial
+    """The compiled step for these argument types (with the resets: a sixth argument),
+    looked up (compiled, or loaded from numba's cache, if needed) once. Safe to call
+    directly because the core always passes arrays of the same dtypes, dimensions and C
+    layout (actions are made C-contiguous float64 first). With ``NUMBA_DISABLE_JIT=1`` it
+    is the Python function itself."""
+    parallel = n >= PARALLEL_MIN_ENVS
+    if len(args) == 6:
+        step = kernels.step_reset_parallel if parallel else kernels.step_reset_serial
+    else:
+        step = kernels.step_parallel if parallel else kernels.step_serial
     if numba.config.DISABLE_JIT:
         return step
     signature = tuple(step.typeof_pyval(a) for a in args)
@@ -58,9 +63,12 @@ def sigint_deferred():
 
 
 class StepKernel:
-    """The compiled step of a core of ``n`` rovers: ``kernel(args)`` runs it; ``prepare``
-    compiles it now, with Ctrl-C held back, and runs ``warmup`` (which calls the core's
-    other compiled functions once, so that they compile here too)."""
+    """The compiled step of a core of ``n`` rovers (:func:`kernels.step_serial` or
+    ``step_parallel``; with the resets in the same call, :func:`kernels.step_reset_serial`
+    or ``step_reset_parallel``, when the arguments hold the resets' tuple):
+    ``kernel(args)`` runs it; ``prepare`` compiles it now, with Ctrl-C held back, and runs
+    ``warmup`` (which calls the core's other compiled functions once, so that they compile
+    here too)."""
 
     def __init__(self, n: int):
         self.n = n

@@ -190,6 +190,7 @@ class RoverCore:
         self._draw = self._draw_config()
         self._rngs_listed = self._rngs_typed = None  # see _rng_list
         self._kernel = StepKernel(num_envs)
+        self._reset_kernel = StepKernel(num_envs)  # the step with resets, compiled at first use
         self._compile()
 
     # ------------------------------------------------------------------ action scales
@@ -308,6 +309,8 @@ class RoverCore:
 
     def seed(self, i: int, seed: int | None) -> None:
         self.rngs[i] = seeding.np_random(seed)[0]
+        if self._rngs_typed is not None:  # keep the compiled resets' list in step
+            self._rngs_listed[i] = self._rngs_typed[i] = self.rngs[i]
 
     # the options of reset_row (and the env's reset)
     RESET_OPTIONS = ("path", "turn_angle", "slope_deg", "target_speed", "initial_state")
@@ -541,6 +544,60 @@ class RoverCore:
         self._noisy(obs, range(self.n))
         return obs, scalar[ScalarOut.REWARD], flags[Flag.TERMINATED], flags[Flag.TRUNCATED]
 
+    def step_autoreset(self, action, before=None, at_end: bool = False) -> tuple:
+        """:meth:`step_batch` with autoresets: ``before`` (N,) bool marks rows whose episode
+        ended at the last step, which get a new episode instead of this step (its first
+        observation, reward 0, not ended: Gymnasium's next-step autoreset); with
+        ``at_end``, rows whose episode ends at this step get a new one after it (SB3's
+        same-step autoreset). Returns (obs, reward, terminated, truncated, terminal_obs,
+        terminal_state): ``terminal_obs`` (N, obs_dim) and ``terminal_state`` (N, 6) hold,
+        in the rows reset at their end, the episode's last observation and [X, Y, psi, u,
+        v, r]. The draws are :meth:`reset_rows`' for those rows.
+
+        The resets run inside the compiled step (:func:`kernels.step_reset_parallel`)
+        unless :meth:`reset_rows` would make them row by row in Python (a randomised
+        vehicle, noise) or a row holds a path of the reset options: then after it."""
+        n = self.n
+        before = np.zeros(n, dtype=bool) if before is None else np.asarray(before, dtype=bool)
+        terminal_obs = np.zeros((n, self.obs_dim), np.float32)
+        terminal_state = np.zeros((n, 6))
+        cfg = self.cfg
+        if (
+            cfg.noisy
+            or any(key in cfg.randomize for key in self._VEHICLE_DRAWS)
+            or self._own_path.any()
+        ):
+            obs, reward, terminated, truncated = self.step_batch(action)
+            rows = before.copy()
+            if at_end:
+                rows |= terminated | truncated
+                ended = (terminated | truncated) & ~before
+                terminal_obs[ended] = obs[ended]
+                terminal_state[ended] = self.y[ended, :6]
+            if rows.any():
+                self.reset_rows(np.flatnonzero(rows))
+                obs[rows] = self.observe(np.flatnonzero(rows))
+                wheel, scalar, flags = self._out
+                scalar[: len(tasks.REWARD_TERMS), before] = 0.0
+                scalar[ScalarOut.REWARD, before] = 0.0
+                flags[:, before] = False
+            return obs, reward, terminated, truncated, terminal_obs, terminal_state
+        action = self._actuate(self._shaped_action(action, (n, self.action_dim)), False)
+        obs, flags, wheel, scalar = out = self._new_outputs()
+        resets = (before, bool(at_end), self._rng_list(()), self._draw, self.pending,
+                  terminal_obs, terminal_state)  # fmt: skip
+        args = (action, self._state(), self._model(), self._paths(), out, resets)
+        if self._reset_kernel._entry is None:
+            self._reset_kernel.prepare(args, lambda: None)
+        bad = self._reset_kernel(args)
+        if bad >= 0:
+            raise self._bad_action(action, bad, single=False)
+        self._out = (wheel, scalar, flags)
+        reward, terminated, truncated = (
+            scalar[ScalarOut.REWARD], flags[Flag.TERMINATED], flags[Flag.TRUNCATED]
+        )  # fmt: skip
+        return obs, reward, terminated, truncated, terminal_obs, terminal_state
+
     def step(self, action) -> tuple:
         """Step all rovers; returns (obs, reward, terminated, truncated, info arrays)."""
         return (*self.step_batch(action), self.batch_info())
@@ -579,14 +636,15 @@ class RoverCore:
         info["sim_unstable"] = flags[Flag.SIM_UNSTABLE]
         return info
 
-    def row_infos(self, rows=None) -> list[dict]:
+    def row_infos(self, rows=None, states=None) -> list[dict]:
         """Each rover's info from the last step (scalars as Python numbers, per-wheel arrays
-        of their own), of the given rows (default all), sharing the conversions."""
+        of their own), of the given rows (default all), sharing the conversions; ``states``
+        (N, 6) in place of the rovers' [X, Y, psi, u, v, r] now (those a reset replaced)."""
         rows = range(self.n) if rows is None else rows
         wheel, scalar, flags = self._out
         values = scalar.T.tolist()  # the rows are laid out in the order of the keys
         ends = flags[Flag.SUCCESS :].T.tolist()
-        states = self.y[:, :6].copy()
+        states = self.y[:, :6].copy() if states is None else states
         per_wheel = wheel.transpose(1, 0, 2)
         return [_compiled_row(values[i], per_wheel[i], states[i], ends[i]) for i in rows]
 

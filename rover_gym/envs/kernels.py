@@ -616,6 +616,84 @@ def rollout(actions, gains, errors, pending, state, model, paths, out, applied, 
 
 
 @njit(**JIT_OPTIONS)
+def _reset_block(i0, action, state, model, paths, out, resets):
+    """After the step of rovers i0 .. i0 + BLOCK - 1: new episodes for those ``resets``
+    names (see :func:`step_reset_serial`), each drawn from its own Generator and started
+    by :func:`draw_episode` and :func:`start_episode` (the functions of
+    :func:`reset_rows`), and their first observation written over the step's."""
+    before, at_end, rngs, draw, pending, terminal_obs, terminal_state = resets
+    rover, flat_loads, geom, cfg, icfg, lookahead, codes, scales = model
+    obs, flags, _, scalar_out = out
+    pk, n_points = paths[3], paths[4]
+    nb = min(BLOCK, state[0].shape[0] - i0)
+    for b in range(nb):
+        i = i0 + b
+        ended = at_end and (flags[Flag.TERMINATED, i] or flags[Flag.TRUNCATED, i])
+        if not (before[i] or ended):
+            continue
+        if ended:  # the episode's last observation, before the new one replaces it
+            for j in range(obs.shape[1]):
+                terminal_obs[i, j] = obs[i, j]
+            for j in range(6):
+                terminal_state[i, j] = state[0][i, j]
+        drawn = np.empty(N_DRAWN)
+        draw_episode(rngs[i], i, draw, rover, paths, cfg[Cfg.SPACING], drawn)
+        start_episode(i, drawn, np.full(6, np.nan), state, pending, model, paths)
+        _, prog, cross, err, _ = _path_errors(i, state[0], state[4], paths, cfg, icfg)
+        length = (n_points[i] - 1) * cfg[Cfg.SPACING]
+        _observe_one(
+            i, state[0], rover, state[1], state[2], pk, length, cfg, codes, scales,
+            lookahead, cross, err, prog, obs,
+        )  # fmt: skip
+        if before[i]:  # the step of this row did not count: no reward, no end
+            for t in range(N_TERMS):
+                scalar_out[t, i] = 0.0
+            scalar_out[ScalarOut.REWARD, i] = 0.0
+            for f in range(flags.shape[0]):
+                flags[f, i] = False
+
+
+@njit(**JIT_OPTIONS)
+def step_reset_serial(action, state, model, paths, out, resets):
+    """:func:`step_serial` with the resets in the same call, rovers one block after the
+    other. ``resets`` = (before (N,) bool, at_end (bool), rngs (typed list of the rovers'
+    Generators), the draw configuration (:data:`.layout.Draw`), the pending actions
+    (N, D, A), terminal_obs (N, obs_dim), terminal_state (N, 6)):
+
+    - a row with ``before`` set (an episode that ended at the last step: the next-step
+      autoreset of Gymnasium's vector envs) gets a new episode instead of its step: its
+      observation is the new episode's first, its reward, reward terms and flags zero;
+    - with ``at_end``, a row whose episode ends at this step (terminated or truncated: the
+      same-step autoreset of SB3) gets a new episode after it: its last observation goes
+      into ``terminal_obs``, its last [X, Y, psi, u, v, r] into ``terminal_state``, and the
+      new episode's first observation into the observation; its reward and flags stay
+      those of the step.
+
+    A reset row's step is computed and then overwritten (the reset sets every state the
+    step changes), so the rovers in a block stay together in SIMD lanes. The draws are
+    those of :func:`reset_rows` for the same rows, in the same order."""
+    bad = first_nonfinite(action)
+    if bad >= 0:
+        return bad
+    for blk in range((state[0].shape[0] + BLOCK - 1) // BLOCK):
+        _step_block(blk * BLOCK, action, state, model, paths, out)
+        _reset_block(blk * BLOCK, action, state, model, paths, out, resets)
+    return -1
+
+
+@njit(**JIT_OPTIONS, parallel=True)
+def step_reset_parallel(action, state, model, paths, out, resets):
+    """:func:`step_reset_serial` with the blocks spread over numba's threads."""
+    bad = first_nonfinite(action)
+    if bad >= 0:
+        return bad
+    for blk in prange((state[0].shape[0] + BLOCK - 1) // BLOCK):
+        _step_block(blk * BLOCK, action, state, model, paths, out)
+        _reset_block(blk * BLOCK, action, state, model, paths, out, resets)
+    return -1
+
+
+@njit(**JIT_OPTIONS)
 def observe_rows(rows, state, model, paths, obs):
     """Observation of the given rows (after a reset), from their path errors at the hint."""
     y, prev_action, control_angles, steps, path_index, progress = state

@@ -45,16 +45,17 @@ class RoverSB3VecEnv(VecEnv):
         self._actions = np.asarray(actions)
 
     def step_wait(self):
-        obs, reward, terminated, truncated = self.core.step_batch(self._actions)
+        # the rows whose episodes end get their new one in the same compiled call
+        obs, reward, terminated, truncated, last, last_state = self.core.step_autoreset(
+            self._actions, at_end=True
+        )
         dones = terminated | truncated
-        infos = self.core.row_infos()
-        ended = np.flatnonzero(dones)
-        for i in ended:
-            infos[i]["terminal_observation"] = obs[i].copy()
+        states = self.core.y[:, :6].copy()
+        states[dones] = last_state[dones]  # the info of an episode's last step is of it
+        infos = self.core.row_infos(states=states)
+        for i in np.flatnonzero(dones):
+            infos[i]["terminal_observation"] = last[i]
             infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-        if ended.size:
-            self.core.reset_rows(ended)  # one compiled call
-            obs[dones] = self.core.observe(ended)
         return obs, reward.astype(np.float32), dones, infos
 
     def close(self):

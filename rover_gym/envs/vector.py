@@ -84,15 +84,10 @@ class RoverVectorEnv(ActionScales, VectorEnv):
         return obs, _vector_info(info, self.num_envs)
 
     def step(self, actions):
-        obs, reward, terminated, truncated, info = self.core.step(actions)
-        if self._autoreset.any():
-            ended = np.flatnonzero(self._autoreset)
-            self.core.reset_rows(ended)  # one compiled call
-            rows = self._autoreset
-            obs[rows] = self.core.observe(ended)
-            reward[rows] = 0.0
-            terminated[rows] = False
-            truncated[rows] = False
+        # the rows whose episodes ended get their new one instead of this step, in the
+        # same compiled call
+        obs, reward, terminated, truncated, *_ = self.core.step_autoreset(actions, self._autoreset)
+        info = self.core.batch_info()
         self._autoreset = terminated | truncated
         return (
             obs,
