@@ -24,9 +24,10 @@ env kernel integrates):
     differences): the accuracy the method itself allows; the Jacobian and its
     factorisation are not counted among the evaluations.
 (c) stability at the top wheel speed: full drive from rest for 10 s with the wheel-speed
-    limit raised to 10 m/s (the env refuses that limit at its default substeps), the last
-    2 s turning (drive 0.5, differential 0.5), each method at 4 substeps: the speed reached
-    and the error of the velocities against the reference.
+    limit raised to 10 m/s, the last 2 s turning (drive 0.5, differential 0.5), each method
+    at 4 substeps, and the env itself at its default substeps (which adds those the tire
+    lag's stability asks for where the wheels are fast): the speed reached, the error of
+    the velocities against the reference, and the env's substeps per period.
 
 Prints a table; ``--json PATH`` writes the numbers.
 """
@@ -38,6 +39,7 @@ import numpy as np
 from rover_gym import dynamics, integrators, steering
 from rover_gym._cli import ArgumentParser, table_to
 from rover_gym._io import write_json
+from rover_gym.envs import kernels
 from rover_gym.envs.layout import Rover
 
 RK4_REAL_BOUND = 2.785  # RK4's stability interval on the negative real axis: [-2.785, 0]
@@ -187,8 +189,23 @@ def top_speed(seconds: float = 10.0, substeps: int = 4) -> dict:
     actions = np.tile(np.array([1.0, 0.0], dtype=np.float32), (int(seconds * 10), 1))
     actions[-20:] = (0.5, 0.5)  # then 2 s of a turn: the lag's transients excited
     out, reference = {}, None
-    for name in ("reference", *METHODS):
-        y = drive(name, 1 if name == "reference" else substeps, actions, env, 0.0)
+    ends = {name: drive(name, 1 if name == "reference" else substeps, actions, env, 0.0)
+            for name in ("reference", *METHODS)}  # fmt: skip
+    # the env itself at that limit and its default substeps: the kernel adds the substeps
+    # the lag's stability asks for where the wheels are fast (kernels.substeps_of)
+    own = gym.make(
+        "SlipSteerRover-v0", task="straight", path_length=400.0, max_cross_track=50.0,
+        max_wheel_speed=TOP_WHEEL_SPEED,
+    ).unwrapped  # fmt: skip
+    own.reset(seed=0, options={"initial_state": [0.0] * 6})
+    periods = 0
+    for action in actions:
+        y = own.core.y[0]
+        periods += kernels.substeps_of(y[3], y[4], y[5], own.core._geom, own.core._cfg_f,
+                                       own.core._cfg_i)  # fmt: skip
+        own.step(action)
+    ends["env (adaptive)"] = own.core.y[0].copy()
+    for name, y in ends.items():
         reference = y if reference is None else reference
         finite = bool(np.all(np.isfinite(y)))
         out[name] = {
@@ -196,6 +213,7 @@ def top_speed(seconds: float = 10.0, substeps: int = 4) -> dict:
             "velocity_error": float(np.max(np.abs(y[3:6] - reference[3:6]))) if finite
             else float("inf"),
         }  # fmt: skip
+    out["env (adaptive)"]["mean_substeps"] = periods / len(actions)
     return out
 
 
@@ -273,9 +291,12 @@ def _run(args) -> int:
         print(f"    {name:<10} {row['evaluations']:>5} {errors}")
     top = top_speed()
     print(f"(c) full drive from rest, wheel-speed limit {TOP_WHEEL_SPEED:g} m/s, 8 s straight and")
-    print("    2 s turning (drive and differential 0.5), 4 substeps: the speed reached")
+    print("    2 s turning (drive and differential 0.5), 4 substeps (the env: its default")
+    print("    4, and more where the wheels are fast): the speed reached")
     for name, row in top.items():
-        print(f"    {name:<10} {row['speed']:6.2f} m/s, velocity error {row['velocity_error']:.2e}")
+        extra = f", {row['mean_substeps']:.2f} substeps a period" if "mean_substeps" in row else ""
+        print(f"    {name:<14} {row['speed']:6.2f} m/s, velocity error "
+              f"{row['velocity_error']:.2e}{extra}")  # fmt: skip
     if args.json:
         write_json(args.json, {"stiffness": stiff, "accuracy": acc, "top_speed": top})
     return 0

@@ -5,7 +5,7 @@ The kernel (rover_gym.envs.kernels) arranges the library's scalar functions in i
 blocks of rovers in SIMD lanes, flat configuration arrays indexed by layout enums, the
 quantities of a control period computed once. This reference goes the plain way, rover by
 rover: the commands from the documented action scales and steering laws
-(rover_gym.steering), ``substeps`` RK4 steps (rover_gym.integrators.rk4) of
+(rover_gym.steering), the documented number of RK4 steps (rover_gym.integrators.rk4) of
 rover_gym.dynamics.relaxed_rhs with the documented drive limits, then the path errors
 (rover_gym.tasks.path_errors), and the reward terms, observation, episode end and info
 written out here from the docstring. A column read from the wrong slot, a weight applied
@@ -104,6 +104,18 @@ def observation(cfg, y, errors_row, paths_row, slope, target, action, control_an
     return np.clip(obs, -10.0, 10.0).astype(np.float32)
 
 
+def substeps(cfg, vehicle, y):
+    """The docstring's Integration section: ``substeps``, or the fewest n with
+    w (control_dt / n) / sigma <= 1.25 for w the contact speed of the fastest wheel at the
+    start of the period, at most 20 max_wheel_speed control_dt / (1.25 sigma) rounded up."""
+    u, v, r = y[3], y[4], y[5]
+    w = float(np.max(np.hypot(u - r * vehicle.wheel_y, v + r * vehicle.wheel_x)))
+    most = max(cfg.substeps, math.ceil(20.0 * cfg.max_wheel_speed * cfg.control_dt
+                                       / (1.25 * cfg.relaxation_length)))  # fmt: skip
+    return min(max(cfg.substeps, math.ceil(w * cfg.control_dt / (1.25 * cfg.relaxation_length))),
+               most)  # fmt: skip
+
+
 def step_row(core, i, action):
     """The expected outcome of one control step of rover i of ``core`` under ``action``
     (A,), from the core's state before the step. Returns a dict of y, obs, reward, terms,
@@ -125,7 +137,7 @@ def step_row(core, i, action):
 
     y0 = core.y[i].copy()
     with np.errstate(all="ignore"):
-        y1 = integrators.rk4(rhs, y0, None, cfg.control_dt, cfg.substeps)
+        y1 = integrators.rk4(rhs, y0, None, cfg.control_dt, substeps(cfg, vehicle, y0))
     y1[np.abs(y1) < FLUSH_BELOW] = 0.0
     bound = 10.0 * cfg.max_wheel_speed
     unstable = bool(

@@ -518,9 +518,10 @@ def test_the_kernel_rk4_converges_at_fourth_order_to_solve_ivp_of_the_library_mo
     assert all(ratio > 2.0**3.5 for ratio in ratios), ratios
 
 
-def _library_solution(env, y0, action, seconds):
-    """[X, Y, psi, u, v, r] after ``seconds`` of ``action`` from the integrated state y0:
-    solve_ivp (DOP853, tolerance 1e-13) of dynamics.relaxed_rhs with the env's settings."""
+def _library_solution(env, y0, action, seconds, full=False):
+    """[X, Y, psi, u, v, r] (``full``: the whole integrated state) after ``seconds`` of
+    ``action`` from the integrated state y0: solve_ivp (DOP853, tolerance 1e-13) of
+    dynamics.relaxed_rhs with the env's settings."""
     from scipy.integrate import solve_ivp
 
     from rover_gym.drives import DriveLimits
@@ -539,7 +540,28 @@ def _library_solution(env, y0, action, seconds):
         )
 
     out = solve_ivp(rhs, (0.0, seconds), y0, method="DOP853", rtol=1e-13, atol=1e-13)
-    return out.y[:6, -1]
+    return out.y[:, -1] if full else out.y[:6, -1]
+
+
+def test_a_10_m_s_wheel_speed_limit_integrates_stably_at_the_default_substeps():
+    # at a 10 m/s wheel-speed limit the tire lag relaxes at |v_l| / sigma = 100/s, and 4
+    # fixed RK4 substeps (25 ms) follow a turn at the top speed 2-5 m/s off (the env used to
+    # refuse that limit); the kernel gives a rover whose wheels are that fast the substeps
+    # the lag's stability needs. Full drive from rest for 8 s, then 2 s of a turn: the
+    # velocities against solve_ivp of the library's model (measured 2e-6; 1e-3 m/s and
+    # rad/s is far below anything physical and far above round-off)
+    env = _flat(max_wheel_speed=10.0)
+    assert env.cfg.substeps == rover_gym.envs.config.EnvConfig.substeps
+    env.reset(seed=0, options={"initial_state": [0.0] * 6})
+    y0 = env.core.y[0].copy()
+    for _ in range(80):
+        env.step(np.array([1.0, 0.0], np.float32))
+    mid = _library_solution(env, y0, [1.0, 0.0], 8.0, full=True)
+    for _ in range(20):
+        env.step(np.array([0.5, 0.5], np.float32))
+    end = _library_solution(env, mid, [0.5, 0.5], 2.0)
+    assert math.hypot(mid[3], mid[4]) > 10.0  # the drive reached the limit
+    np.testing.assert_allclose(env.core.y[0, 3:6], end[3:6], rtol=0, atol=1e-3)
 
 
 def test_at_rest_with_zero_input_nothing_moves():

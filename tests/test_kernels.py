@@ -119,9 +119,9 @@ def configurations(draw):
         kw["steer_mode"] = draw(st.sampled_from(STEER_MODES))
         kw["max_steer_angle"] = draw(st.floats(0.2, 0.9))
         kw["max_steer_rate"] = draw(st.one_of(st.none(), st.floats(0.2, 3.0)))
-    # the config's stability rule: 1.5 v_max h / sigma <= 2.5
-    needed = 1.5 * kw["max_wheel_speed"] * kw["control_dt"] / (2.5 * kw["relaxation_length"])
-    kw["substeps"] = max(1, math.ceil(needed)) + draw(st.integers(0, 3))
+    # any substeps: the kernel adds those the tire lag's stability needs, per rover and
+    # period (the reference follows the documented rule)
+    kw["substeps"] = draw(st.integers(1, 6))
     return steering, kw
 
 

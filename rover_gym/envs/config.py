@@ -11,6 +11,7 @@ from .. import tasks
 from ..steering import STEER_MODES, STEERINGS
 from ..vehicles import VehicleParams
 from ..vehicles import get as get_vehicle
+from .layout import LAG_STEP
 
 __all__ = ["EnvConfig", "DEFAULT_REWARD_WEIGHTS", "DEFAULT_RANDOMIZE", "STEER_MODES"]
 
@@ -248,15 +249,6 @@ class EnvConfig:
             raise ValueError("lookahead must be non-negative distances (m)")
         if len(self.initial_offset) != 3 or not all(d >= 0 for d in self.initial_offset):
             raise ValueError("initial_offset must be (lateral m, heading rad, speed fraction) >= 0")
-        # RK4 on the tire lag is stable for |v_l| dt_sub / sigma below about 2.7; wheels stay
-        # below 1.1 max_wheel_speed under power (with margin for coasting faster)
-        h = self.control_dt / self.substeps
-        if 1.5 * self.max_wheel_speed * h / self.relaxation_length > 2.5:
-            raise ValueError(
-                f"substep {h:.4g} s is too long for relaxation_length "
-                f"{self.relaxation_length} m at "
-                f"max_wheel_speed {self.max_wheel_speed} m/s: raise substeps"
-            )
 
     @property
     def noisy(self) -> bool:
@@ -266,6 +258,15 @@ class EnvConfig:
     @property
     def substep(self) -> float:
         return self.control_dt / self.substeps
+
+    @property
+    def max_substeps(self) -> int:
+        """The most substeps a control period takes: those the tire lag's stability bound
+        (:data:`.layout.LAG_STEP`) asks for at wheel speeds of 20 x ``max_wheel_speed``
+        (past 10 x it a rover is flagged ``sim_unstable``), at least ``substeps``."""
+        fastest = 20.0 * self.max_wheel_speed
+        needed = math.ceil(fastest * self.control_dt / (LAG_STEP * self.relaxation_length))
+        return max(self.substeps, needed)
 
     @property
     def slope(self) -> float:

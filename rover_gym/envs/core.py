@@ -266,6 +266,7 @@ class RoverCore:
         i = np.zeros(len(ICfg), dtype=np.int64)
         i[ICfg.MODE] = Mode.SLIP if cfg.steering == "slip" else _STEER_MODES[cfg.steer_mode]
         i[ICfg.SUBSTEPS] = cfg.substeps
+        i[ICfg.MAX_SUBSTEPS] = cfg.max_substeps
         i[ICfg.INTERACTION] = int(cfg.interaction)
         i[ICfg.MAX_STEPS] = -1 if cfg.max_episode_steps is None else cfg.max_episode_steps
         i[ICfg.BACK], i[ICfg.AHEAD] = tasks.PATH_SEARCH_BACK, tasks.PATH_SEARCH_AHEAD

@@ -2,7 +2,8 @@
 control period and computes everything the environments return.
 
 Per rover: the drive commands (eq. 44, or eq. 6 with the minimum-radius law or two control
-angles, and the steering rate limit), ``substeps`` RK4 steps of
+angles, and the steering rate limit), ``substeps`` RK4 steps (more where the rover's wheels
+are fast enough for the tire lag's stability to ask for them: :func:`substeps_of`) of
 :func:`rover_gym.dynamics.relaxed_rhs` (eq. 27 with the tire lag, the drive limits and the
 energies), the path errors, the reward terms, the observation and the info quantities. It is
 written once: every formula is a scalar function of the physics library
@@ -56,6 +57,7 @@ from ..tires import friction_utilisation
 from .layout import (
     BLOCK,
     FLUSH_BELOW,
+    LAG_STEP,
     N_ACC,
     REWARD_COLUMNS,
     SIMD_MIN,
@@ -429,6 +431,23 @@ def _finish(i, b, state, model, paths, out, wheel, ys, act, unstable):
 
 
 @njit(**JIT_OPTIONS)
+def substeps_of(u, v, r, geom, cfg, icfg):
+    """The RK4 substeps of a rover's control period from its body velocities at the start:
+    ``substeps``, or more where the tire lag's stability asks for them, the fewest n with
+    w (control_dt / n) / sigma <= :data:`.layout.LAG_STEP` for w the contact speed
+    |(u - r y, v + r x)| of its fastest wheel (at most ``max_substeps``)."""
+    fastest = 0.0
+    for w in range(geom.shape[1]):
+        speed = math.hypot(u - r * geom[Geom.WHEEL_Y, w], v + r * geom[Geom.WHEEL_X, w])
+        fastest = max(fastest, speed)
+    needed = fastest * cfg[Cfg.CONTROL_DT] / (LAG_STEP * cfg[Cfg.SIGMA])
+    base, most = icfg[ICfg.SUBSTEPS], icfg[ICfg.MAX_SUBSTEPS]
+    if not needed <= base:  # NaN too
+        return most if not needed < most else max(base, int(math.ceil(needed)))
+    return base
+
+
+@njit(**JIT_OPTIONS)
 def _end_of_period(nb, i0, y, cur, y0, unstable, cfg, dim):
     """After the last substep: flush tiny state entries to 0, flag unstable rovers (speeds
     past 10 x the wheel-speed limit, yaw rate past 20 rad/s, or non-finite) and give them
@@ -466,15 +485,22 @@ def _step_block(i0, action, state, model, paths, out):
     lane = np.empty((N_LANE, BLOCK))
     act = np.empty((n_act, BLOCK))
     y0, cur, ks, tmp = ys[0], ys[1], ys[2:6], ys[6]
+    # ---- RK4 substeps (integrators.rk4_step), all lanes at once; each lane its own
+    # number of substeps (substeps_of) and their length h: (h / 2, h, h / 6) in ``weights``
+    weights = np.empty((3, BLOCK))
+    counts = np.empty(BLOCK, dtype=np.int64)
+    most = 0
     for b in range(nb):
         _prepare(i0 + b, b, action, state, model, wheel, lane, ys, act)
-    # ---- RK4 substeps (integrators.rk4_step), all lanes at once
-    h = cfg[Cfg.SUBSTEP]
-    half = 0.5 * h
-    sixth = h / 6.0
+        n = substeps_of(cur[3, b], cur[4, b], cur[5, b], geom, cfg, icfg)
+        h = cfg[Cfg.SUBSTEP] if n == icfg[ICfg.SUBSTEPS] else cfg[Cfg.CONTROL_DT] / n
+        weights[0, b], weights[1, b], weights[2, b] = 0.5 * h, h, h / 6.0
+        counts[b] = n
+        most = max(most, n)
     # one evaluation site for the 4 stages of every substep and the forces at the end (each
-    # inlined copy of _rhs costs seconds of compilation)
-    n_stages = 4 * icfg[ICfg.SUBSTEPS]
+    # inlined copy of _rhs costs seconds of compilation); a lane with fewer substeps than
+    # the block's most keeps its state through the block's last ones
+    n_stages = 4 * most
     unstable = np.zeros(BLOCK, dtype=np.bool_)
     for e in range(n_stages + 1):
         stage = e % 4
@@ -485,16 +511,19 @@ def _step_block(i0, action, state, model, paths, out):
         if e == n_stages:
             break
         if stage < 3:
-            weight = h if stage == 2 else half
+            weight = weights[1] if stage == 2 else weights[0]
             for j in range(dim):
                 for b in range(nb):
-                    tmp[j, b] = cur[j, b] + weight * k[j, b]
+                    tmp[j, b] = cur[j, b] + weight[b] * k[j, b]
         else:
+            sixth = weights[2]
+            substep = e // 4
             for j in range(dim):
                 for b in range(nb):
-                    cur[j, b] = cur[j, b] + sixth * (
+                    new = cur[j, b] + sixth[b] * (
                         ks[0, j, b] + 2.0 * (ks[1, j, b] + ks[2, j, b]) + ks[3, j, b]
                     )
+                    cur[j, b] = new if substep < counts[b] else cur[j, b]
     for b in range(nb):
         i = i0 + b
         length, cross, err, prog = _finish(

@@ -40,6 +40,7 @@ __all__ = [
     "FLUSH_BELOW",
     "BLOCK",
     "SIMD_MIN",
+    "LAG_STEP",
     "R_REF",
     "GRAVITY_OBS_SCALE",
     "ObsSource",
@@ -108,7 +109,7 @@ Draw = _layout(
 # lateral offset (m), heading offset (rad), initial speed share, target speed (m/s)
 Drawn = _layout("Drawn", "SLOPE TURN_ANGLE OFFSET DPSI SPEED_SHARE TARGET")
 # configuration integers (len(ICfg),)
-ICfg = _layout("ICfg", "MODE SUBSTEPS INTERACTION MAX_STEPS BACK AHEAD POINT_TURN")
+ICfg = _layout("ICfg", "MODE SUBSTEPS MAX_SUBSTEPS INTERACTION MAX_STEPS BACK AHEAD POINT_TURN")
 Mode = _layout("Mode", "SLIP ACKERMANN TWO_ANGLE FRONT")
 # per-wheel outputs (len(WheelOut), N, 2n), one row per info key
 WHEEL_INFO = (
@@ -193,6 +194,11 @@ ENUMS = (
 # coasting rover's speed decays exponentially and subnormal floats (below 2.2e-308) make x86
 # arithmetic 5-10x slower; no physical quantity here is meaningful below 1e-100
 FLUSH_BELOW = 1e-100
+# the tire lag's stability bound on a substep h: w h / sigma <= LAG_STEP, w the contact
+# speed of the rover's fastest wheel at the start of the control period (RK4 measured stable
+# to 2.0 on a turn at a 10 m/s wheel-speed limit, unstable at 2.5); a rover whose wheels are
+# that fast gets more substeps than ``substeps`` in that period
+LAG_STEP = 1.25
 # rovers stepped together; a block of SIMD_MIN rovers or more runs its loops wheel by wheel
 # over all lanes (SIMD code), a smaller one rover by rover (faster there, same bits)
 BLOCK = 32
@@ -202,7 +208,8 @@ SIMD_MIN = 4
 def fingerprint() -> list:
     """Every name and value of the layouts (the kernels' cache guard compiles it in)."""
     out = [(cls.__name__, m.name, int(m)) for cls in ENUMS for m in cls]
-    return out + [("FLUSH_BELOW", FLUSH_BELOW), ("BLOCK", BLOCK), ("SIMD_MIN", SIMD_MIN)]
+    return out + [("FLUSH_BELOW", FLUSH_BELOW), ("BLOCK", BLOCK), ("SIMD_MIN", SIMD_MIN),
+                  ("LAG_STEP", LAG_STEP)]  # fmt: skip
 
 
 # ----------------------------------------------------------------------------- spaces

@@ -44,7 +44,7 @@ _DOC_COMMON = """
     | ``target_speed`` | 1.0 | reference speed (m/s) |
     | ``target_speed_range`` | None | (low, high): a uniform random target speed per episode (m/s), then also the last observation element |
     | ``control_dt`` | 0.1 | control period (s) |
-    | ``substeps`` | 4 | RK4 substeps per control period (25 ms; see Integration) |
+    | ``substeps`` | 4 | RK4 substeps per control period (25 ms), more where a rover's wheels are fast (see Integration) |
     | ``interaction`` | True | elliptical Fx-Fy interaction (paper 5.1.4) |
     | ``rolling_resistance`` | 0.02 | rolling resistance coefficient f_r (force f_r F_z per wheel) |
     | ``max_episode_steps`` | 1000 (registered) | truncation (TimeLimit) |
@@ -167,7 +167,12 @@ _DOC_COMMON = """
     one, and at standstill the tire is a stiff spring instead of a singular slip angle.
     RK4 at control_dt / substeps (25 ms by default: halving it moves a 20 s path by about
     1 mm; states below 1e-100 are set to 0 after each control period, so a coasting rover
-    never slows the arithmetic with subnormal floats). Drive forces are saturated on every
+    never slows the arithmetic with subnormal floats). The lag relaxes at |v_l| / sigma, which
+    bounds a stable substep: a rover takes more substeps in a control period where its
+    fastest wheel's contact speed w = |(u - r y, v + r x)| at the start of the period asks
+    for them, the fewest n with w (control_dt / n) / sigma <= 1.25 (at most those for
+    w = 20 max_wheel_speed), so any wheel-speed limit integrates stably at the default
+    substeps (with the defaults only past w = 5 m/s). Drive forces are saturated on every
     wheel the same way: at mu_x F_z (friction), at max_drive_power / |v_l| when motoring
     (power), and tapered to zero between 1.0 and 1.1 max_wheel_speed; rolling resistance
     f_r F_z tanh(v_l / 0.01 m/s) opposes the wheel speed.
