@@ -5,7 +5,10 @@ the machine's speed affects every env alike):
 
 (a) single-env step time of ``gym.make("SlipSteerRover-v0")`` and
     ``gym.make("ConventionalSteerRover-v0")`` (default wrappers, default substeps, the
-    default compiled backend) beside ``gym.make("Pendulum-v1")``, and their ratio;
+    default compiled backend) beside ``gym.make("Pendulum-v1")``, and their ratio; and
+    where SlipSteerRover's goes: its one rover's compiled step, the share of its 4
+    substeps in it and of the unboxing of the kernel's arguments, and the Python around it
+    (wrappers, action checks, the info dict);
 (b) env-steps per second of the native vector env for N in {1, 64, 1024, 4096} under
     random actions (drawn beforehand; episodes end and autoreset as in training), with
     Gymnasium's native vector CartPole at the same N beside it;
@@ -102,6 +105,60 @@ def single_step_times(repeats: int, number: int) -> dict:
     }
     counts = {name: max(count, 10) for name, (_, _, count) in cases.items()}
     return _interleaved_medians(runners, counts, repeats)
+
+
+def single_step_breakdown(repeats: int, number: int) -> dict:
+    """Where (a)'s single SlipSteerRover-v0 step goes: the compiled step of its one rover
+    (the kernel's entry point on prepared arguments, the same state every call), at 4 and
+    8 substeps (their difference: 4 substeps of one rover, scalar code), and numba's
+    unboxing of the 22 arrays the kernel takes (a compiled function that returns at once)."""
+    import gymnasium as gym
+    from numba import njit
+
+    import rover_gym  # noqa: F401
+
+    def kernel_time(substeps):
+        env = gym.make("SlipSteerRover-v0", substeps=substeps).unwrapped
+        env.reset(seed=0)
+        core = env.core
+        state = core._state()
+        saved = [a.copy() for a in state]
+        action = np.array([[0.3, 0.1]])
+        args = (action, state, core._model(), core._paths(), core._new_outputs())
+        kernel = core._kernel
+
+        def run(k):
+            for _ in range(k):
+                for a, v in zip(state, saved, strict=True):
+                    a[...] = v
+                kernel(args)
+
+        def restore(k):
+            for _ in range(k):
+                for a, v in zip(state, saved, strict=True):
+                    a[...] = v
+
+        return _median(run, number, repeats) - _median(restore, number, repeats), args
+
+    four, args = kernel_time(4)
+    eight, _ = kernel_time(8)
+
+    @njit
+    def noop(action, state, model, paths, out):
+        return -1
+
+    noop(*args)
+    entry = noop.overloads[noop.signatures[0]].entry_point
+
+    def unbox(k):
+        for _ in range(k):
+            entry(*args)
+
+    return {
+        "kernel_s": four,
+        "four_substeps_s": eight - four,
+        "unboxing_s": _median(unbox, number, repeats),
+    }
 
 
 def vector_rates(sizes, repeats: int, steps: int) -> dict:
@@ -403,6 +460,7 @@ def _run(args) -> int:
     repeats = 3 if args.quick else 7
     sizes = (1, 64, 1024, 4096)
     single = single_step_times(repeats, 200 if args.quick else 1000)
+    one = single_step_breakdown(repeats, 200 if args.quick else 2000)
     vector = vector_rates(sizes, repeats, 5 if args.quick else 20)
     ppo = ppo_fps(4096 if args.quick else 16384)
     solve = solve_times()
@@ -419,6 +477,17 @@ def _run(args) -> int:
         if name in ("SlipSteerRover-v0", "ConventionalSteerRover-v0"):
             target = _verdict(value / pend <= 1.5, "<= 1.5x Pendulum")
         print(f"{label:<46} {value * 1e6:>11.1f} us {value / pend:>9.1f}x  {target}")
+    slip = single["SlipSteerRover-v0"]
+    for label, key in (
+        ("    of SlipSteerRover: its compiled step", "kernel_s"),
+        ("      of which its 4 substeps", "four_substeps_s"),
+        ("      and the unboxing of its 22 arrays", "unboxing_s"),
+    ):
+        print(f"{label:<46} {one[key] * 1e6:>11.1f} us {one[key] / slip:>9.2f}x")
+    print(
+        f"    (Python around the compiled step: {(slip - one['kernel_s']) * 1e6:.1f} us, "
+        f"{(slip - one['kernel_s']) / pend:.2f}x Pendulum's whole step)"
+    )
     for n in sizes:
         ours, cart = vector[f"SlipSteerRover-v0@{n}"], vector[f"CartPole-v1@{n}"]
         target = _verdict(ours >= 1e6, ">= 1e6 steps/s") if n == 4096 else ""
@@ -484,6 +553,7 @@ def _run(args) -> int:
             args.json,
             {
                 "single_step_s": single,
+                "single_step_breakdown": one,
                 "vector_steps_per_s": vector,
                 "ppo_fps": ppo,
                 "steady_state_solve_median_s": solve,

@@ -198,6 +198,9 @@ def test_throughput_measurements_are_positive_and_the_default_substep_is_accurat
     single = throughput.single_step_times(repeats=1, number=20)
     assert set(single) >= {"Pendulum-v1", "SlipSteerRover-v0", "ConventionalSteerRover-v0"}
     assert all(0.0 < t < 1.0 for t in single.values())
+    one = throughput.single_step_breakdown(repeats=1, number=300)
+    # 8 substeps of one rover take longer than 4, and 4 are part of its compiled step
+    assert 0.0 < one["four_substeps_s"] < one["kernel_s"] and one["unboxing_s"] > 0.0
     rates = throughput.vector_rates((1, 4), repeats=1, steps=3)
     assert all(r > 0.0 for r in rates.values())
     sweep = throughput.substep_sweep(repeats=1, number=10, counts=(4,))

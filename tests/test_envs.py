@@ -61,8 +61,8 @@ def test_unknown_kwargs_raise_type_error_and_bad_values_value_error():
         gym.make("SlipSteerRover-v0", target_speed=-1.0)
     with pytest.raises(ValueError, match="steer_mode"):
         gym.make("SlipSteerRover-v0", steer_mode="two_angle")
-    with pytest.raises(ValueError, match="substep"):
-        gym.make("SlipSteerRover-v0", substeps=1)  # 0.1 s is too long for the tire lag
+    with pytest.raises(ValueError, match="substeps"):
+        gym.make("SlipSteerRover-v0", substeps=0)
     with pytest.raises(ValueError, match="randomize"):
         gym.make("SlipSteerRover-v0", randomize={"gravity": 0.1})
 

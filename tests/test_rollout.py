@@ -132,6 +132,10 @@ def test_rollouts_refuse_bad_input():
         rollouts.run(np.zeros((3, 4, 2)))
     with pytest.raises(ValueError, match="H >= 1"):
         rollouts.run(np.zeros((2, 0, 2)))
+    bad = np.zeros((2, 4, 2))
+    bad[1, 2, 0] = np.nan  # the compiled rollout does not look: refused before it runs
+    with pytest.raises(ValueError, match=r"finite, got nan at index \(1, 2, 0\)"):
+        rollouts.run(bad)
     with pytest.raises(ValueError, match="row"):
         rollouts.load(env.unwrapped.core, row=1)
     other = _env(target_speed=2.0)
