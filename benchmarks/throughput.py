@@ -30,9 +30,9 @@ the machine's speed affects every env alike):
     (the threaded kernel), median over repeats;
 (i) one control step of the ``mppi`` controller (K = 512 rollouts of H = 30 steps through
     :class:`rover_gym.envs.rollout.Rollouts`) on SlipSteerRover-v0, the rollouts'
-    rover-steps per second, and the rollouts alone (one compiled call of the whole horizon,
-    with the step's feedback) per rover step against the threaded kernel of (g): at 1x the
-    rollouts run at the kernel's throughput.
+    rover-steps per second, and the rollouts alone (one compiled call of the whole horizon)
+    beside the same rollouts stepped by the env's step H times from Python, and per rover
+    step against the threaded kernel of (g) (another workload: a vector env's rovers).
 
 Prints a table and writes JSON (``--json PATH``). ``--quick`` uses fewer repeats and
 shorter runs. The last column says whether the performance targets are met (single step
@@ -402,23 +402,31 @@ def mppi_step_time(repeats: int, samples: int = 512, horizon: int = 30) -> dict:
             ctrl.plan_step(0)
 
     step = _median(steps, 3, repeats)  # per step: _median divides by ``number``
-    # the rollouts alone (load and one compiled run of the K sequences), with the feedback
-    # of the step's slip steering
+    # the rollouts alone (load and one compiled run of the K sequences, without the
+    # feedback), beside the same K rovers stepped H times by the env's threaded step from
+    # Python (how the rollouts ran before they were one compiled call)
     rollouts, core = ctrl._rollouts, env.unwrapped.core
     white = np.random.default_rng(0).standard_normal((samples, horizon, 2))
     actions = np.clip(ctrl.last_plan[None] + ctrl.noise * white, -1.0, 1.0)  # as the step's
-    feedback = (ctrl._feedback_gains(0), np.array(core.path_errors(0)))
 
     def runs(number):
         for _ in range(number):
             rollouts.load(core, 0)
-            rollouts.run(actions, feedback=feedback)
+            rollouts.run(actions)
 
-    run = _median(runs, 3, repeats)
+    def stepped(number):
+        for _ in range(number):
+            rollouts.load(core, 0)
+            for t in range(horizon):
+                rollouts.core.step_batch(np.ascontiguousarray(actions[:, t]))
+
+    run, steps_run = _interleaved_medians({"run": runs, "stepped": stepped},
+                                          {"run": 3, "stepped": 3}, repeats).values()  # fmt: skip
     return {
         "step_s": step,
         "rover_steps_per_s": samples * horizon / step,
         "rollouts_s": run,
+        "stepped_s": steps_run,
         "rollout_s_per_rover_step": run / (samples * horizon),
     }
 
@@ -542,8 +550,9 @@ def _run(args) -> int:
     per_step = mppi["rollout_s_per_rover_step"]
     print(
         f"{'    its rollouts alone (one compiled call)':<46} {mppi['rollouts_s'] * 1e3:>11.1f} ms "
-        f"{mppi['rollouts_s'] / mppi['step_s']:>9.2f}x"
+        f"{mppi['rollouts_s'] / mppi['stepped_s']:>9.2f}x"
     )
+    print(f"{'    the same, the env step called H times':<46} {mppi['stepped_s'] * 1e3:>11.1f} ms")
     print(
         f"{'    per rover step, against (g) threaded':<46} {per_step * us:>8.2f} us/rover "
         f"{per_step / parts['parallel_s_per_rover']:>5.2f}x"
