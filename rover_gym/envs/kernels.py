@@ -645,15 +645,14 @@ def rollout(actions, gains, errors, pending, state, model, paths, out, applied, 
 
 
 @njit(**JIT_OPTIONS)
-def _reset_block(i0, action, state, model, paths, out, resets):
+def _reset_block(i0, state, model, paths, out, resets):
     """After the step of rovers i0 .. i0 + BLOCK - 1: new episodes for those ``resets``
     names (see :func:`step_reset_serial`), each drawn from its own Generator and started
     by :func:`draw_episode` and :func:`start_episode` (the functions of
     :func:`reset_rows`), and their first observation written over the step's."""
     before, at_end, rngs, draw, pending, terminal_obs, terminal_state = resets
-    rover, flat_loads, geom, cfg, icfg, lookahead, codes, scales = model
+    rover, cfg = model[0], model[3]
     obs, flags, _, scalar_out = out
-    pk, n_points = paths[3], paths[4]
     nb = min(BLOCK, state[0].shape[0] - i0)
     for b in range(nb):
         i = i0 + b
@@ -668,12 +667,7 @@ def _reset_block(i0, action, state, model, paths, out, resets):
         drawn = np.empty(N_DRAWN)
         draw_episode(rngs[i], i, draw, rover, paths, cfg[Cfg.SPACING], drawn)
         start_episode(i, drawn, np.full(6, np.nan), state, pending, model, paths)
-        _, prog, cross, err, _ = _path_errors(i, state[0], state[4], paths, cfg, icfg)
-        length = (n_points[i] - 1) * cfg[Cfg.SPACING]
-        _observe_one(
-            i, state[0], rover, state[1], state[2], pk, length, cfg, codes, scales,
-            lookahead, cross, err, prog, obs,
-        )  # fmt: skip
+        _observe_start(i, state, model, paths, obs)
         if before[i]:  # the step of this row did not count: no reward, no end
             for t in range(N_TERMS):
                 scalar_out[t, i] = 0.0
@@ -706,7 +700,7 @@ def step_reset_serial(action, state, model, paths, out, resets):
         return bad
     for blk in range((state[0].shape[0] + BLOCK - 1) // BLOCK):
         _step_block(blk * BLOCK, action, state, model, paths, out)
-        _reset_block(blk * BLOCK, action, state, model, paths, out, resets)
+        _reset_block(blk * BLOCK, state, model, paths, out, resets)
     return -1
 
 
@@ -718,23 +712,29 @@ def step_reset_parallel(action, state, model, paths, out, resets):
         return bad
     for blk in prange((state[0].shape[0] + BLOCK - 1) // BLOCK):
         _step_block(blk * BLOCK, action, state, model, paths, out)
-        _reset_block(blk * BLOCK, action, state, model, paths, out, resets)
+        _reset_block(blk * BLOCK, state, model, paths, out, resets)
     return -1
 
 
 @njit(**JIT_OPTIONS)
 def observe_rows(rows, state, model, paths, obs):
     """Observation of the given rows (after a reset), from their path errors at the hint."""
+    for i in rows:
+        _observe_start(i, state, model, paths, obs)
+
+
+@njit(**JIT_OPTIONS)
+def _observe_start(i, state, model, paths, obs):
+    """Observation row i from rover i's path errors at its hint (an episode's start)."""
     y, prev_action, control_angles, steps, path_index, progress = state
     rover, flat_loads, geom, cfg, icfg, lookahead, codes, scales = model
     pk, n_points = paths[3], paths[4]
-    for i in rows:
-        _, prog, cross, err, _ = _path_errors(i, y, path_index, paths, cfg, icfg)
-        length = (n_points[i] - 1) * cfg[Cfg.SPACING]
-        _observe_one(
-            i, y, rover, prev_action, control_angles, pk, length, cfg, codes, scales,
-            lookahead, cross, err, prog, obs,
-        )  # fmt: skip
+    _, prog, cross, err, _ = _path_errors(i, y, path_index, paths, cfg, icfg)
+    length = (n_points[i] - 1) * cfg[Cfg.SPACING]
+    _observe_one(
+        i, y, rover, prev_action, control_angles, pk, length, cfg, codes, scales, lookahead,
+        cross, err, prog, obs,
+    )  # fmt: skip
 
 
 @njit(**JIT_OPTIONS)
