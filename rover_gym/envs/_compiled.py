@@ -80,8 +80,9 @@ class StepKernel:
             warmup()
 
     def __call__(self, args: tuple) -> int:
-        if self._entry is None:
-            self._entry = _entry(self.n, args)
+        if self._entry is None:  # not prepared: compiled (or loaded) at the first call
+            with sigint_deferred():
+                self._entry = _entry(self.n, args)
         return self._entry(*args)
 
     def __getstate__(self):

@@ -119,9 +119,11 @@ def _sigmas(value, size: int, name: str):
 
 
 class RoverCore:
-    """N rovers following reference paths; all arrays have a leading dimension N."""
+    """N rovers following reference paths; all arrays have a leading dimension N.
+    ``autoreset``: the core of a vector env, which steps with :meth:`step_autoreset` (its
+    compiled step is then prepared at construction instead of :meth:`step_batch`'s)."""
 
-    def __init__(self, cfg: EnvConfig, num_envs: int):
+    def __init__(self, cfg: EnvConfig, num_envs: int, autoreset: bool = False):
         if not (isinstance(num_envs, int) and num_envs >= 1):
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         self.cfg = cfg
@@ -189,8 +191,11 @@ class RoverCore:
         self._one = None  # step_one's reused per-rover outputs and flags
         self._draw = self._draw_config()
         self._rngs_listed = self._rngs_typed = None  # see _rng_list
+        # the step, and the step with the resets (step_autoreset): the one this core is
+        # built for (``autoreset``: a vector env's) compiled now, the other at its first use
         self._kernel = StepKernel(num_envs)
-        self._reset_kernel = StepKernel(num_envs)  # the step with resets, compiled at first use
+        self._reset_kernel = StepKernel(num_envs)
+        self._autoreset = bool(autoreset)
         self._compile()
 
     # ------------------------------------------------------------------ action scales
@@ -295,7 +300,12 @@ class RoverCore:
                                model, paths)  # fmt: skip
 
         action = np.zeros((self.n, self.action_dim))
-        self._kernel.prepare((action, self._state(), self._model(), self._paths(), out), warmup)
+        args = (action, self._state(), self._model(), self._paths(), out)
+        if self._autoreset:
+            self._reset_kernel.prepare((*args, self._resets(np.zeros(self.n, bool), False)),
+                                       warmup)  # fmt: skip
+        else:
+            self._kernel.prepare(args, warmup)
 
     def __getstate__(self):
         state = dict(self.__dict__)
@@ -560,14 +570,14 @@ class RoverCore:
         vehicle, noise) or a row holds a path of the reset options: then after it."""
         n = self.n
         before = np.zeros(n, dtype=bool) if before is None else np.asarray(before, dtype=bool)
-        terminal_obs = np.zeros((n, self.obs_dim), np.float32)
-        terminal_state = np.zeros((n, 6))
         cfg = self.cfg
         if (
             cfg.noisy
             or any(key in cfg.randomize for key in self._VEHICLE_DRAWS)
             or self._own_path.any()
         ):
+            terminal_obs = np.zeros((n, self.obs_dim), np.float32)
+            terminal_state = np.zeros((n, 6))
             obs, reward, terminated, truncated = self.step_batch(action)
             rows = before.copy()
             if at_end:
@@ -585,19 +595,22 @@ class RoverCore:
             return obs, reward, terminated, truncated, terminal_obs, terminal_state
         action = self._actuate(self._shaped_action(action, (n, self.action_dim)), False)
         obs, flags, wheel, scalar = out = self._new_outputs()
-        resets = (before, bool(at_end), self._rng_list(()), self._draw, self.pending,
-                  terminal_obs, terminal_state)  # fmt: skip
-        args = (action, self._state(), self._model(), self._paths(), out, resets)
-        if self._reset_kernel._entry is None:
-            self._reset_kernel.prepare(args, lambda: None)
-        bad = self._reset_kernel(args)
+        resets = self._resets(before, at_end)
+        bad = self._reset_kernel((action, self._state(), self._model(), self._paths(), out,
+                                  resets))  # fmt: skip
         if bad >= 0:
             raise self._bad_action(action, bad, single=False)
         self._out = (wheel, scalar, flags)
         reward, terminated, truncated = (
             scalar[ScalarOut.REWARD], flags[Flag.TERMINATED], flags[Flag.TRUNCATED]
         )  # fmt: skip
-        return obs, reward, terminated, truncated, terminal_obs, terminal_state
+        return obs, reward, terminated, truncated, resets[5], resets[6]
+
+    def _resets(self, before: np.ndarray, at_end: bool) -> tuple:
+        """The resets' argument of :func:`kernels.step_reset_serial`, with fresh arrays for
+        the terminal observations and states."""
+        terminal = (np.zeros((self.n, self.obs_dim), np.float32), np.zeros((self.n, 6)))
+        return (before, bool(at_end), self._rng_list(()), self._draw, self.pending, *terminal)
 
     def step(self, action) -> tuple:
         """Step all rovers; returns (obs, reward, terminated, truncated, info arrays)."""

@@ -25,7 +25,7 @@ class RoverSB3VecEnv(VecEnv):
         self, num_envs: int, steering: str = "slip", max_episode_steps: int | None = 1000, **kwargs
     ):
         cfg = _build_config(steering, dict(kwargs, max_episode_steps=max_episode_steps))
-        self.core = RoverCore(cfg, num_envs)
+        self.core = RoverCore(cfg, num_envs, autoreset=True)
         self.cfg = cfg
         super().__init__(num_envs, self.core.obs_layout.space(), self.core.action_layout.space())
         self._actions = None

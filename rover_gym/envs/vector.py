@@ -45,7 +45,7 @@ class RoverVectorEnv(ActionScales, VectorEnv):
 
     def __init__(self, num_envs: int = 1, steering: str = "slip", **kwargs):
         self.cfg = _build_config(steering, kwargs)
-        self.core = RoverCore(self.cfg, num_envs)
+        self.core = RoverCore(self.cfg, num_envs, autoreset=True)
         self.num_envs = num_envs
         self.render_mode = self.cfg.render_mode
         self.single_action_space = self.core.action_layout.space()
