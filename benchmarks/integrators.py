@@ -180,23 +180,18 @@ def top_speed(seconds: float = 10.0, substeps: int = 4) -> dict:
 
     import rover_gym  # noqa: F401
 
-    # the env is built only for its model (the drives integrate it here); 8 substeps pass
-    # its check of the substep against the wheel-speed limit
-    env = gym.make(
-        "SlipSteerRover-v0", task="straight", path_length=400.0, max_cross_track=50.0,
-        max_wheel_speed=TOP_WHEEL_SPEED, substeps=8,
-    ).unwrapped  # fmt: skip
-    actions = np.tile(np.array([1.0, 0.0], dtype=np.float32), (int(seconds * 10), 1))
-    actions[-20:] = (0.5, 0.5)  # then 2 s of a turn: the lag's transients excited
-    out, reference = {}, None
-    ends = {name: drive(name, 1 if name == "reference" else substeps, actions, env, 0.0)
-            for name in ("reference", *METHODS)}  # fmt: skip
-    # the env itself at that limit and its default substeps: the kernel adds the substeps
-    # the lag's stability asks for where the wheels are fast (kernels.substeps_of)
+    # the drives integrate the env's model here; then the env itself steps at that limit
+    # and its default substeps (the kernel adds those the lag's stability asks for where the
+    # wheels are fast: kernels.substeps_of)
     own = gym.make(
         "SlipSteerRover-v0", task="straight", path_length=400.0, max_cross_track=50.0,
         max_wheel_speed=TOP_WHEEL_SPEED,
     ).unwrapped  # fmt: skip
+    actions = np.tile(np.array([1.0, 0.0], dtype=np.float32), (int(seconds * 10), 1))
+    actions[-20:] = (0.5, 0.5)  # then 2 s of a turn: the lag's transients excited
+    out, reference = {}, None
+    ends = {name: drive(name, 1 if name == "reference" else substeps, actions, own, 0.0)
+            for name in ("reference", *METHODS)}  # fmt: skip
     own.reset(seed=0, options={"initial_state": [0.0] * 6})
     periods = 0
     for action in actions:

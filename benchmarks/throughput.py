@@ -107,6 +107,13 @@ def single_step_times(repeats: int, number: int) -> dict:
     return _interleaved_medians(runners, counts, repeats)
 
 
+def _restore(state: tuple, saved: list) -> None:
+    """Copy the saved arrays back into a core's state arrays (a timed step repeated from
+    the same states)."""
+    for a, v in zip(state, saved, strict=True):
+        a[...] = v
+
+
 def single_step_breakdown(repeats: int, number: int) -> dict:
     """Where (a)'s single SlipSteerRover-v0 step goes: the compiled step of its one rover
     (the kernel's entry point on prepared arguments, the same state every call), at 4 and
@@ -129,14 +136,12 @@ def single_step_breakdown(repeats: int, number: int) -> dict:
 
         def run(k):
             for _ in range(k):
-                for a, v in zip(state, saved, strict=True):
-                    a[...] = v
+                _restore(state, saved)
                 kernel(args)
 
         def restore(k):
             for _ in range(k):
-                for a, v in zip(state, saved, strict=True):
-                    a[...] = v
+                _restore(state, saved)
 
         return _median(run, number, repeats) - _median(restore, number, repeats), args
 
@@ -278,8 +283,7 @@ def vector_breakdown(repeats: int, n: int = 4096, counts=(3, 4, 6, 8)) -> dict:
 
         def run(k):
             for _ in range(k):
-                for a, s in zip(state, saved, strict=True):
-                    a[...] = s  # every repeat steps the same states
+                _restore(state, saved)  # every repeat steps the same states
                 step(*args)
 
         run(1)

@@ -190,6 +190,9 @@ class RoverCore:
         self._out = None  # the outputs of the last step (the info hands out views of them)
         self._one = None  # step_one's reused per-rover outputs and flags
         self._draw = self._draw_config()
+        # a randomised vehicle and the noise generators are drawn in Python at a reset, so
+        # such a core resets row by row (reset_row) instead of in compiled code
+        self._python_draws = cfg.noisy or any(key in cfg.randomize for key in self._VEHICLE_DRAWS)
         self._rngs_listed = self._rngs_typed = None  # see _rng_list
         # the step, and the step with the resets (step_autoreset): the one this core is
         # built for (``autoreset``: a vector env's) compiled now, the other at its first use
@@ -452,8 +455,7 @@ class RoverCore:
         rows = np.asarray(rows, dtype=np.int64).reshape(-1)
         if rows.size == 0:
             return
-        cfg = self.cfg
-        if cfg.noisy or any(key in cfg.randomize for key in self._VEHICLE_DRAWS):
+        if self._python_draws:
             for i in rows:
                 self.reset_row(int(i))
             return
@@ -570,14 +572,8 @@ class RoverCore:
         vehicle, noise) or a row holds a path of the reset options: then after it."""
         n = self.n
         before = np.zeros(n, dtype=bool) if before is None else np.asarray(before, dtype=bool)
-        cfg = self.cfg
-        if (
-            cfg.noisy
-            or any(key in cfg.randomize for key in self._VEHICLE_DRAWS)
-            or self._own_path.any()
-        ):
-            terminal_obs = np.zeros((n, self.obs_dim), np.float32)
-            terminal_state = np.zeros((n, 6))
+        if self._python_draws or self._own_path.any():
+            terminal_obs, terminal_state = self._terminal()
             obs, reward, terminated, truncated = self.step_batch(action)
             rows = before.copy()
             if at_end:
@@ -609,8 +605,12 @@ class RoverCore:
     def _resets(self, before: np.ndarray, at_end: bool) -> tuple:
         """The resets' argument of :func:`kernels.step_reset_serial`, with fresh arrays for
         the terminal observations and states."""
-        terminal = (np.zeros((self.n, self.obs_dim), np.float32), np.zeros((self.n, 6)))
-        return (before, bool(at_end), self._rng_list(()), self._draw, self.pending, *terminal)
+        return (before, bool(at_end), self._rng_list(()), self._draw, self.pending,
+                *self._terminal())  # fmt: skip
+
+    def _terminal(self) -> tuple:
+        """Fresh (N, obs_dim) terminal observations and (N, 6) terminal states, zero."""
+        return np.zeros((self.n, self.obs_dim), np.float32), np.zeros((self.n, 6))
 
     def step(self, action) -> tuple:
         """Step all rovers; returns (obs, reward, terminated, truncated, info arrays)."""
