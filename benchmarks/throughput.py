@@ -117,8 +117,9 @@ def _restore(state: tuple, saved: list) -> None:
 def single_step_breakdown(repeats: int, number: int) -> dict:
     """Where (a)'s single SlipSteerRover-v0 step goes: the compiled step of its one rover
     (the kernel's entry point on prepared arguments, the same state every call), at 4 and
-    8 substeps (their difference: 4 substeps of one rover, scalar code), and numba's
-    unboxing of the 22 arrays the kernel takes (a compiled function that returns at once)."""
+    8 substeps (their difference: 4 substeps of one rover, its wheels as the SIMD lanes),
+    and numba's unboxing of the 22 arrays the kernel takes (a compiled function that
+    returns at once)."""
     import gymnasium as gym
     from numba import njit
 

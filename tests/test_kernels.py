@@ -272,19 +272,29 @@ def test_backend_selection():
             gym.make("SlipSteerRover-v0", backend=name)
 
 
-def test_a_large_batch_spread_over_threads_equals_single_envs():
+@pytest.mark.parametrize(
+    "env_id, kwargs",
+    [
+        ("SlipSteerRover-v0", {}),  # 6 wheels: two chunks of wheel lanes, two lanes padded
+        ("ConventionalSteerRover-v0", {"vehicle": "lrv"}),  # 4 steered wheels: one chunk
+    ],
+)
+def test_a_large_batch_spread_over_threads_equals_single_envs(env_id, kwargs):
     # the same rovers as rows of one batch split over numba's threads and alone: rows of
-    # full SIMD blocks, and the last block of SIMD_MIN - 1 rovers that goes rover by rover
+    # full SIMD blocks (the rovers as SIMD lanes), the last block of SIMD_MIN - 1 rovers and
+    # the single envs (each rover's wheels as the lanes): the same operations, so the same
+    # bits of the full state, not only of the float32 observation
     n = 4 * _compiled.PARALLEL_MIN_ENVS + L.SIMD_MIN - 1
     assert n % L.BLOCK == L.SIMD_MIN - 1  # the layout this test is about
-    big = gym.make_vec("SlipSteerRover-v0", num_envs=n, vectorization_mode="vector_entry_point")
+    big = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
     big.reset(seed=0)
+    core = big.unwrapped.core
     rows = [*range(8), *range(n - L.SIMD_MIN + 1, n)]
-    singles = [gym.make("SlipSteerRover-v0").unwrapped for _ in rows]
+    singles = [gym.make(env_id, **kwargs).unwrapped for _ in rows]
     for i, env in zip(rows, singles, strict=True):
         env.reset(seed=i)
     done = np.zeros(len(singles), dtype=bool)
-    for act in _actions((n, 2), 60, seed=3):
+    for act in _actions((n, big.single_action_space.shape[0]), 60, seed=3):
         obs, _, term, trunc, _ = big.step(act)
         for k, (i, env) in enumerate(zip(rows, singles, strict=True)):
             if done[k]:  # next-step autoreset of the vector env
@@ -295,6 +305,7 @@ def test_a_large_batch_spread_over_threads_equals_single_envs():
                 done[k] = t1 or t2
                 assert (t1, t2) == (term[i], trunc[i])
             np.testing.assert_array_equal(o, obs[i])  # same code, same rounding
+            np.testing.assert_array_equal(env.core.y[0], core.y[i])
 
 
 def test_a_coasting_rover_leaves_no_subnormal_floats():

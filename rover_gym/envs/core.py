@@ -49,6 +49,7 @@ __all__ = ["RoverCore"]
 
 _STEER_MODES = {"ackermann": Mode.ACKERMANN, "two_angle": Mode.TWO_ANGLE, "front": Mode.FRONT}
 _SCALAR_ROWS = tuple(ScalarOut[name.upper()] for name in SCALAR_INFO)
+_NO_INITIAL = np.full(6, np.nan)  # start_episode's "no initial state" (read only there)
 _ROW_KEYS = ("state", "reward_terms", *WHEEL_INFO, *SCALAR_INFO, "success", "sim_unstable")
 
 
@@ -118,6 +119,36 @@ def _sigmas(value, size: int, name: str):
     return sigma if np.any(sigma) else None
 
 
+class _TypedGenerators:
+    """The rovers' Generators as a numba typed list, for the compiled resets (passing a
+    typed list costs far less than unboxing a Generator at every call). A copy or a pickle
+    of it is empty (a typed list does neither), to be built again at its next use."""
+
+    def __init__(self):
+        self.listed = self.typed = None
+
+    def of(self, rngs: list, rows) -> typed.List:
+        """The typed list of ``rngs``, its items for ``rows`` set again where replaced."""
+        if self.listed is None or len(self.listed) != len(rngs):
+            self.listed = list(rngs)
+            self.typed = typed.List(rngs)
+        for i in rows:
+            if self.listed[i] is not rngs[i]:
+                self.listed[i] = self.typed[i] = rngs[i]
+        return self.typed
+
+    def replace(self, i: int, rng) -> None:
+        """Row i's Generator is now ``rng`` (if the list exists)."""
+        if self.typed is not None:
+            self.listed[i] = self.typed[i] = rng
+
+    def __getstate__(self) -> dict:
+        return {}
+
+    def __setstate__(self, state: dict) -> None:
+        self.listed = self.typed = None
+
+
 class RoverCore:
     """N rovers following reference paths; all arrays have a leading dimension N.
     ``autoreset``: the core of a vector env, which steps with :meth:`step_autoreset` (its
@@ -160,6 +191,7 @@ class RoverCore:
         # given but not yet applied, oldest first
         self._obs_sigma = _sigmas(cfg.obs_noise, self.obs_dim, "obs_noise")
         self._act_sigma = _sigmas(cfg.action_noise, self.action_dim, "action_noise")
+        self._actuated = self._act_sigma is not None or cfg.action_delay > 0  # see _actuate
         self.noise_rngs: list = [None] * num_envs
         self.noise_on = True  # off in model rollouts (rover_gym.envs.rollout)
         self.pending = np.zeros((num_envs, cfg.action_delay, self.action_dim))
@@ -192,8 +224,11 @@ class RoverCore:
         self._draw = self._draw_config()
         # a randomised vehicle and the noise generators are drawn in Python at a reset, so
         # such a core resets row by row (reset_row) instead of in compiled code
-        self._python_draws = cfg.noisy or any(key in cfg.randomize for key in self._VEHICLE_DRAWS)
-        self._rngs_listed = self._rngs_typed = None  # see _rng_list
+        self._noisy_cfg = cfg.noisy
+        self._python_draws = self._noisy_cfg or any(
+            key in cfg.randomize for key in self._VEHICLE_DRAWS
+        )
+        self._typed_rngs = _TypedGenerators()  # see _rng_list
         # the step, and the step with the resets (step_autoreset): the one this core is
         # built for (``autoreset``: a vector env's) compiled now, the other at its first use
         self._kernel = StepKernel(num_envs)
@@ -295,10 +330,10 @@ class RoverCore:
                                    (self._state(), self._model(), self._paths()))  # fmt: skip
             spare = np.random.default_rng(0)
             drawn = np.empty(len(Drawn))
-            kernels.draw_episode(spare, 0, self._draw, model[0], paths, self.paths.spacing,
-                                 drawn)  # fmt: skip
-            kernels.start_episode(0, drawn, np.full(6, np.nan), state, np.copy(self.pending),
-                                  model, paths)  # fmt: skip
+            kernels.draw_row(typed.List([spare]), 0, self._draw, model[0], paths,
+                             self.paths.spacing, drawn)  # fmt: skip
+            kernels.start_episode(0, drawn, _NO_INITIAL, state, np.copy(self.pending), model,
+                                  paths)  # fmt: skip
             kernels.reset_rows(rows, typed.List([spare]), self._draw, state, np.copy(self.pending),
                                model, paths)  # fmt: skip
 
@@ -312,7 +347,7 @@ class RoverCore:
 
     def __getstate__(self):
         state = dict(self.__dict__)
-        state["_rngs_listed"] = state["_rngs_typed"] = None  # a typed list does not pickle
+        state["_one"] = None  # scratch with views of itself, which a pickle would part
         return state
 
     def __setstate__(self, state):
@@ -323,8 +358,7 @@ class RoverCore:
 
     def seed(self, i: int, seed: int | None) -> None:
         self.rngs[i] = seeding.np_random(seed)[0]
-        if self._rngs_typed is not None:  # keep the compiled resets' list in step
-            self._rngs_listed[i] = self._rngs_typed[i] = self.rngs[i]
+        self._typed_rngs.replace(i, self.rngs[i])  # keep the compiled resets' list in step
 
     # the options of reset_row (and the env's reset)
     RESET_OPTIONS = ("path", "turn_angle", "slope_deg", "target_speed", "initial_state")
@@ -428,11 +462,12 @@ class RoverCore:
                 changes["mu_x_max"] = params.mu_x_max * scale
                 changes["mu_y_max"] = params.mu_y_max * scale
             params = params.replace(**changes)
-        self._set_vehicle(i, params)
+        if params is not self.vehicles[i]:  # the table row holds the vehicle's values
+            self._set_vehicle(i, params)
         self._restore_task_path(i)
         drawn = np.empty(len(Drawn))
-        kernels.draw_episode(rng, i, self._draw, self.table, self._paths(), self.paths.spacing,
-                             drawn)  # fmt: skip
+        kernels.draw_row(self._rng_list((i,)), i, self._draw, self.table, self._paths(),
+                         self.paths.spacing, drawn)  # fmt: skip
         if "slope_deg" in options:
             self.slope[i] = math.radians(options["slope_deg"])
         if "path" in options:  # this episode's path (after the draws: they stay the same)
@@ -442,8 +477,8 @@ class RoverCore:
             drawn[Drawn.TURN_ANGLE] = options["turn_angle"]
         if "target_speed" in options:
             drawn[Drawn.TARGET] = self.target_speed[i] = options["target_speed"]
-        initial = options.get("initial_state", np.full(6, np.nan))
-        if cfg.noisy:  # drawn last
+        initial = options.get("initial_state", _NO_INITIAL)
+        if self._noisy_cfg:  # drawn last
             self.noise_rngs[i] = np.random.default_rng(int(rng.integers(2**63)))
         kernels.start_episode(i, drawn, initial, self._state(), self.pending, self._model(),
                               self._paths())  # fmt: skip
@@ -467,14 +502,7 @@ class RoverCore:
     def _rng_list(self, rows) -> typed.List:
         """The rovers' Generators as a numba typed list (the same objects: a draw in
         compiled code advances the Python Generator), rebuilt where a row's was replaced."""
-        if self._rngs_listed is None or len(self._rngs_listed) != self.n:
-            self._rngs_listed = list(self.rngs)
-            self._rngs_typed = typed.List(self.rngs)
-        for i in rows:
-            if self._rngs_listed[i] is not self.rngs[i]:
-                self._rngs_listed[i] = self.rngs[i]
-                self._rngs_typed[i] = self.rngs[i]
-        return self._rngs_typed
+        return self._typed_rngs.of(self.rngs, rows)
 
     def _task_errors(self, i: int) -> tuple:
         """Rover i's closest segment, progress, cross-track and heading errors on its path
@@ -622,10 +650,13 @@ class RoverCore:
         (observation (obs_dim,), reward, terminated, truncated, info) with Python numbers and
         :meth:`row_infos`' dict, from two ``tolist`` calls (the single env's step is
         dominated by such conversions: each numpy scalar costs about 0.1 us)."""
-        action = self._actuate(self._shaped_action(action, (self.action_dim,)), True)
-        if self._one is None:  # per-rover outputs and flags: read here, so reused
-            self._one = (np.empty((len(Flag), 1), dtype=bool), np.empty((len(ScalarOut), 1)))
-        flags, scalar = self._one
+        action = self._shaped_action(action, (self.action_dim,))
+        if self._actuated:
+            action = self._actuate(action, True)
+        if self._one is None:  # per-rover outputs and flags, reused (read here), and views
+            flags, scalar = np.empty((len(Flag), 1), dtype=bool), np.empty((len(ScalarOut), 1))
+            self._one = (flags, scalar, flags[:, 0], scalar[:, 0])
+        flags, scalar, flags_row, scalar_row = self._one
         obs = np.empty((1, self.obs_dim), np.float32)
         wheel = np.empty((len(WheelOut), 1, self.n_wheels))
         out = (obs, flags, wheel, scalar)
@@ -633,9 +664,10 @@ class RoverCore:
         if bad >= 0:
             raise self._bad_action(action, bad, single=True)
         self._out = (wheel, scalar, flags)
-        self._noisy(obs, (0,))
-        values = scalar[:, 0].tolist()
-        terminated, truncated, success, unstable = flags[:, 0].tolist()
+        if self._obs_sigma is not None:
+            self._noisy(obs, (0,))
+        values = scalar_row.tolist()
+        terminated, truncated, success, unstable = flags_row.tolist()
         info = _compiled_row(values, wheel[:, 0], self.y[0, :6].copy(), (success, unstable))
         return obs[0], values[ScalarOut.REWARD], terminated, truncated, info
 

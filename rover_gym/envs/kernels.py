@@ -15,7 +15,8 @@ and what they fix) are computed once per period, which gives the same values.
 Rovers go through in blocks of up to BLOCK: the per-rover work (commands, path errors,
 reward, observation, info) one by one, the RK4 stages for the whole block at once with the
 rover index innermost, so that from SIMD_MIN rovers on LLVM compiles the wheel-force loops
-to SIMD code. For that the elementary functions are :mod:`rover_gym._vmath`'s (the C
+to SIMD code; a smaller block (a single env's one rover) takes each rover's wheels as the
+SIMD lanes instead, SPREAD_LANES at a time. For that the elementary functions are :mod:`rover_gym._vmath`'s (the C
 library's cannot be vectorised), on every path, so a rover gets bitwise the same trajectory
 alone or in any block, and N single environments equal a vector environment of N.
 
@@ -61,6 +62,7 @@ from .layout import (
     N_ACC,
     REWARD_COLUMNS,
     SIMD_MIN,
+    SPREAD_LANES,
     Cfg,
     Draw,
     Drawn,
@@ -74,6 +76,7 @@ from .layout import (
     ObsSource,
     Rover,
     ScalarOut,
+    Spread,
     WheelOut,
     Work,
 )
@@ -81,6 +84,7 @@ from .layout import (
 N_LANE = len(Lane)
 N_WORK = len(Work)
 N_DRAWN = len(Drawn)
+N_SPREAD = len(Spread)
 N_TERMS = len(REWARD_COLUMNS)  # the reward terms are the first rows of ScalarOut
 
 # Environments are forked by AsyncVectorEnv and SB3's SubprocVecEnv, and numba's GNU OpenMP
@@ -108,17 +112,20 @@ def _constants(wheel, w, b):
 
 
 @njit(**JIT_OPTIONS, inline="always")
-def _rhs(nb, src, out, wheel, lane, geom, cfg, icfg):
+def _rhs(nb, src, out, wheel, lane, spread, geom, cfg, icfg, last):
     """d/dt of the states of the nb rovers of a block, [X, Y, psi, u, v, r, s_1..s_2n,
     E_drive, E_roll, E_slide] x lanes (rover index last, so that the loops over the rovers
     compile to SIMD code from SIMD_MIN rovers on): :func:`rover_gym.dynamics.relaxed_rhs`.
 
     ``wheel`` (2n, N_WORK, BLOCK) holds the per-wheel inputs (rows COMMAND, COS, SIN and
     the load constants LIMIT .. EXP_RATE of :data:`.layout.Work`) and receives the forces,
-    speeds and slip rates of this evaluation (MOTOR .. BODY_Y); ``lane`` (N_LANE, BLOCK)
+    speeds and slip rates of this evaluation (MOTOR .. BODY_Y; in a block of fewer than
+    SIMD_MIN rovers only at the ``last`` evaluation of the period); ``lane`` (N_LANE, BLOCK)
     the per-rover parameters (MASS .. DOWN of :data:`.layout.Lane`), and its rows ACC_* are
-    scratch. Every array the SIMD loops touch has constant inner dimensions, so LLVM sees
-    fixed offsets between them and needs few aliasing checks."""
+    scratch; ``spread`` (nb, chunks, N_WORK + N_SPREAD, SPREAD_LANES) holds a block of
+    fewer than SIMD_MIN rovers' inputs wheel-major (:func:`_spread_inputs`). Every array the
+    SIMD loops touch has constant inner dimensions, so LLVM sees fixed offsets between them
+    and needs few aliasing checks."""
     nw = geom.shape[1]
     simd = nb >= SIMD_MIN
     par = (cfg[Cfg.SIGMA], cfg[Cfg.MAX_WHEEL_SPEED], cfg[Cfg.MAX_POWER], cfg[Cfg.M0],
@@ -145,32 +152,98 @@ def _rhs(nb, src, out, wheel, lane, geom, cfg, icfg):
         for w in range(nw):
             wx, wy = geom[Geom.WHEEL_X, w], geom[Geom.WHEEL_Y, w]
             for b in range(nb):
-                _accumulate(lane, b, wheel, w, wx, wy, src[5, b])
+                _accumulate(lane, b, wheel[w, Work.BODY_X, b], wheel[w, Work.BODY_Y, b],
+                            wheel[w, Work.MZ, b], wheel[w, Work.MOTOR, b],
+                            wheel[w, Work.DRIVE, b], wheel[w, Work.FY, b],
+                            wheel[w, Work.VL, b], wheel[w, Work.VT, b], wx, wy,
+                            src[5, b])  # fmt: skip
         for w in range(nw):
             for b in range(nb):
                 out[6 + w, b] = wheel[w, Work.SLIP_RATE, b]
         for b in range(nb):
             _body(b, src, out, lane)
     else:
-        # rover by rover (the same operations in the same order as the SIMD path, so the
-        # same bits); the call of lagged_wheel is written out in both paths because a
-        # shared wrapper would add a level to numba's inlining, which copies every level's
-        # code again (measured: 25 instead of 19 s to compile)
+        # rover by rover, its wheels as the SIMD lanes (``spread``, :func:`_spread_inputs`;
+        # the same operations in the same order as the path above, so the same bits); the
+        # call of lagged_wheel is written out in both paths because a shared wrapper would
+        # add a level to numba's inlining, which copies every level's code again (measured:
+        # 25 instead of 19 s to compile)
         for b in range(nb):
+            u, v, r = src[3, b], src[4, b], src[5, b]
+            damping = lane[Lane.DAMPING, b]
+            for c in range(spread.shape[1]):
+                sp = spread[b, c]
+                for k in range(SPREAD_LANES):
+                    sp[N_WORK + Spread.SLIP, k] = src[6 + min(c * SPREAD_LANES + k, nw - 1), b]
+                for k in range(SPREAD_LANES):
+                    f = lagged_wheel(
+                        u, v, r, sp[N_WORK + Spread.SLIP, k], sp[N_WORK + Spread.WHEEL_X, k],
+                        sp[N_WORK + Spread.WHEEL_Y, k], sp[Work.COS, k], sp[Work.SIN, k],
+                        sp[Work.COMMAND, k], _spread_constants(sp, k), damping, par, steered,
+                        interaction, True,
+                    )  # fmt: skip
+                    _store_spread(sp, k, f)
             for q in range(N_ACC):
                 lane[q, b] = 0.0
             for w in range(nw):
-                wx, wy = geom[Geom.WHEEL_X, w], geom[Geom.WHEEL_Y, w]
-                f = lagged_wheel(
-                    src[3, b], src[4, b], src[5, b], src[6 + w, b], wx, wy,
-                    wheel[w, Work.COS, b], wheel[w, Work.SIN, b], wheel[w, Work.COMMAND, b],
-                    _constants(wheel, w, b), lane[Lane.DAMPING, b], par, steered,
-                    interaction, True,
-                )  # fmt: skip
-                _store(wheel, w, b, f)
-                _accumulate(lane, b, wheel, w, wx, wy, src[5, b])
-                out[6 + w, b] = f[2]
+                sp, k = spread[b, w // SPREAD_LANES], w % SPREAD_LANES
+                _accumulate(lane, b, sp[Work.BODY_X, k], sp[Work.BODY_Y, k], sp[Work.MZ, k],
+                            sp[Work.MOTOR, k], sp[Work.DRIVE, k], sp[Work.FY, k],
+                            sp[Work.VL, k], sp[Work.VT, k], geom[Geom.WHEEL_X, w],
+                            geom[Geom.WHEEL_Y, w], r)  # fmt: skip
+                out[6 + w, b] = sp[Work.SLIP_RATE, k]
+                if last:  # the forces at the period's end, for the info
+                    _store(wheel, w, b, (
+                        sp[Work.BODY_X, k], sp[Work.BODY_Y, k], sp[Work.SLIP_RATE, k],
+                        sp[Work.MOTOR, k], sp[Work.DRIVE, k], sp[Work.FY, k], sp[Work.MZ, k],
+                        sp[Work.VL, k], sp[Work.VT, k],
+                    ))  # fmt: skip
             _body(b, src, out, lane)
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def _spread_constants(sp, w):
+    """:func:`_constants` from lane w of one rover's ``spread`` rows."""
+    return (
+        sp[Work.LIMIT, w],
+        sp[Work.ROLL, w],
+        sp[Work.SLIP_LIMIT, w],
+        sp[Work.HALF_LIMIT, w],
+        sp[Work.MU_FZ, w],
+        sp[Work.EXP_RATE, w],
+    )
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def _store_spread(sp, w, f):
+    """:func:`_store` into lane w of one rover's ``spread`` rows."""
+    sp[Work.BODY_X, w], sp[Work.BODY_Y, w] = f[0], f[1]
+    sp[Work.SLIP_RATE, w], sp[Work.MOTOR, w] = f[2], f[3]
+    sp[Work.DRIVE, w], sp[Work.FY, w], sp[Work.MZ, w] = f[4], f[5], f[6]
+    sp[Work.VL, w], sp[Work.VT, w] = f[7], f[8]
+
+
+_SPREAD_INPUTS = tuple(int(q) for q in (Work.COMMAND, Work.COS, Work.SIN, Work.LIMIT, Work.ROLL,
+                                        Work.SLIP_LIMIT, Work.HALF_LIMIT, Work.MU_FZ,
+                                        Work.EXP_RATE))  # fmt: skip
+
+
+@njit(**JIT_OPTIONS)
+def _spread_inputs(nb, wheel, geom, spread):
+    """For a block of fewer than SIMD_MIN rovers: each rover's per-wheel inputs of the
+    control period (its commands, steering cosines and sines, load constants and wheel
+    positions) wheel-major into its ``spread`` rows, SPREAD_LANES wheels a chunk; the lanes
+    past its last wheel are copies of that wheel (their results are not read)."""
+    nw = geom.shape[1]
+    for b in range(nb):
+        for c in range(spread.shape[1]):
+            sp = spread[b, c]
+            for k in range(SPREAD_LANES):
+                src = min(c * SPREAD_LANES + k, nw - 1)
+                for q in _SPREAD_INPUTS:
+                    sp[q, k] = wheel[src, q, b]
+                sp[N_WORK + Spread.WHEEL_X, k] = geom[Geom.WHEEL_X, src]
+                sp[N_WORK + Spread.WHEEL_Y, k] = geom[Geom.WHEEL_Y, src]
 
 
 @njit(**JIT_OPTIONS, inline="always")
@@ -184,14 +257,10 @@ def _store(wheel, w, b, f):
 
 
 @njit(**JIT_OPTIONS, inline="always")
-def _accumulate(lane, b, wheel, w, wx, wy, r):
-    """Add one wheel's forces w (lane b of its chunk, at (wx, wy)) to the sums of eq. 27 and
-    of the three powers in ``lane``."""
-    body_x, body_y = wheel[w, Work.BODY_X, b], wheel[w, Work.BODY_Y, b]
-    moment = wheel[w, Work.MZ, b]
-    powers = wheel_powers(wheel[w, Work.MOTOR, b], wheel[w, Work.DRIVE, b],
-                          wheel[w, Work.FY, b], moment, wheel[w, Work.VL, b],
-                          wheel[w, Work.VT, b], r)  # fmt: skip
+def _accumulate(lane, b, body_x, body_y, moment, motor, drive, lat, l_speed, t_speed, wx, wy, r):
+    """Add one wheel's forces (at (wx, wy); :func:`~rover_gym.dynamics.lagged_wheel`'s
+    results) to the sums of eq. 27 and of the three powers in lane b of ``lane``."""
+    powers = wheel_powers(motor, drive, lat, moment, l_speed, t_speed, r)
     lane[Lane.ACC_X, b] += body_x
     lane[Lane.ACC_Y, b] += body_y
     lane[Lane.ACC_YAW, b] += yaw_moment(body_x, body_y, moment, wx, wy)
@@ -497,6 +566,12 @@ def _step_block(i0, action, state, model, paths, out):
         weights[0, b], weights[1, b], weights[2, b] = 0.5 * h, h, h / 6.0
         counts[b] = n
         most = max(most, n)
+    # a block too small for SIMD lanes over its rovers takes each rover's wheels as lanes
+    # (chunks of SPREAD_LANES wheels, constant inner dimensions: LLVM vectorises the loop
+    # over a chunk's lanes only when it sees them)
+    chunks = (nw + SPREAD_LANES - 1) // SPREAD_LANES
+    spread = np.empty((nb if nb < SIMD_MIN else 0, chunks, N_WORK + N_SPREAD, SPREAD_LANES))
+    _spread_inputs(spread.shape[0], wheel, geom, spread)
     # one evaluation site for the 4 stages of every substep and the forces at the end (each
     # inlined copy of _rhs costs seconds of compilation); a lane with fewer substeps than
     # the block's most keeps its state through the block's last ones
@@ -507,7 +582,7 @@ def _step_block(i0, action, state, model, paths, out):
         if e == n_stages:
             _end_of_period(nb, i0, y, cur, y0, unstable, cfg, dim)
         k = ks[stage]
-        _rhs(nb, cur if stage == 0 else tmp, k, wheel, lane, geom, cfg, icfg)
+        _rhs(nb, cur if stage == 0 else tmp, k, wheel, lane, spread, geom, cfg, icfg, e == n_stages)
         if e == n_stages:
             break
         if stage < 3:
@@ -797,6 +872,14 @@ def draw_episode(rng, i, draw, table, paths, spacing, out):
         target = rng.uniform(draw[Draw.TARGET_LO], draw[Draw.TARGET_HI])
     out[Drawn.TARGET] = target
     table[i, Rover.TARGET_SPEED] = target
+
+
+@njit(**JIT_OPTIONS)
+def draw_row(rngs, i, draw, table, paths, spacing, out):
+    """:func:`draw_episode` from rover i's Generator in the typed list ``rngs`` (the Python
+    reset's entry: a Generator passed from Python itself is unboxed at every call, about 10
+    us, a typed list's items once, when they are set)."""
+    draw_episode(rngs[i], i, draw, table, paths, spacing, out)
 
 
 @njit(**JIT_OPTIONS)

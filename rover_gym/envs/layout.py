@@ -32,6 +32,7 @@ __all__ = [
     "Flag",
     "Work",
     "Lane",
+    "Spread",
     "ENUMS",
     "WHEEL_INFO",
     "SCALAR_INFO",
@@ -40,6 +41,7 @@ __all__ = [
     "FLUSH_BELOW",
     "BLOCK",
     "SIMD_MIN",
+    "SPREAD_LANES",
     "LAG_STEP",
     "R_REF",
     "GRAVITY_OBS_SCALE",
@@ -159,6 +161,12 @@ Work = _layout(
 # one evaluation (the first N_ACC rows), then mass, yaw inertia, tire-lag damping and the
 # downhill weight
 Lane = _layout("Lane", "ACC_X ACC_Y ACC_YAW ACC_DRIVE ACC_ROLL ACC_SLIDE MASS INERTIA DAMPING DOWN")
+# a block of fewer than SIMD_MIN rovers takes each rover's wheels as the SIMD lanes instead:
+# its per-wheel inputs are copied, wheel-major, into rows of a (rovers, N_WORK + len(Spread),
+# lanes) scratch (the Work rows, then these), the lanes padded to a multiple of SPREAD_LANES
+# with copies of the last wheel (measured for 6 wheels: 200 instead of 370 ns an evaluation)
+Spread = _layout("Spread", "WHEEL_X WHEEL_Y SLIP")
+SPREAD_LANES = 4
 N_ACC = Lane.ACC_SLIDE + 1
 
 # what an observation element is: its source (ObsSource), an argument (the look-ahead index,
@@ -185,6 +193,7 @@ ENUMS = (
     Flag,
     Work,
     Lane,
+    Spread,
     ObsSource,
     ObsCode,
     ObsScale,
@@ -209,7 +218,7 @@ def fingerprint() -> list:
     """Every name and value of the layouts (the kernels' cache guard compiles it in)."""
     out = [(cls.__name__, m.name, int(m)) for cls in ENUMS for m in cls]
     return out + [("FLUSH_BELOW", FLUSH_BELOW), ("BLOCK", BLOCK), ("SIMD_MIN", SIMD_MIN),
-                  ("LAG_STEP", LAG_STEP)]  # fmt: skip
+                  ("LAG_STEP", LAG_STEP), ("SPREAD_LANES", SPREAD_LANES)]  # fmt: skip
 
 
 # ----------------------------------------------------------------------------- spaces
