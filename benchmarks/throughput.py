@@ -8,7 +8,8 @@ the machine's speed affects every env alike):
     default compiled backend) beside ``gym.make("Pendulum-v1")``, and their ratio; and
     where SlipSteerRover's goes: its one rover's compiled step, the share of its 4
     substeps in it and of the unboxing of the kernel's arguments, and the Python around it
-    (wrappers, action checks, the info dict);
+    (wrappers, action checks, the info dict), the parts' timings taken in turn too (the
+    ratio sits near its target: three times the repeats of the other rows);
 (b) env-steps per second of the native vector env for N in {1, 64, 1024, 4096} under
     random actions (drawn beforehand; episodes end and autoreset as in training), with
     Gymnasium's native vector CartPole at the same N beside it;
@@ -125,7 +126,7 @@ def single_step_breakdown(repeats: int, number: int) -> dict:
 
     import rover_gym  # noqa: F401
 
-    def kernel_time(substeps):
+    def runners(substeps):
         env = gym.make("SlipSteerRover-v0", substeps=substeps).unwrapped
         env.reset(seed=0)
         core = env.core
@@ -144,10 +145,11 @@ def single_step_breakdown(repeats: int, number: int) -> dict:
             for _ in range(k):
                 _restore(state, saved)
 
-        return _median(run, number, repeats) - _median(restore, number, repeats), args
+        run(10)
+        return run, restore, args
 
-    four, args = kernel_time(4)
-    eight, _ = kernel_time(8)
+    run4, restore, args = runners(4)
+    run8, _, _ = runners(8)
 
     @njit
     def noop(action, state, model, paths, out):
@@ -160,10 +162,16 @@ def single_step_breakdown(repeats: int, number: int) -> dict:
         for _ in range(k):
             entry(*args)
 
+    # taken in turn, so that a drift of the machine's speed hits the differences' terms alike
+    times = _interleaved_medians(
+        {"four": run4, "eight": run8, "restore": restore, "unbox": unbox},
+        dict.fromkeys(("four", "eight", "restore", "unbox"), number),
+        repeats,
+    )
     return {
-        "kernel_s": four,
-        "four_substeps_s": eight - four,
-        "unboxing_s": _median(unbox, number, repeats),
+        "kernel_s": times["four"] - times["restore"],
+        "four_substeps_s": times["eight"] - times["four"],
+        "unboxing_s": times["unbox"],
     }
 
 
@@ -472,7 +480,8 @@ def main(argv=None) -> int:
 def _run(args) -> int:
     repeats = 3 if args.quick else 7
     sizes = (1, 64, 1024, 4096)
-    single = single_step_times(repeats, 200 if args.quick else 1000)
+    # the single steps' ratio sits near its target: three times the repeats (about 2 s)
+    single = single_step_times(3 * repeats, 200 if args.quick else 1000)
     one = single_step_breakdown(repeats, 200 if args.quick else 2000)
     vector = vector_rates(sizes, repeats, 5 if args.quick else 20)
     ppo = ppo_fps(4096 if args.quick else 16384)
@@ -489,7 +498,7 @@ def _run(args) -> int:
         target = ""
         if name in ("SlipSteerRover-v0", "ConventionalSteerRover-v0"):
             target = _verdict(value / pend <= 1.5, "<= 1.5x Pendulum")
-        print(f"{label:<46} {value * 1e6:>11.1f} us {value / pend:>9.1f}x  {target}")
+        print(f"{label:<46} {value * 1e6:>11.1f} us {value / pend:>9.2f}x  {target}")
     slip = single["SlipSteerRover-v0"]
     for label, key in (
         ("    of SlipSteerRover: its compiled step", "kernel_s"),
