@@ -125,6 +125,22 @@ def test_pickle_and_deepcopy_continue_exactly():
         assert np.array_equal(o1, o2) and np.array_equal(o1, o3) and r1 == r2 == r3
 
 
+def test_copies_draw_their_episodes_from_their_own_generators():
+    # the compiled draws take the Generators from a typed list, which a copy or a pickle
+    # leaves empty: each copy must build its own from its own Generators (one that kept the
+    # original's list would draw from, and advance, the original's)
+    env = gym.make("SlipSteerRover-v0", task="random", target_speed_range=(0.3, 1.5))
+    env.reset(seed=4)
+    clone = pickle.loads(pickle.dumps(env))
+    twin = copy.deepcopy(env)
+    firsts = [e.reset()[0] for e in (env, clone, twin)]
+    seconds = [e.reset()[0] for e in (twin, clone, env)]  # in another order
+    for a, b in ((firsts[0], firsts[1]), (firsts[0], firsts[2]), (seconds[2], seconds[0]),
+                 (seconds[2], seconds[1])):  # fmt: skip
+        np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(firsts[0], seconds[2])  # the episodes differ
+
+
 def test_actions_clipped_and_bad_actions_raise():
     env = gym.make("SlipSteerRover-v0").unwrapped
     env.reset(seed=0)
