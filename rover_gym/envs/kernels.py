@@ -16,9 +16,10 @@ Rovers go through in blocks of up to BLOCK: the per-rover work (commands, path e
 reward, observation, info) one by one, the RK4 stages for the whole block at once with the
 rover index innermost, so that from SIMD_MIN rovers on LLVM compiles the wheel-force loops
 to SIMD code; a smaller block (a single env's one rover) takes each rover's wheels as the
-SIMD lanes instead, SPREAD_LANES at a time. For that the elementary functions are :mod:`rover_gym._vmath`'s (the C
-library's cannot be vectorised), on every path, so a rover gets bitwise the same trajectory
-alone or in any block, and N single environments equal a vector environment of N.
+SIMD lanes instead, SPREAD_LANES at a time. For that the elementary functions are
+:mod:`rover_gym._vmath`'s (the C library's cannot be vectorised), on every path, so a rover
+gets bitwise the same trajectory alone or in any block, and N single environments equal a
+vector environment of N.
 
 All functions use numpy's error model (a division by zero gives inf or NaN instead of
 raising; it also lets LLVM drop the zero checks: 1.7x faster). With
@@ -412,9 +413,10 @@ def _prepare(i, b, action, state, model, wheel, lane, ys, act):
 
 
 @njit(**JIT_OPTIONS)
-def _finish(i, b, state, model, paths, out, wheel, ys, act, unstable):
+def _finish(i, b, state, model, paths, out, wheel, ys, act, unstable, wheel_info):
     """Rover i from lane b after its control period: path errors, reward, episode end and
-    info; returns (path length, cross-track error, heading error, progress)."""
+    info (the per-wheel outputs only with ``wheel_info``); returns (path length, cross-track
+    error, heading error, progress)."""
     y, prev_action, control_angles, steps, path_index, progress = state
     rover, cfg, icfg = model[0], model[3], model[4]
     n_points = paths[4]
@@ -484,7 +486,7 @@ def _finish(i, b, state, model, paths, out, wheel, ys, act, unstable):
     scalar_out[ScalarOut.SLIDING_ENERGY, i] = cur[dim - 1]
     scalar_out[ScalarOut.PATH_LENGTH, i] = length
     scalar_out[ScalarOut.SLOPE, i] = rov[Rover.SLOPE]
-    for w in range(nw):
+    for w in range(nw if wheel_info else 0):
         fz, drive, fy = wheel[w, Work.FZ, b], wheel[w, Work.DRIVE, b], wheel[w, Work.FY, b]
         wheel_out[WheelOut.WHEEL_SLIP_ANGLE, i, w] = math.atan(cur[6 + w])
         wheel_out[WheelOut.WHEEL_STEER, i, w] = wheel[w, Work.STEER, b]
@@ -537,10 +539,11 @@ def _end_of_period(nb, i0, y, cur, y0, unstable, cfg, dim):
 
 
 @njit(**JIT_OPTIONS)
-def _step_block(i0, action, state, model, paths, out):
+def _step_block(i0, action, state, model, paths, out, wheel_info):
     """Advance rovers i0 .. i0 + BLOCK - 1 (those that exist) one control period and write
     their observations. The RK4 substeps run on all the block's rovers at once (SIMD lanes
-    from SIMD_MIN rovers on)."""
+    from SIMD_MIN rovers on). ``wheel_info``: evaluate the forces at the period's end and
+    write the per-wheel outputs (the rollouts, which return none, skip both)."""
     y = state[0]
     rover, flat_loads, geom, cfg, icfg, lookahead, codes, scales = model
     nw = flat_loads.shape[1]
@@ -581,6 +584,8 @@ def _step_block(i0, action, state, model, paths, out):
         stage = e % 4
         if e == n_stages:
             _end_of_period(nb, i0, y, cur, y0, unstable, cfg, dim)
+            if not wheel_info:
+                break
         k = ks[stage]
         _rhs(nb, cur if stage == 0 else tmp, k, wheel, lane, spread, geom, cfg, icfg, e == n_stages)
         if e == n_stages:
@@ -602,7 +607,7 @@ def _step_block(i0, action, state, model, paths, out):
     for b in range(nb):
         i = i0 + b
         length, cross, err, prog = _finish(
-            i, b, state, model, paths, out, wheel, ys, act, unstable[b]
+            i, b, state, model, paths, out, wheel, ys, act, unstable[b], wheel_info
         )
         _observe_one(
             i, y, rover, state[1], state[2], paths[3], length, cfg, codes, scales,
@@ -634,7 +639,7 @@ def step_serial(action, state, model, paths, out):
     if bad >= 0:
         return bad
     for blk in range((state[0].shape[0] + BLOCK - 1) // BLOCK):
-        _step_block(blk * BLOCK, action, state, model, paths, out)
+        _step_block(blk * BLOCK, action, state, model, paths, out, True)
     return -1
 
 
@@ -646,7 +651,7 @@ def step_parallel(action, state, model, paths, out):
     if bad >= 0:
         return bad
     for blk in prange((state[0].shape[0] + BLOCK - 1) // BLOCK):
-        _step_block(blk * BLOCK, action, state, model, paths, out)
+        _step_block(blk * BLOCK, action, state, model, paths, out, True)
     return -1
 
 
@@ -668,7 +673,8 @@ def rollout(actions, gains, errors, pending, state, model, paths, out, applied, 
     (5, K, H), "ended at or before this step" and "succeeded at or before it" into ``ends``
     (2, K, H), and, unless ``states`` has length 0 along its second axis, ``[X, Y, psi, u,
     v, r]`` after each step into ``states`` (K, H, 6). ``out`` are the step's outputs for K
-    rovers (scratch here). Actions, gains and errors must be finite."""
+    rovers (scratch here; the per-wheel outputs are not written, nor the forces at each
+    period's end evaluated). Actions, gains and errors must be finite."""
     y = state[0]
     k, h, n_act = actions.shape
     delay = pending.shape[1]
@@ -700,7 +706,7 @@ def rollout(actions, gains, errors, pending, state, model, paths, out, applied, 
                         pending[i, delay - 1, a] = given
                     else:
                         step_action[i, a] = given
-            _step_block(i0, step_action, state, model, paths, out)
+            _step_block(i0, step_action, state, model, paths, out, False)
             for b in range(nb):
                 i = i0 + b
                 err[b, 0] = scalar[ScalarOut.CROSS_TRACK, i]
@@ -774,7 +780,7 @@ def step_reset_serial(action, state, model, paths, out, resets):
     if bad >= 0:
         return bad
     for blk in range((state[0].shape[0] + BLOCK - 1) // BLOCK):
-        _step_block(blk * BLOCK, action, state, model, paths, out)
+        _step_block(blk * BLOCK, action, state, model, paths, out, True)
         _reset_block(blk * BLOCK, state, model, paths, out, resets)
     return -1
 
@@ -786,7 +792,7 @@ def step_reset_parallel(action, state, model, paths, out, resets):
     if bad >= 0:
         return bad
     for blk in prange((state[0].shape[0] + BLOCK - 1) // BLOCK):
-        _step_block(blk * BLOCK, action, state, model, paths, out)
+        _step_block(blk * BLOCK, action, state, model, paths, out, True)
         _reset_block(blk * BLOCK, state, model, paths, out, resets)
     return -1
 
