@@ -1,4 +1,4 @@
-"""How stiff the rover is, and whether another explicit integrator needs fewer evaluations:
+"""How stiff the rover is, and whether another integrator needs fewer evaluations:
 ``python -m benchmarks.integrators``.
 
 The environments integrate eq. 27 with the tire lag (docs/model.md, "What the simulator
@@ -13,9 +13,12 @@ env kernel integrates):
     straight running and in a slip-steered turn at several speeds; the largest |lambda|
     times the substep of 1 to 4 substeps, against RK4's stability bound on the negative
     real axis (2.785): an explicit method's substep must stay under it at every speed.
-(b) accuracy per cost: RK4, two three-stage third-order methods (Kutta's and Heun's) and
-    two linearly implicit, L-stable methods, the two-stage Rosenbrock W-method ROS2 and the
-    four-stage third-order ROS34PW2 (:mod:`rover_gym.integrators`), at 1 to 5 substeps:
+(b) accuracy per cost: RK4, two three-stage third-order methods (Kutta's and Heun's), the
+    exponential RK4 of Cox and Matthews with the tire lag's relaxation of each slip as its
+    exact linear part (:func:`rover_gym.integrators.etdrk4_step`, the env's
+    ``integrator="etdrk4"``), and two linearly implicit, L-stable methods, the two-stage
+    Rosenbrock W-method ROS2 and the four-stage third-order ROS34PW2
+    (:mod:`rover_gym.integrators`), at 1 to 5 substeps:
     right-hand-side evaluations per control period, and the position error
     after two 20 s drives against a tight-tolerance reference (``scipy.integrate.solve_ivp``,
     DOP853, rtol 1e-11, atol 1e-12, restarted at every control period, where the action
@@ -25,9 +28,13 @@ env kernel integrates):
     factorisation are not counted among the evaluations.
 (c) stability at the top wheel speed: full drive from rest for 10 s with the wheel-speed
     limit raised to 10 m/s, the last 2 s turning (drive 0.5, differential 0.5), each method
-    at 4 substeps, and the env itself at its default substeps (which adds those the tire
-    lag's stability asks for where the wheels are fast): the speed reached, the error of
-    the velocities against the reference, and the env's substeps per period.
+    at 4 substeps, and the env itself at its default substeps with each of its integrators
+    (RK4 adds the substeps the tire lag's stability asks for where the wheels are fast,
+    the exponential method none): the speed reached, the error of the velocities against
+    the reference, and the env's substeps per period.
+(d) cost: one step of a single env (unwrapped) from the state of (c)'s drive after 8 s,
+    turning, at the default wheel-speed limit and at 10 m/s, with each env integrator:
+    the median time (repeats in turn) and the substeps the state takes.
 
 Prints a table; ``--json PATH`` writes the numbers.
 """
@@ -40,19 +47,22 @@ from rover_gym import dynamics, integrators, steering
 from rover_gym._cli import ArgumentParser, table_to
 from rover_gym._io import write_json
 from rover_gym.envs import kernels
-from rover_gym.envs.layout import Rover
+from rover_gym.envs.config import EnvConfig
+from rover_gym.envs.layout import INTEGRATORS, Rover
 
 RK4_REAL_BOUND = 2.785  # RK4's stability interval on the negative real axis: [-2.785, 0]
 METHODS = {
     "rk4": (integrators.rk4_step, 4),
     "kutta3": (integrators.kutta3_step, 3),
     "heun3": (integrators.heun3_step, 3),
+    # exponential: the tire lag's relaxation of each slip (dynamics.relaxed_lag_rates) exact
+    "etdrk4": (integrators.etdrk4_step, 4),
     # linearly implicit, with the Jacobian of the model (central differences)
     "ros2": (None, 2),  # integrators.ros2_step
     "ros34pw2": (None, 4),  # integrators.rosenbrock_step with integrators.ROS34PW2
 }
-SUBSTEPS = {"rk4": (3, 4, 5), "kutta3": (3, 4, 5), "heun3": (3, 4, 5), "ros2": (1, 2, 4),
-            "ros34pw2": (1, 2, 4)}  # fmt: skip
+SUBSTEPS = {"rk4": (3, 4, 5), "kutta3": (3, 4, 5), "heun3": (3, 4, 5), "etdrk4": (2, 3, 4),
+            "ros2": (1, 2, 4), "ros34pw2": (1, 2, 4)}  # fmt: skip
 TOP_WHEEL_SPEED = 10.0  # m/s: the issue's bar for the wheel-speed limit
 
 
@@ -68,8 +78,11 @@ def jacobian(f, y, command) -> np.ndarray:
     return jac
 
 
-def _stepper(method: str, f):
-    """step(y, command, h) of ``method`` on the right-hand side f."""
+def _stepper(method: str, f, rates):
+    """step(y, command, h) of ``method`` on the right-hand side f (``rates(y, command)``:
+    the linear part of the exponential method)."""
+    if method == "etdrk4":
+        return lambda y, command, h: integrators.etdrk4_step(f, rates, y, command, h)
     if method in ("ros2", "ros34pw2"):
         solve = integrators.dense_w_solve(lambda y, command: jacobian(f, y, command))
         if method == "ros2":
@@ -104,7 +117,8 @@ def model(env):
     """``(f, commands)`` of rover 0 of ``env``: ``f(y, command)``, the right-hand side of its
     integrated state (:func:`rover_gym.dynamics.relaxed_rhs` with its vehicle, slope, tire
     lag and drive limits), and ``commands(action)``, the wheel forces of a slip-steering
-    action (eq. 44) held over a control period."""
+    action (eq. 44) held over a control period. ``f.rates(y, command)`` is its linear part
+    for the exponential method (:func:`rover_gym.dynamics.relaxed_lag_rates`)."""
     core, cfg = env.core, env.cfg
     vehicle, slope = core.vehicles[0], float(core.slope[0])
     damping, limits = float(core.table[0, Rover.LAG_DAMPING]), core.drive_limits
@@ -114,6 +128,11 @@ def model(env):
             vehicle, y, 0.0, command, slope, cfg.interaction, cfg.relaxation_length, damping,
             limits,
         )  # fmt: skip
+
+    def rates(y, command):
+        return dynamics.relaxed_lag_rates(vehicle, y, 0.0, cfg.relaxation_length)
+
+    f.rates = rates
 
     def commands(action):
         action = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
@@ -141,7 +160,7 @@ def drive(method: str, substeps: int, actions: np.ndarray, env=None,
     y = env.core.y[0].copy()
     dt = env.cfg.control_dt
     h = dt / substeps
-    step = None if method == "reference" else _stepper(method, f)
+    step = None if method == "reference" else _stepper(method, f, f.rates)
     with np.errstate(all="ignore"):
         for action in actions:
             command = commands(action)
@@ -181,8 +200,8 @@ def top_speed(seconds: float = 10.0, substeps: int = 4) -> dict:
     import rover_gym  # noqa: F401
 
     # the drives integrate the env's model here; then the env itself steps at that limit
-    # and its default substeps (the kernel adds those the lag's stability asks for where the
-    # wheels are fast: kernels.substeps_of)
+    # and its default substeps with each of its integrators (with RK4 the kernel adds those
+    # the lag's stability asks for where the wheels are fast: kernels.substeps_of)
     own = gym.make(
         "SlipSteerRover-v0", task="straight", path_length=400.0, max_cross_track=50.0,
         max_wheel_speed=TOP_WHEEL_SPEED,
@@ -192,14 +211,22 @@ def top_speed(seconds: float = 10.0, substeps: int = 4) -> dict:
     out, reference = {}, None
     ends = {name: drive(name, 1 if name == "reference" else substeps, actions, own, 0.0)
             for name in ("reference", *METHODS)}  # fmt: skip
-    own.reset(seed=0, options={"initial_state": [0.0] * 6})
-    periods = 0
-    for action in actions:
-        y = own.core.y[0]
-        periods += kernels.substeps_of(y[3], y[4], y[5], own.core._geom, own.core._cfg_f,
-                                       own.core._cfg_i)  # fmt: skip
-        own.step(action)
-    ends["env (adaptive)"] = own.core.y[0].copy()
+    substeps_taken = {}
+    for integrator in INTEGRATORS:
+        env = gym.make(
+            "SlipSteerRover-v0", task="straight", path_length=400.0, max_cross_track=50.0,
+            max_wheel_speed=TOP_WHEEL_SPEED, integrator=integrator,
+        ).unwrapped  # fmt: skip
+        env.reset(seed=0, options={"initial_state": [0.0] * 6})
+        periods = 0
+        for action in actions:
+            y = env.core.y[0]
+            periods += kernels.substeps_of(y[3], y[4], y[5], env.core._geom, env.core._cfg_f,
+                                           env.core._cfg_i)  # fmt: skip
+            env.step(action)
+        name = f"env {integrator}"
+        ends[name] = env.core.y[0].copy()
+        substeps_taken[name] = periods / len(actions)
     for name, y in ends.items():
         reference = y if reference is None else reference
         finite = bool(np.all(np.isfinite(y)))
@@ -208,8 +235,50 @@ def top_speed(seconds: float = 10.0, substeps: int = 4) -> dict:
             "velocity_error": float(np.max(np.abs(y[3:6] - reference[3:6]))) if finite
             else float("inf"),
         }  # fmt: skip
-    out["env (adaptive)"]["mean_substeps"] = periods / len(actions)
+    for name, mean in substeps_taken.items():
+        out[name]["mean_substeps"] = mean
     return out
+
+
+def step_costs(repeats: int = 15, number: int = 200) -> dict:
+    """(d): per wheel-speed limit (the default and :data:`TOP_WHEEL_SPEED`) and env
+    integrator, the median time of one step of a single env (unwrapped) from the state that
+    (c)'s full drive reaches in 8 s, turning (drive and differential 0.5), with the
+    substeps that state takes; the repeats taken in turn."""
+    import gymnasium as gym
+
+    import rover_gym  # noqa: F401
+    from benchmarks.throughput import _interleaved_medians
+
+    runners, substeps = {}, {}
+    turn = np.array([0.5, 0.5], dtype=np.float32)
+    for limit in (EnvConfig.max_wheel_speed, TOP_WHEEL_SPEED):
+        for integrator in INTEGRATORS:
+            env = gym.make(
+                "SlipSteerRover-v0", task="straight", path_length=400.0, max_cross_track=50.0,
+                max_wheel_speed=limit, integrator=integrator,
+            ).unwrapped  # fmt: skip
+            env.reset(seed=0, options={"initial_state": [0.0] * 6})
+            for _ in range(80):
+                env.step(np.array([1.0, 0.0], dtype=np.float32))
+            saved = env.core.y.copy()
+
+            def run(count, env=env, saved=saved):
+                for _ in range(count):
+                    env.core.y[:] = saved
+                    env.step(turn)
+
+            key = (limit, integrator)
+            runners[key] = run
+            y = saved[0]
+            substeps[key] = kernels.substeps_of(y[3], y[4], y[5], env.core._geom,
+                                                env.core._cfg_f, env.core._cfg_i)  # fmt: skip
+    times = _interleaved_medians(runners, dict.fromkeys(runners, number), repeats)
+    return {
+        f"{limit:g} m/s {integrator}": {"step_s": times[(limit, integrator)],
+                                        "substeps": substeps[(limit, integrator)]}
+        for limit, integrator in runners
+    }  # fmt: skip
 
 
 def stiffness(speeds=(0.3, 1.0, 2.0, 3.0), differentials=(0.0, 0.5)) -> list[dict]:
@@ -287,13 +356,23 @@ def _run(args) -> int:
     top = top_speed()
     print(f"(c) full drive from rest, wheel-speed limit {TOP_WHEEL_SPEED:g} m/s, 8 s straight and")
     print("    2 s turning (drive and differential 0.5), 4 substeps (the env: its default")
-    print("    4, and more where the wheels are fast): the speed reached")
+    print("    4, with rk4 more where the wheels are fast): the speed reached")
     for name, row in top.items():
         extra = f", {row['mean_substeps']:.2f} substeps a period" if "mean_substeps" in row else ""
         print(f"    {name:<14} {row['speed']:6.2f} m/s, velocity error "
               f"{row['velocity_error']:.2e}{extra}")  # fmt: skip
+    costs = step_costs()
+    print("(d) one step of a single env (unwrapped) turning at the speed (c)'s drive reaches")
+    print("    in 8 s, per wheel-speed limit and integrator: median time, substeps taken")
+    base = {}
+    for name, row in costs.items():
+        limit = name.split(" m/s")[0]
+        base.setdefault(limit, row["step_s"])
+        print(f"    {name:<18} {row['step_s'] * 1e6:7.1f} us  {row['step_s'] / base[limit]:5.2f}x"
+              f"  {row['substeps']} substeps")  # fmt: skip
     if args.json:
-        write_json(args.json, {"stiffness": stiff, "accuracy": acc, "top_speed": top})
+        write_json(args.json, {"stiffness": stiff, "accuracy": acc, "top_speed": top,
+                               "step_costs": costs})  # fmt: skip
     return 0
 
 

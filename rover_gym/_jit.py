@@ -23,6 +23,7 @@ COMPILED_SOURCES = (
     "drives.py",
     "steering.py",
     "dynamics.py",
+    "integrators.py",
     "steady_state.py",
     "tasks.py",
     "envs/layout.py",

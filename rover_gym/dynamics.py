@@ -50,6 +50,8 @@ __all__ = [
     "relaxed_derivatives",
     "relaxed_rhs",
     "relaxed_wheel_forces",
+    "relaxed_lag_rates",
+    "lag_rate",
     "critical_lag_damping",
     "slip_limit",
     "contact_velocity",
@@ -202,6 +204,15 @@ def lagged_wheel(u, v, r, slip, x, y, c, s, command, constants, damping, par, st
         lat = lat * ellipse_factor(net, limit)
     body_x, body_y = body_force(net, lat, c, s, steered)
     return body_x, body_y, rate, motor, net, lat, moment, l_speed, t_speed
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def lag_rate(l_speed, sigma):
+    """-|v_l| / sigma (1/s): d(ds/dt)/ds of the tire lag sigma ds/dt = v_t - |v_l| s at the
+    wheel speed v_l, the rate at which a slip relaxes; the linear part that the exponential
+    integrator (:func:`rover_gym.integrators.etdrk4_step`) takes exactly. Its Python
+    function (``lag_rate.py_func``) works on arrays."""
+    return -abs(l_speed) / sigma
 
 
 @njit(**JIT_OPTIONS, inline="always")
@@ -653,6 +664,23 @@ def relaxed_wheel_forces(
     shape = (*lead, vehicle.n_wheels)
     alpha, fx, fy, mz, fz, vl, vt, motor = (w.reshape(shape) for w in wheel)
     return WheelForces(alpha, fx, fy, mz, fz, vl, vt, motor)
+
+
+def relaxed_lag_rates(vehicle: VehicleParams, y, steer=0.0,
+                      relaxation_length: float = 0.1) -> np.ndarray:  # fmt: skip
+    """The diagonal linear part of :func:`relaxed_rhs` that the exponential integrator
+    takes exactly, shape of ``y`` (..., 9 + 2n): :func:`lag_rate` of each wheel's speed at
+    the slips' entries, 0 elsewhere."""
+    y = np.asarray(y, dtype=float)
+    n = vehicle.n_wheels
+    if y.ndim == 0 or y.shape[-1] != 9 + n:
+        raise ValueError(f"y must have shape (..., {9 + n}), got {y.shape}")
+    if not (relaxation_length > 0.0 and math.isfinite(relaxation_length)):
+        raise ValueError(f"relaxation_length must be positive, got {relaxation_length}")
+    out = np.zeros_like(y)
+    out[..., 6 : 6 + n] = lag_rate.py_func(wheel_velocities(vehicle, y[..., :6], steer)[0],
+                                   relaxation_length)  # fmt: skip
+    return out
 
 
 def kinetic_energy(vehicle: VehicleParams, state) -> np.ndarray:

@@ -7,6 +7,12 @@ L-stable Rosenbrock methods (:func:`ros2_step`, :func:`rosenbrock_step` with
 :data:`ROS34PW2`), which stay stable however stiff the tire lag, are here for the
 comparison of ``python -m benchmarks.integrators``: accuracy against right-hand-side
 evaluations and stability at the top wheel speed.
+
+:func:`etdrk4_step` is Cox and Matthews' exponential fourth-order Runge-Kutta method for a
+right-hand side with a stiff diagonal linear part (the tire lag's relaxation of each slip,
+ds/dt = -|v_l| s / sigma + ...), which it takes exactly: stable at any step for that part.
+The environments offer it as ``integrator="etdrk4"``; their kernel combines the stages with
+the same weights (:func:`etd_weights`, compiled, on scalars), so the two agree to rounding.
 """
 
 from __future__ import annotations
@@ -14,6 +20,11 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+from numba import njit
+
+from . import _jit
+from ._jit import JIT_OPTIONS
+from ._vmath import exp, expm1
 
 __all__ = [
     "rk4_step",
@@ -25,6 +36,9 @@ __all__ = [
     "ROS2",
     "ROS34PW2",
     "RosenbrockTableau",
+    "etdrk4_step",
+    "etd_weights",
+    "phi_functions",
     "rk4",
     "euler",
 ]
@@ -151,6 +165,92 @@ def dense_w_solve(jacobian: Callable) -> Callable:
     return solve
 
 
+# 1/(j + 3)!, j = 0 .. 15: the Taylor coefficients of phi_3 (the next one, 1/19!, is 8e-18,
+# below 1e-16 phi_3(0) = 1/6 for |z| <= 1)
+_PHI3_TAYLOR = tuple(1.0 / float(np.prod(np.arange(1, j + 4, dtype=float))) for j in range(16))
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def phi_functions(z):
+    """``(phi_1, phi_2, phi_3)`` of z <= 0, the functions of exponential integrators,
+    phi_k(z) = sum_j z^j / (j + k)! (phi_1 = (e^z - 1) / z, phi_(k+1) = (phi_k - 1/k!) / z,
+    all 1/k! at 0): for |z| <= 1 from phi_3's Taylor series by phi_k = 1/k! + z phi_(k+1),
+    beyond from expm1 by the recurrence (tests: within 5 double epsilons of a 60-digit
+    evaluation from 1e-12 to 1e3). Branch-free (both, then a select), so loops over z
+    compile to SIMD code."""
+    series = 0.0
+    for j in range(len(_PHI3_TAYLOR) - 1, -1, -1):
+        series = series * z + _PHI3_TAYLOR[j]
+    near = abs(z) <= 1.0
+    zb = -1.0 if near else z  # the recurrence's argument, kept off 0 where it is not used
+    p1b = expm1(zb) / zb
+    p2b = (p1b - 1.0) / zb
+    p3b = (p2b - 0.5) / zb
+    p3 = series if near else p3b
+    p2 = 0.5 + z * series if near else p2b
+    p1 = 1.0 + z * (0.5 + z * series) if near else p1b
+    return p1, p2, p3
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def etd_weights(z, h):
+    """The weights of one :func:`etdrk4_step` of length h for a component with the linear
+    part lambda, z = h lambda <= 0: ``(e^(z/2), e^z, P, B1, B2, B4)``, P = (h/2)
+    phi_1(z/2), B1 = h (phi_1 - 3 phi_2 + 4 phi_3), B2 = h (2 phi_2 - 4 phi_3) (of each of
+    the two middle stages), B4 = h (4 phi_3 - phi_2), the phi at z. At z = 0: 1, 1, h/2,
+    h/6, h/3, h/6, RK4's."""
+    half = exp(0.5 * z)
+    p_half = phi_functions(0.5 * z)[0]
+    p1, p2, p3 = phi_functions(z)
+    return (half, half * half, 0.5 * h * p_half, h * (p1 - 3.0 * p2 + 4.0 * p3),
+            h * (2.0 * p2 - 4.0 * p3), h * (4.0 * p3 - p2))  # fmt: skip
+
+
+@njit(**JIT_OPTIONS)
+def _etd_weights_loop(z, h, out):
+    for i in range(z.size):
+        w = etd_weights(z[i], h)
+        for k in range(6):
+            out[k, i] = w[k]
+
+
+def etdrk4_step(f: Callable, rates: Callable, x: np.ndarray, u, dt: float) -> np.ndarray:
+    """One step of Cox and Matthews' exponential fourth-order Runge-Kutta method (ETDRK4)
+    of dx/dt = L x + N(x, u), N = f - L x, for L the diagonal ``rates(x, u)`` (<= 0, like
+    x; 0 where a component has none) frozen over the step, u held:
+
+        a = e^(hL/2) x + P N(x),   b = e^(hL/2) x + P N(a),
+        c = e^(hL/2) a + P (2 N(b) - N(x)),
+        x+ = e^(hL) x + B1 N(x) + B2 (N(a) + N(b)) + B4 N(c)
+
+    with the weights of :func:`etd_weights`. The linear part is integrated exactly, so the
+    step is stable however large -h L; a component whose L is 0 takes RK4's formulas (the
+    same method there, to rounding: the environments' kernel does the same); a fixed point
+    of f is one of the step. Four evaluations of f."""
+    x = np.asarray(x, dtype=float)
+    lin = np.asarray(rates(x, u), dtype=float) * np.ones_like(x)
+    weights = np.empty((6, x.size))
+    _etd_weights_loop(np.ascontiguousarray(lin * dt).reshape(-1), float(dt), weights)
+    half, full, p, b1, b2, b4 = (w.reshape(x.shape) for w in weights)
+    stiff = lin != 0.0
+
+    def n(y):
+        return f(y, u) - lin * y
+
+    n0 = n(x)
+    a = np.where(stiff, half * x + p * n0, x + (0.5 * dt) * n0)
+    n1 = n(a)
+    b = np.where(stiff, half * x + p * n1, x + (0.5 * dt) * n1)
+    n2 = n(b)
+    c = np.where(stiff, half * a + p * (2.0 * n2 - n0), x + dt * n2)
+    n3 = n(c)
+    return np.where(
+        stiff,
+        full * x + b1 * n0 + b2 * (n1 + n2) + b4 * n3,
+        x + (dt / 6.0) * (n0 + 2.0 * (n1 + n2) + n3),
+    )
+
+
 def rk4(f: Callable, x: np.ndarray, u, dt: float, substeps: int = 1) -> np.ndarray:
     """Integrate over ``dt`` with ``substeps`` equal RK4 steps, u held constant."""
     if substeps < 1:
@@ -169,3 +269,11 @@ def euler(f: Callable, x: np.ndarray, u, dt: float, substeps: int = 1) -> np.nda
     for _ in range(substeps):
         x = x + h * f(x, u)
     return x
+
+
+@njit(cache=True)
+def _compiled_fingerprint():
+    return _jit.FINGERPRINT
+
+
+_jit.check_cache(globals(), _compiled_fingerprint)

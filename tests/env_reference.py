@@ -5,7 +5,8 @@ The kernel (rover_gym.envs.kernels) arranges the library's scalar functions in i
 blocks of rovers in SIMD lanes, flat configuration arrays indexed by layout enums, the
 quantities of a control period computed once. This reference goes the plain way, rover by
 rover: the commands from the documented action scales and steering laws
-(rover_gym.steering), the documented number of RK4 steps (rover_gym.integrators.rk4) of
+(rover_gym.steering), the documented number of RK4 steps (rover_gym.integrators.rk4), or
+of exponential RK4 steps (integrators.etdrk4_step), of
 rover_gym.dynamics.relaxed_rhs with the documented drive limits, then the path errors
 (rover_gym.tasks.path_errors), and the reward terms, observation, episode end and info
 written out here from the docstring. A column read from the wrong slot, a weight applied
@@ -137,7 +138,16 @@ def step_row(core, i, action):
 
     y0 = core.y[i].copy()
     with np.errstate(all="ignore"):
-        y1 = integrators.rk4(rhs, y0, None, cfg.control_dt, substeps(cfg, vehicle, y0))
+        if cfg.integrator == "etdrk4":  # the docstring: the lag exactly, always ``substeps``
+
+            def rates(y, _):
+                return dynamics.relaxed_lag_rates(vehicle, y, steer, cfg.relaxation_length)
+
+            y1, h = y0, cfg.control_dt / cfg.substeps
+            for _ in range(cfg.substeps):
+                y1 = integrators.etdrk4_step(rhs, rates, y1, None, h)
+        else:
+            y1 = integrators.rk4(rhs, y0, None, cfg.control_dt, substeps(cfg, vehicle, y0))
     y1[np.abs(y1) < FLUSH_BELOW] = 0.0
     bound = 10.0 * cfg.max_wheel_speed
     unstable = bool(

@@ -221,3 +221,28 @@ def test_bad_drive_limits_raise():
             DriveLimits(**kwargs)
     with pytest.raises(ValueError, match="finite"):
         rover_gym.drives.drive_forces(np.nan, 1.0, 100.0, 0.6, DriveLimits(5.0, 1.0))
+
+
+def test_relaxed_lag_rates_are_the_lag_s_relaxation_at_each_wheel_speed():
+    # straight running at u with yaw rate r: wheel i's speed along its mid-plane is
+    # u - r y_i (eq. 1), and sigma ds/dt = v_t - |v_l| s makes d(ds/dt)/ds = -|u - r y_i| /
+    # sigma at the slips' entries, 0 at the others (a batch of two states)
+    veh = MER
+    y = np.zeros((2, 9 + veh.n_wheels))
+    y[:, 3], y[:, 5] = (1.2, -0.4), (0.3, 0.0)
+    got = dynamics.relaxed_lag_rates(veh, y, 0.0, 0.2)
+    expected = np.zeros_like(y)
+    expected[:, 6 : 6 + veh.n_wheels] = -np.abs(y[:, 3:4] - y[:, 5:6] * veh.wheel_y) / 0.2
+    np.testing.assert_allclose(got, expected, rtol=1e-15)
+    # against the model's own slip rate: its derivative in each slip, by a difference
+    # (exact for a linear term, where the slip is inside the friction limit)
+    rhs = dynamics.relaxed_rhs(veh, y[0], 0.0, 0.0, 0.0, True, 0.2)
+    for w in range(veh.n_wheels):
+        bumped = y[0].copy()
+        bumped[6 + w] += 1e-3
+        slope = (dynamics.relaxed_rhs(veh, bumped, 0.0, 0.0, 0.0, True, 0.2) - rhs)[6 + w] / 1e-3
+        assert slope == pytest.approx(got[0, 6 + w], rel=1e-9)
+    with pytest.raises(ValueError, match="shape"):
+        dynamics.relaxed_lag_rates(veh, np.zeros(6))
+    with pytest.raises(ValueError, match="relaxation_length"):
+        dynamics.relaxed_lag_rates(veh, y, 0.0, 0.0)

@@ -12,7 +12,9 @@ from gymnasium.utils.env_checker import check_env
 
 import rover_gym
 from rover_gym import dynamics, steady_state, steering
+from rover_gym.envs import kernels
 from rover_gym.envs.core import RoverCore
+from rover_gym.envs.layout import INTEGRATORS
 from rover_gym.envs.sb3 import make_sb3_vec_env
 
 IDS = rover_gym.ENV_IDS
@@ -63,6 +65,9 @@ def test_unknown_kwargs_raise_type_error_and_bad_values_value_error():
         gym.make("SlipSteerRover-v0", steer_mode="two_angle")
     with pytest.raises(ValueError, match="substeps"):
         gym.make("SlipSteerRover-v0", substeps=0)
+    for bad in ("RK4", "implicit", None):
+        with pytest.raises(ValueError, match="integrator must be one of"):
+            gym.make("SlipSteerRover-v0", integrator=bad)
     with pytest.raises(ValueError, match="randomize"):
         gym.make("SlipSteerRover-v0", randomize={"gravity": 0.1})
 
@@ -191,14 +196,17 @@ def test_info_contents_and_the_powers_of_steady_straight_running():
     np.testing.assert_allclose(info["wheel_fx"], applied - per_wheel, atol=1e-5)
 
 
+@pytest.mark.parametrize("integrator", INTEGRATORS)
 @pytest.mark.parametrize("env_id", ["SlipSteerRoverSlope-v0", "ConventionalSteerRoverSlope-v0"])
-def test_energy_accounts_balance(env_id):
+def test_energy_accounts_balance(env_id, integrator):
     # work-energy theorem (independent of the force laws): the change of kinetic plus
-    # potential energy equals drive energy - rolling loss - sliding work, up to the RK4
-    # error, which falls about 16-fold per halving of the substep
+    # potential energy equals drive energy - rolling loss - sliding work, up to the
+    # integrator's error, which falls about 16-fold per halving of the substep (both are of
+    # order 4)
     mismatch = []
     for substeps in (20, 40):
-        env = gym.make(env_id, vehicle="lrv", task="slalom", substeps=substeps).unwrapped
+        env = gym.make(env_id, vehicle="lrv", task="slalom", substeps=substeps,
+                       integrator=integrator).unwrapped  # fmt: skip
         env.reset(seed=2)
         veh, slope = env.vehicle, env.core.slope[0]
 
@@ -460,9 +468,9 @@ def test_sb3_adapter_matches_dummy_vec_env(noise):
 # ---------------------------------------------------------------- physics of the env
 
 
-def _settle(env_id, vehicle, mode, radius, speed, seconds=60.0):
+def _settle(env_id, vehicle, mode, radius, speed, seconds=60.0, integrator="rk4"):
     """Hold dF_x (slip) or the minimum-radius steering (dynamic) with a PI speed loop."""
-    env = _flat(env_id, vehicle=vehicle, target_speed=speed)
+    env = _flat(env_id, vehicle=vehicle, target_speed=speed, integrator=integrator)
     if mode == "slip":
         ss = steady_state.slip_steady_state(vehicle, radius, speed)
         hold = ss.dfx / env.max_differential_force
@@ -484,18 +492,22 @@ def _settle(env_id, vehicle, mode, radius, speed, seconds=60.0):
 
 
 @pytest.mark.parametrize(
-    "env_id, vehicle, mode, radius, speed",
+    "env_id, vehicle, mode, radius, speed, integrator",
     [
-        ("SlipSteerRover-v0", "mer", "slip", 5.0, 1.0),
-        ("SlipSteerRover-v0", "lrv", "slip", 20.0, 1.0),
-        ("ConventionalSteerRover-v0", "mer", "dynamic", 5.0, 1.0),
-        ("ConventionalSteerRover-v0", "lrv", "dynamic", 5.0, 1.5),
+        ("SlipSteerRover-v0", "mer", "slip", 5.0, 1.0, "rk4"),
+        ("SlipSteerRover-v0", "lrv", "slip", 20.0, 1.0, "rk4"),
+        ("ConventionalSteerRover-v0", "mer", "dynamic", 5.0, 1.0, "rk4"),
+        ("ConventionalSteerRover-v0", "lrv", "dynamic", 5.0, 1.5, "rk4"),
+        ("SlipSteerRover-v0", "mer", "slip", 5.0, 1.0, "etdrk4"),
+        ("ConventionalSteerRover-v0", "lrv", "dynamic", 5.0, 1.5, "etdrk4"),
     ],
 )
-def test_env_settles_to_the_predicted_steady_state(env_id, vehicle, mode, radius, speed):
+def test_env_settles_to_the_predicted_steady_state(env_id, vehicle, mode, radius, speed,
+                                                   integrator):  # fmt: skip
     # second method: Newton on the quasi-static equations vs time integration of the lagged
     # tire model with rolling resistance and drive limits, both in their own code
-    ss, env_radius, env_beta = _settle(env_id, vehicle, mode, radius, speed)
+    ss, env_radius, env_beta = _settle(env_id, vehicle, mode, radius, speed,
+                                       integrator=integrator)  # fmt: skip
     assert env_radius == pytest.approx(ss.radius, rel=5e-3)
     assert env_beta == pytest.approx(ss.beta, rel=5e-3)
 
@@ -515,16 +527,19 @@ def test_halving_the_default_substep_changes_a_20s_path_by_under_1cm():
     assert np.hypot(*(ends[0] - ends[1])) < 0.01
 
 
-def test_the_kernel_rk4_converges_at_fourth_order_to_solve_ivp_of_the_library_model():
-    # the environment's own integration (the compiled kernel's RK4) at 4 to
-    # 32 substeps against a tight DOP853 solution of the physics library's model
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_the_kernel_integrators_converge_at_fourth_order_to_solve_ivp_of_the_library_model(
+    integrator,
+):
+    # the environment's own integration (the compiled kernel's RK4, or its exponential RK4)
+    # at 4 to 32 substeps against a tight DOP853 solution of the physics library's model
     # (dynamics.relaxed_rhs with the documented drive limits) under the same held inputs:
-    # the error falls monotonically, by at least 2^3.5 per halving (RK4: 16; a third-order
-    # scheme's 8 fails; measured 14-21 here, the last halving nearing round-off)
+    # the error falls monotonically, by at least 2^3.5 per halving (order 4: 16; a
+    # third-order scheme's 8 fails; the last halving nears round-off)
     start, action = [0, 0, 0, 1.0, 0.05, 0.3], np.array([0.2, 0.3], np.float32)
     errors = []
     for substeps in (4, 8, 16, 32):
-        env = _flat(substeps=substeps)
+        env = _flat(substeps=substeps, integrator=integrator)
         env.reset(seed=0, options={"initial_state": start})
         y0 = env.core.y[0].copy()
         for _ in range(20):
@@ -559,18 +574,24 @@ def _library_solution(env, y0, action, seconds, full=False):
     return out.y[:, -1] if full else out.y[:6, -1]
 
 
-def test_a_10_m_s_wheel_speed_limit_integrates_stably_at_the_default_substeps():
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_a_10_m_s_wheel_speed_limit_integrates_stably_at_the_default_substeps(integrator):
     # at a 10 m/s wheel-speed limit the tire lag relaxes at |v_l| / sigma = 100/s, and 4
     # fixed RK4 substeps (25 ms) follow a turn at the top speed 2-5 m/s off (the env used to
-    # refuse that limit); the kernel gives a rover whose wheels are that fast the substeps
-    # the lag's stability needs. Full drive from rest for 8 s, then 2 s of a turn: the
-    # velocities against solve_ivp of the library's model (measured 2e-6; 1e-3 m/s and
-    # rad/s is far below anything physical and far above round-off)
-    env = _flat(max_wheel_speed=10.0)
+    # refuse that limit); with RK4 the kernel gives a rover whose wheels are that fast the
+    # substeps the lag's stability needs, the exponential RK4 takes the lag exactly at its
+    # 4. Full drive from rest for 8 s, then 2 s of a turn: the velocities against solve_ivp
+    # of the library's model (measured 2e-6 and 2e-4; 1e-3 m/s and rad/s is far below
+    # anything physical and far above round-off)
+    env = _flat(max_wheel_speed=10.0, integrator=integrator)
     assert env.cfg.substeps == rover_gym.envs.config.EnvConfig.substeps
     env.reset(seed=0, options={"initial_state": [0.0] * 6})
     y0 = env.core.y[0].copy()
     for _ in range(80):
+        if integrator == "etdrk4":  # never more than its substeps, however fast the wheels
+            y = env.core.y[0]
+            assert kernels.substeps_of(y[3], y[4], y[5], env.core._geom, env.core._cfg_f,
+                                       env.core._cfg_i) == env.cfg.substeps  # fmt: skip
         env.step(np.array([1.0, 0.0], np.float32))
     mid = _library_solution(env, y0, [1.0, 0.0], 8.0, full=True)
     for _ in range(20):
@@ -580,9 +601,10 @@ def test_a_10_m_s_wheel_speed_limit_integrates_stably_at_the_default_substeps():
     np.testing.assert_allclose(env.core.y[0, 3:6], end[3:6], rtol=0, atol=1e-3)
 
 
-def test_at_rest_with_zero_input_nothing_moves():
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_at_rest_with_zero_input_nothing_moves(integrator):
     for vehicle in ("mer", "lrv"):
-        env = _flat(vehicle=vehicle)
+        env = _flat(vehicle=vehicle, integrator=integrator)
         env.reset(seed=0, options={"initial_state": [0, 0, 0, 0, 0, 0]})
         for _ in range(100):
             env.step(np.zeros(2, np.float32))
@@ -605,9 +627,10 @@ def test_turning_on_the_spot_stays_bounded(vehicle):
         assert np.hypot(*info["state"][:2]) < 1.0  # it turns about itself
 
 
+@pytest.mark.parametrize("integrator", INTEGRATORS)
 @pytest.mark.parametrize("vehicle", ["mer", "lrv"])
-def test_standing_across_a_15_degree_slope_does_not_creep(vehicle):
-    env = _flat(vehicle=vehicle, slope_deg=15.0)
+def test_standing_across_a_15_degree_slope_does_not_creep(vehicle, integrator):
+    env = _flat(vehicle=vehicle, slope_deg=15.0, integrator=integrator)
     env.reset(seed=0, options={"initial_state": [0, 0, 0, 0, 0, 0]})
     positions = []
     for _ in range(300):

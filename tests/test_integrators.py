@@ -100,3 +100,77 @@ def test_rosenbrock_methods_are_l_stable(step):
     amplification = step(lambda x, u: lam * x, solve, np.array([1.0]), None, 1.0)[0]
     assert abs(amplification) < 1e-6
     assert abs(integrators.rk4_step(lambda x, u: lam * x, np.array([1.0]), None, 1.0)[0]) > 1e30
+
+
+# ------------------------------------------------------------------ exponential integrator
+
+
+def test_phi_functions_match_a_high_precision_evaluation():
+    # phi_1 = (e^z - 1)/z, phi_(k+1) = (phi_k - 1/k!)/z evaluated with 60 digits (mpmath, a
+    # second route: no series, no cancellation at that precision) over z from -1e-12 to -1e3,
+    # through the switch from the series to the recurrence at |z| = 1
+    import mpmath
+
+    mpmath.mp.dps = 60
+    worst = np.zeros(3)
+    for z in np.concatenate([-np.logspace(-12, 3, 600), [0.0, -1.0, -np.nextafter(1.0, 2.0)]]):
+        got = integrators.phi_functions(float(z))
+        if z == 0.0:
+            exact = (mpmath.mpf(1), mpmath.mpf(1) / 2, mpmath.mpf(1) / 6)
+        else:
+            zm = mpmath.mpf(float(z))
+            p1 = mpmath.expm1(zm) / zm
+            p2 = (p1 - 1) / zm
+            exact = (p1, p2, (p2 - mpmath.mpf(1) / 2) / zm)
+        for k in range(3):
+            worst[k] = max(worst[k], float(abs((got[k] - exact[k]) / exact[k])))
+    assert np.all(worst < 5 * np.finfo(float).eps), worst
+
+
+def _stiff(x, u):
+    # dx/dt = u x + sin(x): a stiff linear part u (the rates below) and a smooth remainder
+    return u * x + np.sin(x)
+
+
+def test_etdrk4_without_a_linear_part_is_rk4():
+    x, u, h = np.array([0.7, -1.2]), np.array([0.5, -0.3]), 0.1
+    got = integrators.etdrk4_step(_stiff, lambda x, u: np.zeros_like(x), x, u, h)
+    np.testing.assert_allclose(got, integrators.rk4_step(_stiff, x, u, h), rtol=1e-14)
+
+
+def test_etdrk4_is_exact_on_a_linear_equation_with_constant_forcing():
+    # dx/dt = lambda x + c: x(h) = e^(h lambda) x + h phi_1(h lambda) c (closed form), however
+    # stiff (h lambda down to -1e6, where RK4's polynomial is ~1e22)
+    lam = np.array([-1e-3, -0.5, -3.0, -40.0, -1e6])
+    c, x, h = 2.0, np.ones(5), 1.0
+    got = integrators.etdrk4_step(lambda x, u: lam * x + c, lambda x, u: lam, x, None, h)
+    z = h * lam
+    exact = np.exp(z) * x + h * np.expm1(z) / z * c
+    np.testing.assert_allclose(got, exact, rtol=1e-13)
+
+
+def test_etdrk4_keeps_a_fixed_point():
+    # f(x*) = 0 at x* = 0.5 for f = -8 (x - 0.5) + (x - 0.5)^2: every stage stays at x*
+    def f(x, u):
+        return -8.0 * (x - 0.5) + (x - 0.5) ** 2
+
+    x = np.array([0.5])
+    got = integrators.etdrk4_step(f, lambda x, u: np.full_like(x, -8.0), x, None, 0.7)
+    np.testing.assert_allclose(got, x, rtol=0, atol=1e-15)
+
+
+def test_etdrk4_has_order_4_on_a_stiff_nonlinear_problem():
+    # against a tight-tolerance solve_ivp solution (a second method); the linear part is
+    # evaluated at each step's start (as the env does), stiff: h lambda = -2.5 at 20 steps
+    from scipy.integrate import solve_ivp
+
+    x0, u = np.array([1.0, 2.0]), np.array([-50.0, -5.0])
+    ref = solve_ivp(lambda t, x: _stiff(x, u), (0, 1), x0, method="Radau", rtol=1e-13,
+                    atol=1e-15).y[:, -1]  # fmt: skip
+    errors = []
+    for n in (20, 40):
+        x = x0.copy()
+        for _ in range(n):
+            x = integrators.etdrk4_step(_stiff, lambda x, u: u * np.ones_like(x), x, u, 1.0 / n)
+        errors.append(np.abs(x - ref).max())
+    assert errors[0] / errors[1] == pytest.approx(2.0**4, rel=0.2)

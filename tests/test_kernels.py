@@ -120,8 +120,12 @@ def configurations(draw):
         kw["max_steer_angle"] = draw(st.floats(0.2, 0.9))
         kw["max_steer_rate"] = draw(st.one_of(st.none(), st.floats(0.2, 3.0)))
     # any substeps: the kernel adds those the tire lag's stability needs, per rover and
-    # period (the reference follows the documented rule)
-    kw["substeps"] = draw(st.integers(1, 6))
+    # period (the reference follows the documented rule); the exponential integrator takes
+    # the lag exactly and adds none, so it gets substeps no longer than the default's 25 ms,
+    # which the tire's spring needs (at these cornering stiffnesses) with either method
+    kw["integrator"] = draw(st.sampled_from(["rk4", "etdrk4"]))
+    fewest = 1 if kw["integrator"] == "rk4" else math.ceil(kw["control_dt"] / 0.025)
+    kw["substeps"] = draw(st.integers(fewest, max(fewest, 6)))
     return steering, kw
 
 
@@ -151,7 +155,7 @@ def _check_row(core, i, expected, obs, reward, terminated, truncated, info):
             np.testing.assert_allclose(got, value, rtol=TOL, atol=TOL * scale, err_msg=key)
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(configurations(), st.integers(0, 2**16), st.booleans())
 def test_the_kernel_equals_the_library_reference_over_random_configurations(
     configuration, seed, random_states
@@ -277,6 +281,8 @@ def test_backend_selection():
     [
         ("SlipSteerRover-v0", {}),  # 6 wheels: two chunks of wheel lanes, two lanes padded
         ("ConventionalSteerRover-v0", {"vehicle": "lrv"}),  # 4 steered wheels: one chunk
+        # the exponential integrator's weights, computed per lane from each rover's state
+        ("ConventionalSteerRover-v0", {"integrator": "etdrk4", "max_wheel_speed": 10.0}),
     ],
 )
 def test_a_large_batch_spread_over_threads_equals_single_envs(env_id, kwargs):

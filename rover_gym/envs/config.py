@@ -11,7 +11,7 @@ from .. import tasks
 from ..steering import STEER_MODES, STEERINGS
 from ..vehicles import VehicleParams
 from ..vehicles import get as get_vehicle
-from .layout import LAG_STEP
+from .layout import INTEGRATORS, LAG_STEP
 
 __all__ = ["EnvConfig", "DEFAULT_REWARD_WEIGHTS", "DEFAULT_RANDOMIZE", "STEER_MODES"]
 
@@ -58,6 +58,7 @@ class EnvConfig:
     target_speed_range: tuple[float, float] | None = None
     control_dt: float = 0.1
     substeps: int = 4
+    integrator: str = "rk4"
     interaction: bool = True
     rolling_resistance: float = 0.02
     max_episode_steps: int | None = None
@@ -200,6 +201,8 @@ class EnvConfig:
             and self.substeps >= 1
         ):
             raise ValueError(f"substeps must be a positive integer, got {self.substeps!r}")
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
         if self.max_episode_steps is not None and not (
             isinstance(self.max_episode_steps, int) and self.max_episode_steps >= 1
         ):
@@ -261,9 +264,13 @@ class EnvConfig:
 
     @property
     def max_substeps(self) -> int:
-        """The most substeps a control period takes: those the tire lag's stability bound
-        (:data:`.layout.LAG_STEP`) asks for at wheel speeds of 20 x ``max_wheel_speed``
-        (past 10 x it a rover is flagged ``sim_unstable``), at least ``substeps``."""
+        """The most substeps a control period takes: with RK4, those the tire lag's
+        stability bound (:data:`.layout.LAG_STEP`) asks for at wheel speeds of 20 x
+        ``max_wheel_speed`` (past 10 x it a rover is flagged ``sim_unstable``), at least
+        ``substeps``; the exponential integrator, which takes the lag exactly, always
+        ``substeps``."""
+        if self.integrator == "etdrk4":
+            return self.substeps
         fastest = 20.0 * self.max_wheel_speed
         needed = math.ceil(fastest * self.control_dt / (LAG_STEP * self.relaxation_length))
         return max(self.substeps, needed)

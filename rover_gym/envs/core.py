@@ -27,6 +27,7 @@ from . import kernels
 from ._compiled import StepKernel
 from .config import EnvConfig
 from .layout import (
+    INTEGRATORS,
     OBS_LIMIT,
     REWARD_COLUMNS,
     SCALAR_INFO,
@@ -314,6 +315,7 @@ class RoverCore:
         i[ICfg.MAX_STEPS] = -1 if cfg.max_episode_steps is None else cfg.max_episode_steps
         i[ICfg.BACK], i[ICfg.AHEAD] = tasks.PATH_SEARCH_BACK, tasks.PATH_SEARCH_AHEAD
         i[ICfg.POINT_TURN] = int(turn)
+        i[ICfg.INTEGRATOR] = INTEGRATORS.index(cfg.integrator)
         return geom, f, i
 
     def _compile(self) -> None:

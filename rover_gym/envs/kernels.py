@@ -41,11 +41,13 @@ from .._vmath import clip, sincos
 from ..dynamics import (
     body_rates,
     contact_velocity,
+    lag_rate,
     lagged_wheel,
     wheel_constants,
     wheel_powers,
     yaw_moment,
 )
+from ..integrators import etd_weights
 from ..steering import ackermann_angle, slip_wheel_force
 from ..tasks import (
     curvature_at,
@@ -67,9 +69,11 @@ from .layout import (
     Cfg,
     Draw,
     Drawn,
+    Etd,
     Flag,
     Geom,
     ICfg,
+    Integrator,
     Lane,
     Mode,
     ObsCode,
@@ -86,6 +90,7 @@ N_LANE = len(Lane)
 N_WORK = len(Work)
 N_DRAWN = len(Drawn)
 N_SPREAD = len(Spread)
+N_ETD = len(Etd)
 N_TERMS = len(REWARD_COLUMNS)  # the reward terms are the first rows of ScalarOut
 
 # Environments are forked by AsyncVectorEnv and SB3's SubprocVecEnv, and numba's GNU OpenMP
@@ -519,6 +524,72 @@ def substeps_of(u, v, r, geom, cfg, icfg):
 
 
 @njit(**JIT_OPTIONS)
+def _lag_weights(nb, cur, wheel, etd, geom, cfg, icfg, h):
+    """``etd`` (N_ETD, 2n, BLOCK) <- the exponential RK4's linear part of each slip at the
+    substep's start ``cur`` (:func:`~rover_gym.dynamics.lag_rate` of the wheel's speed) and
+    its weights for the lane's substep ``h`` (:func:`~rover_gym.integrators.etd_weights`)."""
+    sigma = cfg[Cfg.SIGMA]
+    steered = icfg[ICfg.MODE] != Mode.SLIP
+    for w in range(etd.shape[1]):
+        wx, wy = geom[Geom.WHEEL_X, w], geom[Geom.WHEEL_Y, w]
+        for b in range(nb):
+            l_speed = contact_velocity(cur[3, b], cur[4, b], cur[5, b], wx, wy,
+                                       wheel[w, Work.COS, b], wheel[w, Work.SIN, b],
+                                       steered)[0]  # fmt: skip
+            lam = lag_rate(l_speed, sigma)
+            half, full, p, b1, b2, b4 = etd_weights(lam * h[b], h[b])
+            etd[Etd.LAM, w, b], etd[Etd.HALF, w, b], etd[Etd.FULL, w, b] = lam, half, full
+            etd[Etd.P, w, b], etd[Etd.B1, w, b] = p, b1
+            etd[Etd.B2, w, b], etd[Etd.B4, w, b] = b2, b4
+
+
+@njit(**JIT_OPTIONS)
+def _etd_stage(stage, after, nb, cur, tmp, ks, etd, first, counts, substep):
+    """The exponential RK4 (:func:`~rover_gym.integrators.etdrk4_step`) on the slips, rows
+    6 .. 6 + 2n - 1, around RK4's combination of ``stage`` of a substep. Before it
+    (``after`` False): the stage's derivatives become N = k - lam y of the stage's input,
+    and at stage 3 tmp <- the slips at the substep's end. After it: tmp <- the next stage's
+    input in place of RK4's (a, b, c; a is kept in ``first``), or at stage 3 cur <- the
+    slips at the substep's end for the lanes still stepping. A slip whose rate lam is 0 (a
+    wheel at rest) keeps RK4's values, as ``etdrk4_step`` does. Called out of line, so that
+    the RK4 loops of :func:`_step_block` compile as they do without it."""
+    ne = etd.shape[1]
+    k = ks[stage]
+    if not after:
+        src = cur if stage == 0 else tmp
+        for w in range(ne):
+            for b in range(nb):
+                k[6 + w, b] = k[6 + w, b] - etd[Etd.LAM, w, b] * src[6 + w, b]
+        if stage == 3:
+            for w in range(ne):
+                j = 6 + w
+                for b in range(nb):
+                    tmp[j, b] = (
+                        etd[Etd.FULL, w, b] * cur[j, b]
+                        + etd[Etd.B1, w, b] * ks[0, j, b]
+                        + etd[Etd.B2, w, b] * (ks[1, j, b] + ks[2, j, b])
+                        + etd[Etd.B4, w, b] * ks[3, j, b]
+                    )
+        return
+    for w in range(ne):
+        j = 6 + w
+        for b in range(nb):
+            if etd[Etd.LAM, w, b] == 0.0:
+                continue
+            if stage == 3:
+                if substep < counts[b]:
+                    cur[j, b] = tmp[j, b]
+            elif stage == 2:
+                tmp[j, b] = etd[Etd.HALF, w, b] * first[w, b] + etd[Etd.P, w, b] * (
+                    2.0 * k[j, b] - ks[0, j, b]
+                )
+            else:
+                tmp[j, b] = etd[Etd.HALF, w, b] * cur[j, b] + etd[Etd.P, w, b] * k[j, b]
+                if stage == 0:
+                    first[w, b] = tmp[j, b]
+
+
+@njit(**JIT_OPTIONS)
 def _end_of_period(nb, i0, y, cur, y0, unstable, cfg, dim):
     """After the last substep: flush tiny state entries to 0, flag unstable rovers (speeds
     past 10 x the wheel-speed limit, yaw rate past 20 rad/s, or non-finite) and give them
@@ -557,7 +628,8 @@ def _step_block(i0, action, state, model, paths, out, wheel_info):
     lane = np.empty((N_LANE, BLOCK))
     act = np.empty((n_act, BLOCK))
     y0, cur, ks, tmp = ys[0], ys[1], ys[2:6], ys[6]
-    # ---- RK4 substeps (integrators.rk4_step), all lanes at once; each lane its own
+    # ---- RK4 substeps (integrators.rk4_step; with integrator="etdrk4" the slips by
+    # integrators.etdrk4_step, below), all lanes at once; each lane its own
     # number of substeps (substeps_of) and their length h: (h / 2, h, h / 6) in ``weights``
     weights = np.empty((3, BLOCK))
     counts = np.empty(BLOCK, dtype=np.int64)
@@ -579,6 +651,12 @@ def _step_block(i0, action, state, model, paths, out, wheel_info):
     # inlined copy of _rhs costs seconds of compilation); a lane with fewer substeps than
     # the block's most keeps its state through the block's last ones
     n_stages = 4 * most
+    # the exponential RK4 (integrators.etdrk4_step) on the slips, rows 6 .. 6 + ne - 1 (none
+    # with RK4): their linear part and weights per substep, and its first stage; the stage
+    # derivatives k of those rows hold N = k - lam y from their evaluation on
+    ne = nw if icfg[ICfg.INTEGRATOR] == Integrator.ETDRK4 else 0
+    etd = np.empty((N_ETD, ne, BLOCK))
+    first = np.empty((ne, BLOCK))
     unstable = np.zeros(BLOCK, dtype=np.bool_)
     for e in range(n_stages + 1):
         stage = e % 4
@@ -586,10 +664,14 @@ def _step_block(i0, action, state, model, paths, out, wheel_info):
             _end_of_period(nb, i0, y, cur, y0, unstable, cfg, dim)
             if not wheel_info:
                 break
+        if ne and stage == 0 and e < n_stages:
+            _lag_weights(nb, cur, wheel, etd, geom, cfg, icfg, weights[1])
         k = ks[stage]
         _rhs(nb, cur if stage == 0 else tmp, k, wheel, lane, spread, geom, cfg, icfg, e == n_stages)
         if e == n_stages:
             break
+        if ne:  # the slips' N = k - lam y (at stage 3 also their step, into tmp)
+            _etd_stage(stage, False, nb, cur, tmp, ks, etd, first, counts, e // 4)
         if stage < 3:
             weight = weights[1] if stage == 2 else weights[0]
             for j in range(dim):
@@ -604,6 +686,8 @@ def _step_block(i0, action, state, model, paths, out, wheel_info):
                         ks[0, j, b] + 2.0 * (ks[1, j, b] + ks[2, j, b]) + ks[3, j, b]
                     )
                     cur[j, b] = new if substep < counts[b] else cur[j, b]
+        if ne:  # the slips' next stage input in place of RK4's (at stage 3 their step)
+            _etd_stage(stage, True, nb, cur, tmp, ks, etd, first, counts, e // 4)
     for b in range(nb):
         i = i0 + b
         length, cross, err, prog = _finish(

@@ -27,6 +27,9 @@ __all__ = [
     "Drawn",
     "ICfg",
     "Mode",
+    "Integrator",
+    "INTEGRATORS",
+    "Etd",
     "WheelOut",
     "ScalarOut",
     "Flag",
@@ -111,8 +114,17 @@ Draw = _layout(
 # lateral offset (m), heading offset (rad), initial speed share, target speed (m/s)
 Drawn = _layout("Drawn", "SLOPE TURN_ANGLE OFFSET DPSI SPEED_SHARE TARGET")
 # configuration integers (len(ICfg),)
-ICfg = _layout("ICfg", "MODE SUBSTEPS MAX_SUBSTEPS INTERACTION MAX_STEPS BACK AHEAD POINT_TURN")
+ICfg = _layout(
+    "ICfg", "MODE SUBSTEPS MAX_SUBSTEPS INTERACTION MAX_STEPS BACK AHEAD POINT_TURN INTEGRATOR"
+)
 Mode = _layout("Mode", "SLIP ACKERMANN TWO_ANGLE FRONT")
+# the substep's method (the env's ``integrator``): classical RK4, or the exponential RK4
+# that takes the tire lag's relaxation of the slips exactly (rover_gym.integrators)
+Integrator = _layout("Integrator", "RK4 ETDRK4")
+INTEGRATORS = tuple(m.name.lower() for m in Integrator)
+# per slip and lane, the exponential RK4's linear part (the lag rate, 1/s) and its weights
+# (rover_gym.integrators.etd_weights), set at the start of each substep
+Etd = _layout("Etd", "LAM HALF FULL P B1 B2 B4")
 # per-wheel outputs (len(WheelOut), N, 2n), one row per info key
 WHEEL_INFO = (
     "wheel_slip_angle",
@@ -188,6 +200,8 @@ ENUMS = (
     Drawn,
     ICfg,
     Mode,
+    Integrator,
+    Etd,
     WheelOut,
     ScalarOut,
     Flag,

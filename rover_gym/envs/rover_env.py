@@ -45,6 +45,7 @@ _DOC_COMMON = """
     | ``target_speed_range`` | None | (low, high): a uniform random target speed per episode (m/s), then also the last observation element |
     | ``control_dt`` | 0.1 | control period (s) |
     | ``substeps`` | 4 | RK4 substeps per control period (25 ms), more where a rover's wheels are fast (see Integration) |
+    | ``integrator`` | ``"rk4"`` | the substeps' method: ``"rk4"`` or ``"etdrk4"``, exponential RK4 with the tire lag taken exactly and never more than ``substeps`` (see Integration) |
     | ``interaction`` | True | elliptical Fx-Fy interaction (paper 5.1.4) |
     | ``rolling_resistance`` | 0.02 | rolling resistance coefficient f_r (force f_r F_z per wheel) |
     | ``max_episode_steps`` | 1000 (registered) | truncation (TimeLimit) |
@@ -176,6 +177,15 @@ _DOC_COMMON = """
     wheel the same way: at mu_x F_z (friction), at max_drive_power / |v_l| when motoring
     (power), and tapered to zero between 1.0 and 1.1 max_wheel_speed; rolling resistance
     f_r F_z tanh(v_l / 0.01 m/s) opposes the wheel speed.
+
+    ``integrator="etdrk4"`` integrates each slip by the exponential fourth-order
+    Runge-Kutta method of ``rover_gym.integrators.etdrk4_step`` instead: its relaxation
+    ds/dt = -|v_l| s / sigma + ..., with |v_l| taken at each substep's start, exactly, the
+    rest of the state as RK4 does, so the lag is stable at any wheel speed and a period
+    always takes ``substeps``. It keeps every steady state and the standstill; the tire's
+    spring still needs substeps of about 25 ms or less. ``python -m benchmarks.integrators``
+    compares the two: about as accurate at the default substeps, where the exponential
+    step costs a little more, and at a 10 m/s wheel-speed limit it needs no extra substeps.
 
     ## Version History
 
