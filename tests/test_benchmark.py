@@ -192,6 +192,7 @@ def test_quick_benchmark_runs(tmp_path):
     assert any(r["controller"] == "mppi" and bench._flag(r["privileged"]) for r in rows)
 
 
+@pytest.mark.slow  # over 30 s: make test-slow
 def test_throughput_measurements_are_positive_and_the_default_substep_is_accurate():
     from benchmarks import throughput
 
@@ -528,6 +529,7 @@ def test_verdict_file_and_kinematic_section_come_from_the_saved_csvs(tmp_path):
         assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.slow  # over 30 s: make test-slow
 def test_mppi_step_time_is_measured_on_the_rollouts():
     from benchmarks import throughput
 

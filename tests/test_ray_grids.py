@@ -76,6 +76,7 @@ def test_cluster_has_two_nodes(cluster):
         ray.shutdown()
 
 
+@pytest.mark.slow  # over 30 s: make test-slow
 def test_seed_grid_on_the_cluster_equals_the_serial_run(cluster, tmp_path):
     """A 2-seed grid as Ray tasks on the two nodes gives the rows of the same runs made one
     after another without Ray, every metric of the agent and the controllers."""

@@ -75,7 +75,11 @@ def _train(*args, check=True, timeout=600):
     return proc
 
 
-@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+@pytest.mark.parametrize(
+    "algo",
+    # PPO (the quick start's) in make test; the off-policy two, over 30 s each, in test-slow
+    ["ppo", *(pytest.param(algo, marks=pytest.mark.slow) for algo in ("sac", "td3"))],
+)
 def test_smoke_every_algorithm_on_every_id_saves_and_loads(tmp_path, algo):
     hp = _hyperparams(tmp_path, algo)
     for env_id in rover_gym.ENV_IDS:

@@ -86,6 +86,7 @@ def test_queued_candidates_train_with_the_candidates_values(algo):
     assert mapped == len(tune.CANDIDATES[algo])
 
 
+@pytest.mark.slow  # over 30 s: make test-slow
 def test_two_workers_complete_exactly_n_trials(tmp_path):
     """Two workers started together on one journal file run the study's 4 trials between
     them: 4 complete, none more, each trained once (one run folder each); the same command
@@ -116,6 +117,7 @@ def test_two_workers_complete_exactly_n_trials(tmp_path):
     assert _states(_load(out)) == {"COMPLETE": 5}
 
 
+@pytest.mark.slow  # over 30 s: make test-slow
 def test_a_killed_worker_trial_is_failed_and_run_again(tmp_path):
     """Worker A is killed (with its training) in the middle of a trial; worker B marks that
     trial failed once its heartbeat is stale, queues it again and finishes the study: 3
@@ -286,6 +288,7 @@ def postgres(tmp_path):
         shutil.rmtree(data.parent, ignore_errors=True)
 
 
+@pytest.mark.slow  # over 30 s: make test-slow
 def test_two_workers_on_postgresql(postgres, tmp_path):
     """Two workers on a PostgreSQL storage (the many-machines setup) complete exactly the
     study's 3 trials between them."""
