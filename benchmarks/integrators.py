@@ -190,22 +190,35 @@ def accuracy(drives=None) -> dict:
     return out
 
 
+def _drive_env(max_wheel_speed: float, integrator: str = "rk4"):
+    """SlipSteerRover-v0 (unwrapped) at a wheel-speed limit and integrator, on a straight
+    path long enough for (c)'s drive."""
+    import gymnasium as gym
+
+    import rover_gym  # noqa: F401
+
+    return gym.make(
+        "SlipSteerRover-v0", task="straight", path_length=400.0, max_cross_track=50.0,
+        max_wheel_speed=max_wheel_speed, integrator=integrator,
+    ).unwrapped  # fmt: skip
+
+
+def _substeps(env) -> int:
+    """The substeps the env's rover 0 takes in its next control period (kernels.substeps_of)."""
+    y = env.core.y[0]
+    return int(kernels.substeps_of(y[3], y[4], y[5], env.core._geom, env.core._cfg_f,
+                                   env.core._cfg_i))  # fmt: skip
+
+
 def top_speed(seconds: float = 10.0, substeps: int = 4) -> dict:
     """(c): per method at ``substeps``, full drive from rest with the wheel-speed limit at
     :data:`TOP_WHEEL_SPEED`, the last 2 s turning (drive and differential 0.5): the speed
     after ``seconds`` and the largest error of u (m/s), v (m/s), r (rad/s) against the
     solve_ivp reference (inf where the integration diverged)."""
-    import gymnasium as gym
-
-    import rover_gym  # noqa: F401
-
     # the drives integrate the env's model here; then the env itself steps at that limit
     # and its default substeps with each of its integrators (with RK4 the kernel adds those
     # the lag's stability asks for where the wheels are fast: kernels.substeps_of)
-    own = gym.make(
-        "SlipSteerRover-v0", task="straight", path_length=400.0, max_cross_track=50.0,
-        max_wheel_speed=TOP_WHEEL_SPEED,
-    ).unwrapped  # fmt: skip
+    own = _drive_env(TOP_WHEEL_SPEED)
     actions = np.tile(np.array([1.0, 0.0], dtype=np.float32), (int(seconds * 10), 1))
     actions[-20:] = (0.5, 0.5)  # then 2 s of a turn: the lag's transients excited
     out, reference = {}, None
@@ -213,16 +226,11 @@ def top_speed(seconds: float = 10.0, substeps: int = 4) -> dict:
             for name in ("reference", *METHODS)}  # fmt: skip
     substeps_taken = {}
     for integrator in INTEGRATORS:
-        env = gym.make(
-            "SlipSteerRover-v0", task="straight", path_length=400.0, max_cross_track=50.0,
-            max_wheel_speed=TOP_WHEEL_SPEED, integrator=integrator,
-        ).unwrapped  # fmt: skip
+        env = _drive_env(TOP_WHEEL_SPEED, integrator)
         env.reset(seed=0, options={"initial_state": [0.0] * 6})
         periods = 0
         for action in actions:
-            y = env.core.y[0]
-            periods += kernels.substeps_of(y[3], y[4], y[5], env.core._geom, env.core._cfg_f,
-                                           env.core._cfg_i)  # fmt: skip
+            periods += _substeps(env)
             env.step(action)
         name = f"env {integrator}"
         ends[name] = env.core.y[0].copy()
@@ -245,19 +253,13 @@ def step_costs(repeats: int = 15, number: int = 200) -> dict:
     integrator, the median time of one step of a single env (unwrapped) from the state that
     (c)'s full drive reaches in 8 s, turning (drive and differential 0.5), with the
     substeps that state takes; the repeats taken in turn."""
-    import gymnasium as gym
-
-    import rover_gym  # noqa: F401
     from benchmarks.throughput import _interleaved_medians
 
     runners, substeps = {}, {}
     turn = np.array([0.5, 0.5], dtype=np.float32)
     for limit in (EnvConfig.max_wheel_speed, TOP_WHEEL_SPEED):
         for integrator in INTEGRATORS:
-            env = gym.make(
-                "SlipSteerRover-v0", task="straight", path_length=400.0, max_cross_track=50.0,
-                max_wheel_speed=limit, integrator=integrator,
-            ).unwrapped  # fmt: skip
+            env = _drive_env(limit, integrator)
             env.reset(seed=0, options={"initial_state": [0.0] * 6})
             for _ in range(80):
                 env.step(np.array([1.0, 0.0], dtype=np.float32))
@@ -270,9 +272,7 @@ def step_costs(repeats: int = 15, number: int = 200) -> dict:
 
             key = (limit, integrator)
             runners[key] = run
-            y = saved[0]
-            substeps[key] = kernels.substeps_of(y[3], y[4], y[5], env.core._geom,
-                                                env.core._cfg_f, env.core._cfg_i)  # fmt: skip
+            substeps[key] = _substeps(env)
     times = _interleaved_medians(runners, dict.fromkeys(runners, number), repeats)
     return {
         f"{limit:g} m/s {integrator}": {"step_s": times[(limit, integrator)],
