@@ -39,19 +39,7 @@ def _episode(env_id, name, seed=0, **kw):
     return np.array(errors), np.array(actions), info
 
 
-# the open-loop slip-steering feedforward drives the whole episode (about a minute): with the
-# tests of over 30 s it runs in `make test-slow`, so that `make test` keeps to its budget
-SLOW_FEEDBACK = {("SlipSteerRover-v0", "linear_feedforward")}
-
-
-@pytest.mark.parametrize(
-    "env_id, name",
-    [
-        pytest.param(e, n, marks=pytest.mark.slow) if (e, n) in SLOW_FEEDBACK else (e, n)
-        for e, names in FEEDBACK.items()
-        for n in names
-    ],
-)
+@pytest.mark.parametrize("env_id, name", [(e, n) for e, names in FEEDBACK.items() for n in names])
 def test_feedback_controllers_follow_the_20m_circle(env_id, name):
     errors, actions, info = _episode(
         env_id, name, task="circle", radius=20.0, target_speed=1.0, max_episode_steps=2000
