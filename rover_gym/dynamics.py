@@ -332,6 +332,20 @@ def _check_wheels(name: str, value, n_wheels: int) -> np.ndarray:
     return arr
 
 
+def _check_relaxation_length(relaxation_length) -> None:
+    if not (relaxation_length > 0.0 and math.isfinite(relaxation_length)):
+        raise ValueError(f"relaxation_length must be positive, got {relaxation_length}")
+
+
+def _check_integrated(vehicle: VehicleParams, y) -> np.ndarray:
+    """``y`` as the integrated state of :func:`relaxed_rhs`, (..., 9 + 2n)."""
+    y = np.asarray(y, dtype=float)
+    n = vehicle.n_wheels
+    if y.ndim == 0 or y.shape[-1] != 9 + n:
+        raise ValueError(f"y must have shape (..., {9 + n}), got {y.shape}")
+    return y
+
+
 def _slope_terms(vehicle: VehicleParams, slope):
     """Normal loads (..., 2n) and the down-slope weight component W = m g sin(slope)."""
     if isinstance(slope, (int, float)):
@@ -530,8 +544,7 @@ def _lagged(vehicle, state, slip, steer, drive, slope, interaction, relaxation_l
     slip = _check_wheels("slip", slip, n)
     steer = _check_wheels("steer", steer, n)
     drive = _check_wheels("drive", drive, n)
-    if not (relaxation_length > 0.0 and math.isfinite(relaxation_length)):
-        raise ValueError(f"relaxation_length must be positive, got {relaxation_length}")
+    _check_relaxation_length(relaxation_length)
     if damping is None:
         damping = critical_lag_damping(vehicle, relaxation_length)
     if drives is not None and not isinstance(drives, DriveLimits):
@@ -633,10 +646,8 @@ def relaxed_rhs(
     rolling-resistance loss and the work of the tire forces against sliding,
     -sum(F_y v_t + M_z r). By the energy balance of eq. 27, drive - rolling - sliding is the
     change of kinetic plus potential energy. Arguments as :func:`relaxed_derivatives`."""
-    y = np.asarray(y, dtype=float)
+    y = _check_integrated(vehicle, y)
     n = vehicle.n_wheels
-    if y.ndim == 0 or y.shape[-1] != 9 + n:
-        raise ValueError(f"y must have shape (..., {9 + n}), got {y.shape}")
     lead, rates, slip_rates, powers, _ = _lagged(
         vehicle, y[..., :6], y[..., 6 : 6 + n], steer, drive, slope, interaction,
         relaxation_length, damping, drives,
@@ -671,12 +682,9 @@ def relaxed_lag_rates(vehicle: VehicleParams, y, steer=0.0,
     """The diagonal linear part of :func:`relaxed_rhs` that the exponential integrator
     takes exactly, shape of ``y`` (..., 9 + 2n): :func:`lag_rate` of each wheel's speed at
     the slips' entries, 0 elsewhere."""
-    y = np.asarray(y, dtype=float)
+    y = _check_integrated(vehicle, y)
+    _check_relaxation_length(relaxation_length)
     n = vehicle.n_wheels
-    if y.ndim == 0 or y.shape[-1] != 9 + n:
-        raise ValueError(f"y must have shape (..., {9 + n}), got {y.shape}")
-    if not (relaxation_length > 0.0 and math.isfinite(relaxation_length)):
-        raise ValueError(f"relaxation_length must be positive, got {relaxation_length}")
     out = np.zeros_like(y)
     out[..., 6 : 6 + n] = lag_rate.py_func(wheel_velocities(vehicle, y[..., :6], steer)[0],
                                    relaxation_length)  # fmt: skip
