@@ -610,11 +610,12 @@ def _end_of_period(nb, i0, y, cur, y0, unstable, cfg, dim):
 
 
 @njit(**JIT_OPTIONS)
-def _step_block(i0, action, state, model, paths, out, wheel_info):
-    """Advance rovers i0 .. i0 + BLOCK - 1 (those that exist) one control period and write
-    their observations. The RK4 substeps run on all the block's rovers at once (SIMD lanes
-    from SIMD_MIN rovers on). ``wheel_info``: evaluate the forces at the period's end and
-    write the per-wheel outputs (the rollouts, which return none, skip both)."""
+def _step_block(i0, action, state, model, paths, out, env_outputs):
+    """Advance rovers i0 .. i0 + BLOCK - 1 (those that exist) one control period. The RK4
+    substeps run on all the block's rovers at once (SIMD lanes from SIMD_MIN rovers on).
+    ``env_outputs``: also evaluate the forces at the period's end, write the per-wheel
+    outputs and the observations (the rollouts, which return none of them, skip all
+    three)."""
     y = state[0]
     rover, flat_loads, geom, cfg, icfg, lookahead, codes, scales = model
     nw = flat_loads.shape[1]
@@ -662,7 +663,7 @@ def _step_block(i0, action, state, model, paths, out, wheel_info):
         stage = e % 4
         if e == n_stages:
             _end_of_period(nb, i0, y, cur, y0, unstable, cfg, dim)
-            if not wheel_info:
+            if not env_outputs:
                 break
         if ne and stage == 0 and e < n_stages:
             _lag_weights(nb, cur, wheel, etd, geom, cfg, icfg, weights[1])
@@ -691,8 +692,10 @@ def _step_block(i0, action, state, model, paths, out, wheel_info):
     for b in range(nb):
         i = i0 + b
         length, cross, err, prog = _finish(
-            i, b, state, model, paths, out, wheel, ys, act, unstable[b], wheel_info
+            i, b, state, model, paths, out, wheel, ys, act, unstable[b], env_outputs
         )
+        if not env_outputs:
+            continue
         _observe_one(
             i, y, rover, state[1], state[2], paths[3], length, cfg, codes, scales,
             lookahead, cross, err, prog, out[0],
@@ -757,8 +760,8 @@ def rollout(actions, gains, errors, pending, state, model, paths, out, applied, 
     (5, K, H), "ended at or before this step" and "succeeded at or before it" into ``ends``
     (2, K, H), and, unless ``states`` has length 0 along its second axis, ``[X, Y, psi, u,
     v, r]`` after each step into ``states`` (K, H, 6). ``out`` are the step's outputs for K
-    rovers (scratch here; the per-wheel outputs are not written, nor the forces at each
-    period's end evaluated). Actions, gains and errors must be finite."""
+    rovers (scratch here; the observations and per-wheel outputs are not written, nor the
+    forces at each period's end evaluated). Actions, gains and errors must be finite."""
     y = state[0]
     k, h, n_act = actions.shape
     delay = pending.shape[1]
