@@ -14,7 +14,7 @@ from __future__ import annotations
 import zlib
 from pathlib import Path
 
-__all__ = ["COMPILED_SOURCES", "FINGERPRINT", "JIT_OPTIONS", "check_cache"]
+__all__ = ["COMPILED_SOURCES", "FINGERPRINT", "JIT_OPTIONS", "check_cache", "python_function"]
 
 COMPILED_SOURCES = (
     "_jit.py",
@@ -59,6 +59,12 @@ def check_cache(namespace: dict, compiled_fingerprint) -> None:
         if cache is not None and hasattr(cache, "flush"):
             cache.flush()
     compiled_fingerprint.recompile()
+
+
+def python_function(compiled):
+    """The Python function of a compiled scalar function, to apply its formula to numpy
+    arrays (its ``py_func``; with ``NUMBA_DISABLE_JIT=1`` it is one already)."""
+    return getattr(compiled, "py_func", compiled)
 
 
 def flat_broadcast(*values):

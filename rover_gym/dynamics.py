@@ -211,7 +211,7 @@ def lag_rate(l_speed, sigma):
     """-|v_l| / sigma (1/s): d(ds/dt)/ds of the tire lag sigma ds/dt = v_t - |v_l| s at the
     wheel speed v_l, the rate at which a slip relaxes; the linear part that the exponential
     integrator (:func:`rover_gym.integrators.etdrk4_step`) takes exactly. Its Python
-    function (``lag_rate.py_func``) works on arrays."""
+    function (``_jit.python_function(lag_rate)``) works on arrays."""
     return -abs(l_speed) / sigma
 
 
@@ -686,8 +686,8 @@ def relaxed_lag_rates(vehicle: VehicleParams, y, steer=0.0,
     _check_relaxation_length(relaxation_length)
     n = vehicle.n_wheels
     out = np.zeros_like(y)
-    out[..., 6 : 6 + n] = lag_rate.py_func(wheel_velocities(vehicle, y[..., :6], steer)[0],
-                                   relaxation_length)  # fmt: skip
+    l_speed = wheel_velocities(vehicle, y[..., :6], steer)[0]
+    out[..., 6 : 6 + n] = _jit.python_function(lag_rate)(l_speed, relaxation_length)
     return out
 
 

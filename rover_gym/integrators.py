@@ -11,8 +11,12 @@ evaluations and stability at the top wheel speed.
 :func:`etdrk4_step` is Cox and Matthews' exponential fourth-order Runge-Kutta method for a
 right-hand side with a stiff diagonal linear part (the tire lag's relaxation of each slip,
 ds/dt = -|v_l| s / sigma + ...), which it takes exactly: stable at any step for that part.
-The environments offer it as ``integrator="etdrk4"``; their kernel combines the stages with
-the same weights (:func:`etd_weights`, compiled, on scalars), so the two agree to rounding.
+The environments offer it as ``integrator="etdrk4"``.
+
+The stage formulas of both (:func:`rk4_stage`, :func:`rk4_update`, :func:`etd_stage`,
+:func:`etd_third_stage`, :func:`etd_update`) and the exponential weights
+(:func:`etd_weights`) are compiled scalar functions: the environments' kernel inlines them
+in its loops over the rovers, and the steps here apply the same functions to arrays.
 """
 
 from __future__ import annotations
@@ -28,6 +32,8 @@ from ._vmath import exp, expm1
 
 __all__ = [
     "rk4_step",
+    "rk4_stage",
+    "rk4_update",
     "kutta3_step",
     "heun3_step",
     "ros2_step",
@@ -38,19 +44,41 @@ __all__ = [
     "RosenbrockTableau",
     "etdrk4_step",
     "etd_weights",
+    "etd_stage",
+    "etd_third_stage",
+    "etd_update",
     "phi_functions",
     "rk4",
     "euler",
 ]
 
 
+# The stage formulas of RK4 and of the exponential RK4, written once: compiled scalar
+# functions that the environments' kernel inlines in its loops over the rovers, and whose
+# Python functions the steps here apply to arrays.
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def rk4_stage(x, weight, k):
+    """The input of an RK4 stage, x + weight k (weight h/2, h/2, h after k1, k2, k3)."""
+    return x + weight * k
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def rk4_update(x, sixth, k1, k2, k3, k4):
+    """The end of an RK4 step of length h, x + (h/6) (k1 + 2 (k2 + k3) + k4) (``sixth`` =
+    h/6)."""
+    return x + sixth * (k1 + 2.0 * (k2 + k3) + k4)
+
+
 def rk4_step(f: Callable, x: np.ndarray, u, dt: float) -> np.ndarray:
     """One classical Runge-Kutta step of dx/dt = f(x, u) with u held over the step."""
+    stage, update = _jit.python_function(rk4_stage), _jit.python_function(rk4_update)
     k1 = f(x, u)
-    k2 = f(x + (0.5 * dt) * k1, u)
-    k3 = f(x + (0.5 * dt) * k2, u)
-    k4 = f(x + dt * k3, u)
-    return x + (dt / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+    k2 = f(stage(x, 0.5 * dt, k1), u)
+    k3 = f(stage(x, 0.5 * dt, k2), u)
+    k4 = f(stage(x, dt, k3), u)
+    return update(x, dt / 6.0, k1, k2, k3, k4)
 
 
 def kutta3_step(f: Callable, x: np.ndarray, u, dt: float) -> np.ndarray:
@@ -206,6 +234,26 @@ def etd_weights(z, h):
             h * (2.0 * p2 - 4.0 * p3), h * (4.0 * p3 - p2))  # fmt: skip
 
 
+@njit(**JIT_OPTIONS, inline="always")
+def etd_stage(half, x, p, n):
+    """The input of the exponential RK4's second or third stage, e^(hL/2) x + P N (``half``
+    = e^(hL/2) and P of :func:`etd_weights`, N of the stage before)."""
+    return half * x + p * n
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def etd_third_stage(half, a, p, n_b, n_x):
+    """The input of the exponential RK4's last stage, e^(hL/2) a + P (2 N(b) - N(x))."""
+    return half * a + p * (2.0 * n_b - n_x)
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def etd_update(full, x, b1, b2, b4, n_x, n_a, n_b, n_c):
+    """The end of an exponential RK4 step, e^(hL) x + B1 N(x) + B2 (N(a) + N(b)) + B4
+    N(c) (weights of :func:`etd_weights`)."""
+    return full * x + b1 * n_x + b2 * (n_a + n_b) + b4 * n_c
+
+
 @njit(**JIT_OPTIONS)
 def _etd_weights_loop(z, h, out):
     for i in range(z.size):
@@ -234,20 +282,24 @@ def etdrk4_step(f: Callable, rates: Callable, x: np.ndarray, u, dt: float) -> np
     half, full, p, b1, b2, b4 = (w.reshape(x.shape) for w in weights)
     stiff = lin != 0.0
 
+    rk_stage, rk_update = _jit.python_function(rk4_stage), _jit.python_function(rk4_update)
+    stage, third = _jit.python_function(etd_stage), _jit.python_function(etd_third_stage)
+    update = _jit.python_function(etd_update)
+
     def n(y):
         return f(y, u) - lin * y
 
     n0 = n(x)
-    a = np.where(stiff, half * x + p * n0, x + (0.5 * dt) * n0)
+    a = np.where(stiff, stage(half, x, p, n0), rk_stage(x, 0.5 * dt, n0))
     n1 = n(a)
-    b = np.where(stiff, half * x + p * n1, x + (0.5 * dt) * n1)
+    b = np.where(stiff, stage(half, x, p, n1), rk_stage(x, 0.5 * dt, n1))
     n2 = n(b)
-    c = np.where(stiff, half * a + p * (2.0 * n2 - n0), x + dt * n2)
+    c = np.where(stiff, third(half, a, p, n2, n0), rk_stage(x, dt, n2))
     n3 = n(c)
     return np.where(
         stiff,
-        full * x + b1 * n0 + b2 * (n1 + n2) + b4 * n3,
-        x + (dt / 6.0) * (n0 + 2.0 * (n1 + n2) + n3),
+        update(full, x, b1, b2, b4, n0, n1, n2, n3),
+        rk_update(x, dt / 6.0, n0, n1, n2, n3),
     )
 
 

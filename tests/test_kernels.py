@@ -24,13 +24,14 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import rover_gym
+from rover_gym import dynamics
 from rover_gym.envs import _compiled
 from rover_gym.envs import layout as L
 from rover_gym.envs.config import DEFAULT_RANDOMIZE, STEER_MODES
 from rover_gym.envs.core import RoverCore
 from rover_gym.envs.rover_env import _build_config
 from rover_gym.tasks import POINT_TURN, REWARD_TERMS, TASKS
-from rover_gym.vehicles import VehicleParams
+from rover_gym.vehicles import MER, VehicleParams
 
 TOL = 1e-12
 
@@ -221,6 +222,25 @@ def _drive_states(env_id):
     return np.array(states)
 
 
+def _library_etd_steps():
+    """Three exponential RK4 steps of the library's relaxed model (the env's integrator
+    option, from the library side: the stage formulas' Python functions on arrays)."""
+    from rover_gym import integrators
+
+    vehicle = MER
+    n = vehicle.n_wheels
+    y = np.zeros(9 + n)
+    y[3], y[5], y[6 : 6 + n] = 1.0, 0.05, np.linspace(-0.1, 0.1, n)
+    command = np.full(n, 20.0)
+    out = [y]
+    for _ in range(3):
+        out.append(integrators.etdrk4_step(
+            lambda x, u: dynamics.relaxed_rhs(vehicle, x, 0.0, u),
+            lambda x, u: dynamics.relaxed_lag_rates(vehicle, x, 0.0), out[-1], command, 0.025,
+        ))  # fmt: skip
+    return np.array(out)
+
+
 def test_the_same_functions_run_as_python_give_the_same_steps(tmp_path):
     # NUMBA_DISABLE_JIT=1 runs the kernel's and the library's functions in the interpreter
     # (for a debugger): IEEE arithmetic in the same order, the same libm calls, so the
@@ -230,8 +250,9 @@ def test_the_same_functions_run_as_python_give_the_same_steps(tmp_path):
         "import sys, numba, numpy as np\n"
         "assert numba.config.DISABLE_JIT\n"
         "sys.path.insert(0, sys.argv[2])\n"
-        "from test_kernels import _drive_states\n"
-        f"np.savez(sys.argv[1], **{{eid: _drive_states(eid) for eid in {ids!r}}})\n"
+        "from test_kernels import _drive_states, _library_etd_steps\n"
+        f"np.savez(sys.argv[1], library_etd=_library_etd_steps(),\n"
+        f"         **{{eid: _drive_states(eid) for eid in {ids!r}}})\n"
     )
     out = tmp_path / "interpreted.npz"
     env = dict(os.environ, NUMBA_DISABLE_JIT="1")
@@ -240,6 +261,7 @@ def test_the_same_functions_run_as_python_give_the_same_steps(tmp_path):
     interpreted = np.load(out)
     for eid in ids:
         np.testing.assert_array_equal(interpreted[eid], _drive_states(eid))
+    np.testing.assert_array_equal(interpreted["library_etd"], _library_etd_steps())
 
 
 def test_bad_actions_raise_and_change_nothing():

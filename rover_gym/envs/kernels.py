@@ -47,7 +47,14 @@ from ..dynamics import (
     wheel_powers,
     yaw_moment,
 )
-from ..integrators import etd_weights
+from ..integrators import (
+    etd_stage,
+    etd_third_stage,
+    etd_update,
+    etd_weights,
+    rk4_stage,
+    rk4_update,
+)
 from ..steering import ackermann_angle, slip_wheel_force
 from ..tasks import (
     curvature_at,
@@ -564,12 +571,10 @@ def _etd_stage(stage, after, nb, cur, tmp, ks, etd, first, counts, substep):
             for w in range(ne):
                 j = 6 + w
                 for b in range(nb):
-                    tmp[j, b] = (
-                        etd[Etd.FULL, w, b] * cur[j, b]
-                        + etd[Etd.B1, w, b] * ks[0, j, b]
-                        + etd[Etd.B2, w, b] * (ks[1, j, b] + ks[2, j, b])
-                        + etd[Etd.B4, w, b] * ks[3, j, b]
-                    )
+                    tmp[j, b] = etd_update(
+                        etd[Etd.FULL, w, b], cur[j, b], etd[Etd.B1, w, b], etd[Etd.B2, w, b],
+                        etd[Etd.B4, w, b], ks[0, j, b], ks[1, j, b], ks[2, j, b], ks[3, j, b],
+                    )  # fmt: skip
         return
     for w in range(ne):
         j = 6 + w
@@ -580,11 +585,10 @@ def _etd_stage(stage, after, nb, cur, tmp, ks, etd, first, counts, substep):
                 if substep < counts[b]:
                     cur[j, b] = tmp[j, b]
             elif stage == 2:
-                tmp[j, b] = etd[Etd.HALF, w, b] * first[w, b] + etd[Etd.P, w, b] * (
-                    2.0 * k[j, b] - ks[0, j, b]
-                )
+                tmp[j, b] = etd_third_stage(etd[Etd.HALF, w, b], first[w, b], etd[Etd.P, w, b],
+                                            k[j, b], ks[0, j, b])  # fmt: skip
             else:
-                tmp[j, b] = etd[Etd.HALF, w, b] * cur[j, b] + etd[Etd.P, w, b] * k[j, b]
+                tmp[j, b] = etd_stage(etd[Etd.HALF, w, b], cur[j, b], etd[Etd.P, w, b], k[j, b])
                 if stage == 0:
                     first[w, b] = tmp[j, b]
 
@@ -677,15 +681,14 @@ def _step_block(i0, action, state, model, paths, out, env_outputs):
             weight = weights[1] if stage == 2 else weights[0]
             for j in range(dim):
                 for b in range(nb):
-                    tmp[j, b] = cur[j, b] + weight[b] * k[j, b]
+                    tmp[j, b] = rk4_stage(cur[j, b], weight[b], k[j, b])
         else:
             sixth = weights[2]
             substep = e // 4
             for j in range(dim):
                 for b in range(nb):
-                    new = cur[j, b] + sixth[b] * (
-                        ks[0, j, b] + 2.0 * (ks[1, j, b] + ks[2, j, b]) + ks[3, j, b]
-                    )
+                    new = rk4_update(cur[j, b], sixth[b], ks[0, j, b], ks[1, j, b],
+                                     ks[2, j, b], ks[3, j, b])  # fmt: skip
                     cur[j, b] = new if substep < counts[b] else cur[j, b]
         if ne:  # the slips' next stage input in place of RK4's (at stage 3 their step)
             _etd_stage(stage, True, nb, cur, tmp, ks, etd, first, counts, e // 4)
