@@ -33,7 +33,8 @@ the machine's speed affects every env alike):
     :class:`rover_gym.envs.rollout.Rollouts`) on SlipSteerRover-v0, the rollouts'
     rover-steps per second, and the rollouts alone (one compiled call of the whole horizon)
     beside the same rollouts stepped by the env's step H times from Python, and per rover
-    step against the threaded kernel of (g) (another workload: a vector env's rovers).
+    step against the threaded kernel of (g) (another workload: a vector env's rovers), and
+    the floor the target leaves: the K H rover steps' substeps alone at (g)'s cost.
 
 Prints a table and writes JSON (``--json PATH``). ``--quick`` uses fewer repeats and
 shorter runs. The last column says whether the performance targets are met (single step
@@ -441,6 +442,7 @@ def mppi_step_time(repeats: int, samples: int = 512, horizon: int = 30) -> dict:
         "rollouts_s": run,
         "stepped_s": steps_run,
         "rollout_s_per_rover_step": run / (samples * horizon),
+        "rover_steps": samples * horizon,
     }
 
 
@@ -570,6 +572,14 @@ def _run(args) -> int:
     print(
         f"{'    per rover step, against (g) threaded':<46} {per_step * us:>8.2f} us/rover "
         f"{per_step / parts['parallel_s_per_rover']:>5.2f}x"
+    )
+    rover_steps = mppi["rover_steps"]
+    floor = rover_steps * 4 * parts["substep_s_per_rover"] / cores
+    print(
+        f"    the floor: {rover_steps:,} rover steps of 4 substeps at (g)'s one-thread cost "
+        f"on {cores} cores,\n    {floor * 1e3:.1f} ms, which leaves "
+        f"{(0.025 - floor) * cores / rover_steps * us:.2f} core-us a rover step for the rest "
+        f"(the rollouts take {per_step * cores * us - 4 * parts['substep_s_per_rover'] * us:.2f})"
     )
     if args.json:
         write_json(
