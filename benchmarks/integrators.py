@@ -252,7 +252,8 @@ def step_costs(repeats: int = 15, number: int = 200) -> dict:
     """(d): per wheel-speed limit (the default and :data:`TOP_WHEEL_SPEED`) and env
     integrator, the median time of one step of a single env (unwrapped) from the state that
     (c)'s full drive reaches in 8 s, turning (drive and differential 0.5), with the
-    substeps that state takes; the repeats taken in turn."""
+    substeps that state takes, keyed ``"<limit> m/s <integrator>"``, each with its
+    ``wheel_speed_limit`` (m/s); the repeats taken in turn."""
     from benchmarks.throughput import _interleaved_medians
 
     runners, substeps = {}, {}
@@ -275,7 +276,8 @@ def step_costs(repeats: int = 15, number: int = 200) -> dict:
             substeps[key] = _substeps(env)
     times = _interleaved_medians(runners, dict.fromkeys(runners, number), repeats)
     return {
-        f"{limit:g} m/s {integrator}": {"step_s": times[(limit, integrator)],
+        f"{limit:g} m/s {integrator}": {"wheel_speed_limit": float(limit),
+                                        "step_s": times[(limit, integrator)],
                                         "substeps": substeps[(limit, integrator)]}
         for limit, integrator in runners
     }  # fmt: skip
@@ -365,10 +367,10 @@ def _run(args) -> int:
     print("(d) one step of a single env (unwrapped) turning at the speed (c)'s drive reaches")
     print("    in 8 s, per wheel-speed limit and integrator: median time, substeps taken")
     base = {}
-    for name, row in costs.items():
-        limit = name.split(" m/s")[0]
-        base.setdefault(limit, row["step_s"])
-        print(f"    {name:<18} {row['step_s'] * 1e6:7.1f} us  {row['step_s'] / base[limit]:5.2f}x"
+    for name, row in costs.items():  # each against the first integrator at its limit
+        base.setdefault(row["wheel_speed_limit"], row["step_s"])
+        ratio = row["step_s"] / base[row["wheel_speed_limit"]]
+        print(f"    {name:<18} {row['step_s'] * 1e6:7.1f} us  {ratio:5.2f}x"
               f"  {row['substeps']} substeps")  # fmt: skip
     if args.json:
         write_json(args.json, {"stiffness": stiff, "accuracy": acc, "top_speed": top,
