@@ -556,11 +556,11 @@ class LQRController(SteadyStateFeedforward):
             grip on the differential at rest slides down the slope), while the square
             root lets the path errors back in early enough for a long acceleration (to
             2.5 m/s the buggy accelerates over most of a 20 m traverse). The buggy's slip
-            traverses, ``python -m benchmarks.steering --scenarios
-            traverse_10deg,traverse_15deg --vehicles lrv``: 15 degrees at 1 m/s 0.12 m
-            RMS without the scaling (before the speed loop's band), 0.024 m with it; 10
-            and 15 degrees at 2.5 m/s 0.044 and 0.047 m with the feedback scaled by ramp,
-            0.034 and 0.036 m by sqrt(ramp).
+            traverses (``python -m benchmarks.steering --scenarios
+            traverse_10deg,traverse_15deg --vehicles lrv``) chose the design: without the
+            scaling the one at 1 m/s followed its path several times less closely, and
+            the fast ones followed it more closely with the feedback scaled by sqrt(ramp)
+            than by ramp.
         max_yaw_slip: slip steering on a slope: the largest slip angle (rad) a yaw rate
             away from the path's may give the wheels, l |r - u k| / u with l the farthest
             axle's distance from the centre of mass; the feedback that drives the yaw past
@@ -568,11 +568,11 @@ class LQRController(SteadyStateFeedforward):
             tires' lateral grip holds the rover against gravity; a skid-turn spends it, and
             at low speed, where a small yaw rate is a large slip angle, the heading
             feedback skid-turned the rover: the buggy's 15 degree traverse at 0.2 m/s
-            started with the whole differential, r = 0.17 rad/s at u = 0.1 m/s, and slid
-            0.1 m down the slope (0.027 m RMS over the traverse, conventional steering's
-            best 0.009 m; with the limit 0.009 m). Off on flat ground, where a skid-turn
-            costs no hold and the slalom and random paths need the fast yaw (0.05 rad
-            there: the buggy's slalom at 1 m/s 0.15 -> 0.78 m).
+            started with the whole differential and slid down the slope, where the limit
+            holds it as closely as conventional steering's best. Off on flat ground,
+            where a skid-turn costs no hold and the slalom and random paths need the fast
+            yaw (with a limit there the buggy's slalom followed its path several times
+            less closely).
     """
 
     name = "lqr"
@@ -746,13 +746,12 @@ class MPPIController(Controller):
     applied at each step of a rollout, and to the rover, is the plan's plus a linear
     feedback of the cross-track and heading errors on the differential, with the path-error
     gains of the ``lqr`` controller's Riccati solution at the rover's speed and curvature;
-    the plan holds what the feedback does not. With open-loop plans the bound missed the
-    slip-steered traverses at 0.2 m/s, where the heading answers slowly (the buggy's, under
-    ``lqr``, takes 25 s to fall from 0.075 to 0.023 rad) against a horizon of 2.5 s: the
-    buggy's 15 degree traverse at 0.46 m RMS, 0.044 m with the loop closed (K = 128,
-    H = 25). Measured on that traverse, the loop matters more than its sign (a reversed gain
-    holds it too, the plan working against it; no gain: 0.19 m over 40 s): the samples are
-    of a closed-loop system whose errors answer within the horizon.
+    the plan holds what the feedback does not. With open-loop plans (``feedback=False``)
+    the bound missed the slip-steered traverses at 0.2 m/s, where the heading answers over
+    tens of seconds, far beyond a horizon of a few: with the loop closed the samples are of
+    a closed-loop system whose errors answer within the horizon. On those traverses that
+    the loop is closed matters more than its gains (a reversed gain held the path too, the
+    plan working against it).
 
     Where the horizon is shorter than ``lookahead`` (H steps at the target speed V_ref
     cover V_ref H dt: 0.5 m at 0.2 m/s and H = 25), a rollout still running at its end adds
@@ -760,8 +759,8 @@ class MPPIController(Controller):
     projected the missing D = lookahead - V_ref H dt metres further along its course
     (de/ds the rate of its cross-track error over the last step, per metre of progress).
     Without it, a horizon of a fraction of a metre cannot tell a plan that drifts off the
-    path from one that stays on it (at 0.2 m/s the plan wandered: 0.19 m RMS on the Mars
-    rover's 5 m circle, against 0.01 m with it); where the horizon covers ``lookahead``,
+    path from one that stays on it (at 0.2 m/s the plan wandered off the Mars rover's 5 m
+    circle without it, ``lookahead=0``); where the horizon covers ``lookahead``,
     the cost is the running cost alone.
 
     Args:
