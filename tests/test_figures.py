@@ -1,6 +1,7 @@
 """The paper's figures: each figure's data shows the trend the paper states (same data as the
 PNG, computed once per figure)."""
 
+import re
 import subprocess
 import sys
 from functools import cache
@@ -151,6 +152,48 @@ def test_figure_13_slip_across_a_slope():
     np.testing.assert_allclose(wheels.y[ok], vehicle.y[ok])  # all share the vehicle's angle
     dfx = f.panels[1].series[0].y[ok]
     assert np.all(np.diff(np.abs(dfx)) > 0)
+
+
+def test_the_figures_page_is_the_one_the_code_writes():
+    # docs/results/figures.md is generated (rover-figures --page): a change to a figure or a
+    # verdict that was not regenerated fails here
+    committed = (ROOT / "docs" / "results" / "figures.md").read_text()
+    assert committed == figures.page(fig)
+    assert committed.count("*Here:* ") == len(figures.FIGURES)
+
+
+def test_verdicts_say_partly_where_the_data_departs_from_the_paper():
+    # the verdict is measured, not fixed: the same figure with its data pushed off the
+    # paper's statement gets the other word
+    import copy
+
+    f = copy.deepcopy(fig(9))
+    before = figures.verdict(f)
+    assert before.startswith("Matches: ")
+    gap = float(re.search(r"within ([0-9.]+)%", before).group(1)) / 100
+    f.panels[3].get("linearized").y = 1.1 * f.panels[3].get("linearized").y
+    after = figures.verdict(f)
+    # |d - 1.1 l| / (1.1 l) with |d - l| <= gap l lies within (0.1 -+ gap) / 1.1 (the
+    # printed percentages are rounded to 0.1%: 1e-3 covers both roundings)
+    moved = float(re.search(r"within ([0-9.]+)%", after).group(1)) / 100
+    assert after.startswith("Partly: ")
+    assert (0.1 - gap) / 1.1 - 1e-3 <= moved <= (0.1 + gap) / 1.1 + 1e-3
+    f = copy.deepcopy(fig(8))
+    f.panels[0].series[0].y = -f.panels[0].series[0].y  # one wheel up the slope
+    assert figures.verdict(f).startswith("Partly: 5 of the 6 wheels")
+
+
+def test_page_option_writes_the_sections_and_refuses_only(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(figures, "make_figure", fig)
+    monkeypatch.setattr(figures, "plot", lambda f, path: path)  # the PNGs: test_command_line
+    target = tmp_path / "figures.md"
+    assert figures.main(["--out", str(tmp_path), "--page", str(target)]) == 0
+    assert target.read_text() == figures.page(fig)
+    for argv in (["--only", "3", "--page", str(target)], ["--page", str(tmp_path)]):
+        with pytest.raises(SystemExit) as exc:
+            figures.main(argv)
+        assert exc.value.code == 2
+        assert capsys.readouterr().err.count("\n") == 1
 
 
 def test_command_line(tmp_path):
