@@ -26,6 +26,7 @@ from .vehicles import LRV, MER
 __all__ = ["Series", "Panel", "Figure", "FIGURES", "make_figure", "verdict", "page", "plot", "main"]
 
 DEG = 180.0 / math.pi
+_PAPER_ALIGNING = {3: 17.85, 14: 62.5}  # N m/rad, the paper's aligning stiffness (Figs. 3, 14)
 
 
 @dataclass
@@ -86,7 +87,7 @@ def _tire_figure(number, vehicle):
         f"{vehicle.name.upper()}: cornering force and aligning torque",
         f"Exponential tire law of section 5.1.1 (F_z = {fz:.1f} N): cornering stiffness "
         f"{vehicle.cornering_stiffness:g} N/rad, aligning stiffness {stiff:.2f} N m/rad (paper: "
-        f"{'17.85' if vehicle is MER else '62.5'}); the force saturates at mu_y F_z.",
+        f"{_PAPER_ALIGNING[number]:g}); the force saturates at mu_y F_z.",
         [
             Panel("sideslip angle alpha (deg)", "F_y (N)", [Series("F_y", alpha * DEG, fy)]),
             Panel("sideslip angle alpha (deg)", "M_z (N m)", [Series("M_z", alpha * DEG, mz)]),
@@ -474,8 +475,6 @@ FIGURES = {n: globals()[f"figure_{n}"] for n in range(3, 22)}
 # What each figure's data shows against the paper's statement: the "Here" line of the
 # documentation's figures page (``rover-figures --page``), every number in it measured on
 # the figure's own data. ``tests/test_figures.py`` checks the same trends.
-
-_PAPER_ALIGNING = {3: 17.85, 14: 62.5}  # N m/rad, the paper's aligning stiffness
 
 
 def _vehicle_of(fig: Figure):
