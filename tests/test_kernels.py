@@ -369,6 +369,89 @@ def test_ctrl_c_during_compilation_is_held_back_until_it_ends():
         signal.signal(signal.SIGINT, previous)
 
 
+_UNBOXING_INTERRUPTED = r"""
+import signal
+import sys
+
+import numba.core.serialize as serialize
+import numpy as np
+
+# numba's wrapper unboxes a typed list by calling this Python function (for the list's
+# class); a Ctrl-C that arrives just before a compiled call has its handler run there, the
+# race CI met (train.py interrupted inside a step). It is made to land there every time:
+# armed, the function raises SIGINT, whose handler runs at its next bytecode
+original, armed = serialize._numba_unpickle, []
+
+
+def unpickle(*args):
+    if armed:
+        armed.clear()
+        signal.raise_signal(signal.SIGINT)
+    return original(*args)
+
+
+serialize._numba_unpickle = unpickle  # before any compiled call looks it up (then cached)
+from rover_gym.envs.sb3 import RoverSB3VecEnv
+
+
+def outcome(call):
+    armed.append(True)
+    try:
+        call()
+    except KeyboardInterrupt as exc:
+        return "KeyboardInterrupt" if isinstance(exc.__cause__, TypeError) else "other cause"
+    except TypeError as exc:
+        return "TypeError, noted" if getattr(exc, "__notes__", None) else "TypeError"
+    return "no exception" if armed else "returned"
+
+
+env = RoverSB3VecEnv(2)
+env.reset()
+action = np.zeros((2, env.action_space.shape[0]))
+env.step(action)
+y = env.core.y.copy()
+signal.signal(signal.SIGINT, signal.default_int_handler)
+for name, call in [
+    ("step", lambda: env.step(action)),
+    ("reset_row", lambda: env.core.reset_row(0)),
+    ("reset_rows", lambda: env.core.reset_rows([0, 1])),
+]:
+    print(name, outcome(call), np.array_equal(env.core.y, y))
+
+
+def own_handler(signum, frame):
+    raise RuntimeError("the program's own handler")
+
+
+signal.signal(signal.SIGINT, own_handler)
+print("own handler", outcome(lambda: env.step(action)), np.array_equal(env.core.y, y))
+"""
+
+
+def test_ctrl_c_while_numba_unboxes_the_resets_list_raises_keyboard_interrupt():
+    # numba replaces an exception raised while it unboxes a typed list (the rovers'
+    # Generators, passed to the compiled resets) with "TypeError: can't unbox ... as a
+    # <NULL>"; the core raises the KeyboardInterrupt it was, the compiled call not having run
+    # (the state is unchanged). A fresh interpreter: numba caches the function it calls
+    # into at its first use
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    proc = subprocess.run(
+        [sys.executable, "-c", _UNBOXING_INTERRUPTED],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=root,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.stdout.splitlines() == [
+        "step KeyboardInterrupt True",
+        "reset_row KeyboardInterrupt True",
+        "reset_rows KeyboardInterrupt True",
+        # another handler's exception cannot be recovered: the TypeError says what happened
+        "own handler TypeError, noted True",
+    ]
+
+
 def test_every_registered_id_steps_through_the_kernel():
     for env_id in rover_gym.ENV_IDS:
         env = gym.make(env_id)

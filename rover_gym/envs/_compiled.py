@@ -3,6 +3,8 @@
 - the kernel's entry point for the core's argument types, called without numba's per-call
   dispatch (type resolution of the 22 arrays costs about 2 us of a 15 us step);
 - compilation with Ctrl-C held back (numba's compiler is not safe against an interrupt);
+- a Ctrl-C that lands while numba unboxes a typed list raised as the KeyboardInterrupt it is
+  (numba replaces it with a TypeError);
 - pickling: an entry point is a machine address, dropped from the pickle and looked up again.
 """
 
@@ -13,10 +15,17 @@ import signal
 import threading
 
 import numba
+from numba import typed
 
 from . import kernels
 
-__all__ = ["PARALLEL_MIN_ENVS", "StepKernel", "sigint_deferred"]
+__all__ = [
+    "PARALLEL_MIN_ENVS",
+    "StepKernel",
+    "interrupts_kept",
+    "raise_lost_interrupt",
+    "sigint_deferred",
+]
 
 PARALLEL_MIN_ENVS = 64  # batches from this size step on all of numba's threads (measured)
 
@@ -62,6 +71,43 @@ def sigint_deferred():
                 raise KeyboardInterrupt
 
 
+# numba's message when unboxing a typed list fails because fetching the list's class (a call
+# into Python) raised: the class is then NULL
+_LOST_IN_UNBOXING = f"can't unbox a {typed.List!r} as a <NULL>"
+
+
+def raise_lost_interrupt(exc: TypeError) -> None:
+    """Raise the KeyboardInterrupt that ``exc``, a TypeError out of a compiled call that takes
+    a typed list, replaced; return if it replaced none (the caller then re-raises ``exc``).
+
+    To unbox a typed list, numba's wrapper calls into Python to fetch the list's class. A
+    signal that arrived just before has its Python handler run there; when the handler
+    raises (Ctrl-C: Python's default handler raises KeyboardInterrupt), numba discards that
+    exception and raises ``TypeError: can't unbox a <class '...List'> as a <NULL>``, before
+    the compiled function ran. With the default SIGINT handler in place the discarded
+    exception was that KeyboardInterrupt, raised here from ``exc``. Under a handler of the
+    program's own, which may have raised anything, ``exc`` gets a note saying so."""
+    if str(exc) != _LOST_IN_UNBOXING:
+        return
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        raise KeyboardInterrupt from exc
+    exc.add_note(
+        "a signal handler raised while numba unboxed the arguments of a compiled call; numba "
+        "replaced its exception with this one (the compiled call did not run)"
+    )
+
+
+@contextlib.contextmanager
+def interrupts_kept():
+    """Raise, for the compiled calls in the block, the KeyboardInterrupt that numba's
+    unboxing of a typed list replaces with a TypeError (:func:`raise_lost_interrupt`)."""
+    try:
+        yield
+    except TypeError as exc:
+        raise_lost_interrupt(exc)
+        raise
+
+
 class StepKernel:
     """The compiled step of a core of ``n`` rovers (:func:`kernels.step_serial` or
     ``step_parallel``; with the resets in the same call, :func:`kernels.step_reset_serial`
@@ -83,7 +129,11 @@ class StepKernel:
         if self._entry is None:  # not prepared: compiled (or loaded) at the first call
             with sigint_deferred():
                 self._entry = _entry(self.n, args)
-        return self._entry(*args)
+        try:
+            return self._entry(*args)
+        except TypeError as exc:  # the resets' typed list (no cost unless raised)
+            raise_lost_interrupt(exc)
+            raise
 
     def __getstate__(self):
         return {"n": self.n}  # the entry point is looked up again after unpickling

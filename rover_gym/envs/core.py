@@ -24,7 +24,7 @@ from .. import dynamics, tasks
 from ..drives import DriveLimits
 from ..vehicles import VehicleParams
 from . import kernels
-from ._compiled import StepKernel
+from ._compiled import StepKernel, interrupts_kept
 from .config import EnvConfig
 from .layout import (
     INTEGRATORS,
@@ -468,8 +468,9 @@ class RoverCore:
             self._set_vehicle(i, params)
         self._restore_task_path(i)
         drawn = np.empty(len(Drawn))
-        kernels.draw_row(self._rng_list((i,)), i, self._draw, self.table, self._paths(),
-                         self.paths.spacing, drawn)  # fmt: skip
+        with interrupts_kept():
+            kernels.draw_row(self._rng_list((i,)), i, self._draw, self.table, self._paths(),
+                             self.paths.spacing, drawn)  # fmt: skip
         if "slope_deg" in options:
             self.slope[i] = math.radians(options["slope_deg"])
         if "path" in options:  # this episode's path (after the draws: they stay the same)
@@ -498,8 +499,9 @@ class RoverCore:
             return
         for i in rows[self._own_path[rows]]:
             self._restore_task_path(int(i))
-        kernels.reset_rows(rows, self._rng_list(rows), self._draw, self._state(), self.pending,
-                           self._model(), self._paths())  # fmt: skip
+        with interrupts_kept():
+            kernels.reset_rows(rows, self._rng_list(rows), self._draw, self._state(),
+                               self.pending, self._model(), self._paths())  # fmt: skip
 
     def _rng_list(self, rows) -> typed.List:
         """The rovers' Generators as a numba typed list (the same objects: a draw in
