@@ -246,7 +246,7 @@ def train(args, env_kwargs: dict, params: dict | None = None) -> int:
     from stable_baselines3.common.callbacks import CallbackList, EvalCallback
 
     from . import sb3_agents
-    from .callbacks import AtomicCheckpoint, SaveStatsOnBest
+    from .callbacks import AtomicCheckpoint, CtrlCStops, SaveStatsOnBest
 
     torch.set_num_threads(args.torch_threads or sb3_agents.available_cores())
     resume = Path(args.resume) if args.resume else None
@@ -296,8 +296,10 @@ def train(args, env_kwargs: dict, params: dict | None = None) -> int:
     )
     if hasattr(eval_env, "training"):
         eval_env.training, eval_env.norm_reward = False, False
+    stop = CtrlCStops()
     callbacks = CallbackList(
         [
+            stop,
             AtomicCheckpoint(out, args.checkpoint_every),
             EvalCallback(
                 eval_env,
@@ -317,15 +319,18 @@ def train(args, env_kwargs: dict, params: dict | None = None) -> int:
     )
     start = time.time()
     try:
-        if remaining > 0:
-            model.learn(
-                remaining,
-                callback=callbacks,
-                reset_num_timesteps=resume is None,
-                progress_bar=not args.no_progress,
-                tb_log_name="run",
-            )
+        with stop:  # a first Ctrl-C ends training at the next step; a second at once
+            if remaining > 0:
+                model.learn(
+                    remaining,
+                    callback=callbacks,
+                    reset_num_timesteps=resume is None,
+                    progress_bar=not args.no_progress,
+                    tb_log_name="run",
+                )
     except KeyboardInterrupt:
+        stop.requested = True
+    if stop.requested:
         sb3_agents.save_model_and_stats(model, out, "checkpoint")
         print(
             f"\ninterrupted at {model.num_timesteps} steps: checkpoint saved in {out}; "
@@ -342,9 +347,17 @@ def train(args, env_kwargs: dict, params: dict | None = None) -> int:
         flush=True,
     )
     if not args.no_eval:
-        agent = sb3_agents.load_agent(out / "model.zip", args.algo)
-        evaluate(args.env, env_kwargs, agent, args.seed, args.eval_episodes, out, args.video,
-                 controllers=not args.eval_agent_only)  # fmt: skip
+        try:
+            agent = sb3_agents.load_agent(out / "model.zip", args.algo)
+            evaluate(args.env, env_kwargs, agent, args.seed, args.eval_episodes, out,
+                     args.video, controllers=not args.eval_agent_only)  # fmt: skip
+        except KeyboardInterrupt:
+            print(
+                f"\ninterrupted during the evaluation: the model is saved in {out}; evaluate "
+                f"it with: {Path(sys.argv[0]).name} --eval-only --model {out / 'model.zip'}",
+                flush=True,
+            )
+            return 130
     return 0
 
 

@@ -218,6 +218,34 @@ def test_ctrl_c_saves_and_exits_cleanly(tmp_path):
     assert sb3_agents.load_agent(out / "checkpoint.zip").model.num_timesteps > 0
 
 
+def test_a_first_ctrl_c_ends_training_at_a_step_and_a_second_interrupts_at_once():
+    from agents.callbacks import CtrlCStops
+
+    # Python's own handler, installed here: a shell starting this run in the background may
+    # have left SIGINT ignored
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        stop = CtrlCStops()
+        with stop:
+            assert stop._on_step() and not stop.requested
+            os.kill(os.getpid(), signal.SIGINT)  # handled before the next line: no exception
+            assert stop.requested and not stop._on_step()  # training ends at this step
+            with pytest.raises(KeyboardInterrupt):
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(1)  # not reached
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        with stop:  # a new block starts without the old request
+            assert not stop.requested and signal.getsignal(signal.SIGINT) == stop._handle
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+        # an ignored SIGINT stays ignored (and a program's own handler stays in place)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        with stop:
+            assert signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+        assert signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def test_eval_only_prints_the_table(tmp_path):
     hp = _hyperparams(tmp_path, "ppo")
     out = tmp_path / "run"
