@@ -26,9 +26,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from benchmarks import ROOT, train_command
 from rover_gym._cli import ArgumentParser
-
-ROOT = Path(__file__).resolve().parents[1]
 
 __all__ = [
     "train_and_evaluate",
@@ -42,11 +41,10 @@ __all__ = [
 
 
 def _command(env_id, algo, seed, out, n_timesteps, eval_episodes, threads) -> list[str]:
-    cmd = [
-        sys.executable, str(ROOT / "train.py"), "--env", env_id, "--algo", algo,
-        "--seed", str(seed), "--output", str(out), "--eval-episodes", str(eval_episodes),
-        "--torch-threads", str(threads), "--no-progress", "--eval-every", str(10**12),
-    ]  # fmt: skip
+    cmd = train_command(
+        env_id, algo, seed, "--output", out, "--eval-episodes", eval_episodes,
+        "--torch-threads", threads, "--no-progress", "--eval-every", 10**12,
+    )  # fmt: skip
     if n_timesteps is not None:
         cmd += ["--timesteps", str(n_timesteps)]
     return cmd

@@ -31,7 +31,6 @@ import math
 import os
 import signal
 import subprocess
-import sys
 import threading
 import time
 from collections.abc import Callable
@@ -39,7 +38,8 @@ from pathlib import Path
 
 import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
+from benchmarks import ROOT, train_command
+
 STALE_AFTER = 3.0  # heartbeats without news after which a running trial counts as dead
 READY_TIMEOUT = 120.0  # s a joining worker waits for the creator to queue the trials
 
@@ -395,12 +395,11 @@ def trial_runner(
         scores = []
         for step, seed in enumerate(seeds):
             run_dir = folder / f"seed_{seed}"
-            cmd = [
-                sys.executable, str(ROOT / "train.py"), "--env", env_id, "--algo", algo,
-                "--seed", str(seed), "--hyperparams", str(hp_file), "--output", str(run_dir),
-                "--eval-episodes", str(eval_episodes), "--eval-agent-only", "--no-progress",
-                "--eval-every", str(10**12),  # no periodic evaluation: the trial evaluates
-            ]  # fmt: skip
+            cmd = train_command(
+                env_id, algo, seed, "--hyperparams", hp_file, "--output", run_dir,
+                "--eval-episodes", eval_episodes, "--eval-agent-only", "--no-progress",
+                "--eval-every", 10**12,  # no periodic evaluation: the trial evaluates
+            )  # fmt: skip
             with open(folder / f"seed_{seed}.log", "w") as logfile:
                 done = subprocess.run(
                     cmd, cwd=ROOT, stdout=logfile, stderr=subprocess.STDOUT,

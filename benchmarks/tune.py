@@ -39,17 +39,15 @@ import copy
 import csv
 import json
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import yaml
 
 from agents.evaluation import write_csv
+from benchmarks import ROOT, train_command
 from rover_gym._cli import ArgumentParser
 from rover_gym._io import write_text
-
-ROOT = Path(__file__).resolve().parents[1]
 
 # off-policy candidates: the replay buffer holds raw rewards that VecNormalize rescales at
 # sampling time with its running statistics; "obsnorm" keeps the observation scaling only
@@ -218,10 +216,7 @@ def _run(args, out: Path, name: str, params: dict, overrides: dict, seed: int) -
             return {**_result(name, overrides, params, run_dir, None), "seeds": str(seed)}
         print(f"[{name} seed {seed}] training again: {run_dir} was trained with other code")
     write_text(hp_file, text)
-    cmd = [
-        sys.executable, str(ROOT / "train.py"), "--env", args.env, "--algo", args.algo,
-        "--seed", str(seed), "--hyperparams", str(hp_file), "--output", str(run_dir),
-    ]  # fmt: skip
+    cmd = train_command(args.env, args.algo, seed, "--hyperparams", hp_file, "--output", run_dir)
     print(f"[{name} seed {seed}] {' '.join(cmd)}", flush=True)
     start = time.perf_counter()
     subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
