@@ -18,7 +18,7 @@ state directly:
   optional feedback on the cross-track and course errors (``feedback=False``: the pure
   feedforward of the paper's analysis).
 - :class:`SteadyStateFeedforward`: the same with the nonlinear steady states of
-  :mod:`rover_gym.steady_state`, tabulated over curvature and speed at construction, plus
+  :mod:`rover_gym.analysis.steady_state`, tabulated over curvature and speed at construction, plus
   the slope compensation of eq. 52 (slip) or its steered-wheel analogue.
 - :class:`PIDController`: PID on cross-track error plus heading, no model.
 - :class:`LQRController`: a gain-scheduled linear-quadratic regulator on the linearized
@@ -40,9 +40,11 @@ import math
 
 import numpy as np
 
-from rover_gym import linear, steady_state, steering, tasks
+from rover_gym import tasks
+from rover_gym.analysis import steady_state
 from rover_gym.envs.layout import ObsSource
-from rover_gym.steering import STEERINGS
+from rover_gym.physics import linear, steering
+from rover_gym.physics.steering import STEERINGS
 
 __all__ = [
     "Controller",
@@ -313,11 +315,12 @@ class LinearFeedforward(Controller):
 class SteadyStateFeedforward(LinearFeedforward):
     """Nonlinear steady-state feedforward, tabulated at construction, with slope compensation.
 
-    Slip steering: dF_x(curvature, speed) from :func:`~rover_gym.steady_state.slip_steady_state`
-    plus the closed-form slope term of eq. 52 (:func:`~rover_gym.steady_state.slip_slope_straight`).
-    Conventional: the control angle delta_1 whose dynamic steady state
-    (:func:`~rover_gym.steady_state.dynamic_steady_state`) has the commanded curvature, plus
-    the angle that keeps a straight traverse straight on the slope (r = 0).
+    Slip steering: dF_x(curvature, speed) from
+    :func:`~rover_gym.analysis.steady_state.slip_steady_state` plus the closed-form slope term
+    of eq. 52 (:func:`~rover_gym.analysis.steady_state.slip_slope_straight`). Conventional:
+    the control angle delta_1 whose dynamic steady state
+    (:func:`~rover_gym.analysis.steady_state.dynamic_steady_state`) has the commanded
+    curvature, plus the angle that keeps a straight traverse straight on the slope (r = 0).
 
     Args:
         speeds: speeds (m/s) of the table; default up to 2.5 times the target speed.
@@ -514,12 +517,12 @@ class LQRController(SteadyStateFeedforward):
     """Gain-scheduled linear-quadratic regulator with the steady-state feedforward.
 
     The model: the lateral-yaw equations linearized (eqs. 31-32,
-    :meth:`rover_gym.linear.LinearModel.tracking_matrices`) with the cross-track error e,
+    :meth:`rover_gym.physics.linear.LinearModel.tracking_matrices`) with the cross-track error e,
     the heading error and the integral of e as states; the input is the control angle
     delta_1 (conventional) or dF_x (slip, M_ze = dF_x sum(t_i)). Conventional steering is
     scheduled over speed on the model about straight running. Slip steering is scheduled
     over speed and curvature: about a steady turn its lateral-yaw block is the turn's own
-    linearization (:func:`rover_gym.steady_state.linearize`), which differs from straight
+    linearization (:func:`rover_gym.analysis.steady_state.linearize`), which differs from straight
     running by much (the lunar buggy's slip turns are open-loop unstable with dF_x held).
     The gains come from the discrete Riccati equation at the control period (zero-order
     hold) at every point of the table, and are interpolated. The action is
@@ -626,7 +629,7 @@ class LQRController(SteadyStateFeedforward):
     def model(self, speed: float, turn=None) -> tuple[np.ndarray, np.ndarray]:
         """(A, B) of the tracking model at ``speed``: about straight running
         (:meth:`LinearModel.tracking_matrices`), or about the slip-steering steady state
-        ``turn`` (its :func:`~rover_gym.steady_state.linearize`, in beta = v/V)."""
+        ``turn`` (its :func:`~rover_gym.analysis.steady_state.linearize`, in beta = v/V)."""
         a, b = self._model(speed).tracking_matrices(self.mode)
         if turn is not None:
             a_vr, b_vr = steady_state.linearize(turn, self.vehicle)
@@ -955,7 +958,7 @@ class BreakawayTurn(Controller):
     """A turn on the spot (slip steering, the ``point_turn`` task) from the breakaway force.
 
     At rest the wheels' lateral friction holds the rover until the differential exceeds the
-    breakaway force dF_b (:func:`rover_gym.steady_state.point_turn_breakaway`, with the
+    breakaway force dF_b (:func:`rover_gym.analysis.steady_state.point_turn_breakaway`, with the
     elliptical interaction when the env has it); a differential below it does not turn the
     rover at all, so a proportional law stalls short of the target. This one commands
 

@@ -5,7 +5,7 @@ The environments integrate eq. 27 with the tire lag (docs/model.md, "What the si
 adds to the paper") by RK4 at 4 substeps per 0.1 s control period. The Performance issue
 asks for an integrator that needs fewer substeps for the same accuracy. Two measurements,
 on the environment's continuous-time model as the physics library gives it
-(:func:`rover_gym.dynamics.relaxed_rhs` with the env's drive limits: the right-hand side the
+(:func:`rover_gym.physics.dynamics.relaxed_rhs` with the env's drive limits: the right-hand side the
 env kernel integrates):
 
 (a) stiffness: the eigenvalues of the Jacobian of the right-hand side with respect to the
@@ -15,10 +15,10 @@ env kernel integrates):
     real axis (2.785): an explicit method's substep must stay under it at every speed.
 (b) accuracy per cost: RK4, two three-stage third-order methods (Kutta's and Heun's), the
     exponential RK4 of Cox and Matthews with the tire lag's relaxation of each slip as its
-    exact linear part (:func:`rover_gym.integrators.etdrk4_step`, the env's
+    exact linear part (:func:`rover_gym.physics.integrators.etdrk4_step`, the env's
     ``integrator="etdrk4"``), and two linearly implicit, L-stable methods, the two-stage
     Rosenbrock W-method ROS2 and the four-stage third-order ROS34PW2
-    (:mod:`rover_gym.integrators`), at 1 to 5 substeps:
+    (:mod:`rover_gym.physics.integrators`), at 1 to 5 substeps:
     right-hand-side evaluations per control period, and the position error
     after two 20 s drives against a tight-tolerance reference (``scipy.integrate.solve_ivp``,
     DOP853, rtol 1e-11, atol 1e-12, restarted at every control period, where the action
@@ -43,12 +43,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from rover_gym import dynamics, integrators, steering
 from rover_gym._cli import ArgumentParser, table_to
 from rover_gym._io import write_json
 from rover_gym.envs import kernels
 from rover_gym.envs.config import EnvConfig
 from rover_gym.envs.layout import INTEGRATORS, Rover
+from rover_gym.physics import dynamics, integrators, steering
 
 RK4_REAL_BOUND = 2.785  # RK4's stability interval on the negative real axis: [-2.785, 0]
 METHODS = {
@@ -115,10 +115,10 @@ def _env(**kwargs):
 
 def model(env):
     """``(f, commands)`` of rover 0 of ``env``: ``f(y, command)``, the right-hand side of its
-    integrated state (:func:`rover_gym.dynamics.relaxed_rhs` with its vehicle, slope, tire
+    integrated state (:func:`rover_gym.physics.dynamics.relaxed_rhs` with its vehicle, slope, tire
     lag and drive limits), and ``commands(action)``, the wheel forces of a slip-steering
     action (eq. 44) held over a control period. ``f.rates(y, command)`` is its linear part
-    for the exponential method (:func:`rover_gym.dynamics.relaxed_lag_rates`)."""
+    for the exponential method (:func:`rover_gym.physics.dynamics.relaxed_lag_rates`)."""
     core, cfg = env.core, env.cfg
     vehicle, slope = core.vehicles[0], float(core.slope[0])
     damping, limits = float(core.table[0, Rover.LAG_DAMPING]), core.drive_limits

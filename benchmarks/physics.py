@@ -17,10 +17,11 @@ import time
 
 import numpy as np
 
-from rover_gym import dynamics, steady_state, steering
 from rover_gym._cli import ArgumentParser
 from rover_gym._io import write_json
-from rover_gym.vehicles import LRV, MER
+from rover_gym.analysis import steady_state
+from rover_gym.physics import dynamics, steering
+from rover_gym.physics.vehicles import LRV, MER
 
 TARGETS_US = {
     "derivatives_single_us": 20.0,

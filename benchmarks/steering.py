@@ -7,7 +7,7 @@ error, RMS heading error, mean speed error, completion, drive and sliding energy
 peak wheel sideslip and peak friction utilisation.
 
 Every case (vehicle, scenario, speed, steering mode) first gets its feasibility certificate
-(:mod:`rover_gym.feasibility`: a steady state at every point of the path, the friction
+(:mod:`rover_gym.analysis.feasibility`: a steady state at every point of the path, the friction
 margin of the worst wheel, open-loop stability; the worst over a scenario's seeds), so that
 the summary tells the cases the physics forbids (``infeasible``) or leaves without margin
 (``marginal``, peak friction use above 0.8) from the cases a controller fails. The
@@ -102,7 +102,7 @@ def speeds_for(scenario: Scenario, vehicle) -> list[float]:
 def scenarios(quick: bool = False, names=None, vehicles=("mer", "lrv")):
     """(vehicle, scenario, speed) triples: the full grid (optionally only the scenarios
     ``names`` and the presets ``vehicles``) or the quick subset."""
-    from rover_gym.vehicles import get
+    from rover_gym.physics.vehicles import get
 
     if quick:
         picks = {"circle_20m", "traverse_10deg", "random"}
@@ -143,7 +143,7 @@ def certify_case(env, seeds) -> dict:
     speed and slope), the worst over the episodes of ``seeds``: ``verdict``
     (``feasible`` / ``marginal`` / ``infeasible``), ``friction_margin`` (1 - peak friction
     use, NaN when infeasible) and ``open_loop_stable``."""
-    from rover_gym.feasibility import certify
+    from rover_gym.analysis.feasibility import certify
 
     base = env.unwrapped
     cfg = base.cfg
@@ -348,12 +348,12 @@ def run_point_turns(vehicles=("mer", "lrv"), turns=POINT_TURNS, progress=print) 
     it finished (``completed``: heading within the env's tolerance at standstill), the
     time to turn (s), the drive and sliding energy (J), the peak friction use of any wheel,
     the drift of G (m), the final heading error (rad) and the breakaway force the closed
-    form gives (:func:`rover_gym.steady_state.point_turn_breakaway`, N per wheel)."""
+    form gives (:func:`rover_gym.analysis.steady_state.point_turn_breakaway`, N per wheel)."""
     import gymnasium as gym
 
     import rover_gym  # noqa: F401
     from agents import controllers_for, make_controller
-    from rover_gym.steady_state import point_turn_breakaway
+    from rover_gym.analysis.steady_state import point_turn_breakaway
 
     rows = []
     for vehicle in vehicles:
@@ -445,13 +445,13 @@ def kinematic_prediction(
     Inputs held: minimum-radius steering for the kinematic radius ``radius`` (eq. 34) and the
     speed (a PI loop on the drive force). The kinematic model moves G on the circle of radius
     R_kin with the kinematic sideslip (eqs. 17-19), whatever the slope; the dynamic model is
-    the paper's eq. 27 (quasi-static tires, :func:`rover_gym.dynamics.derivatives`) integrated
-    with ``scipy.integrate.solve_ivp``, started at the kinematic velocities.
+    the paper's eq. 27 (quasi-static tires, :func:`rover_gym.physics.dynamics.derivatives`)
+    integrated with ``scipy.integrate.solve_ivp``, started at the kinematic velocities.
     """
     from scipy.integrate import solve_ivp
 
-    from rover_gym import dynamics, kinematics, steering
-    from rover_gym.vehicles import get
+    from rover_gym.physics import dynamics, kinematics, steering
+    from rover_gym.physics.vehicles import get
 
     veh = get(vehicle)
     delta = float(steering.min_radius_angle(veh, radius))
@@ -816,7 +816,7 @@ def report(
             "Slip steering only (a conventionally steered rover cannot turn on the spot): "
             "from rest to a heading change, finished when the heading is within the env's "
             "tolerance at standstill. The breakaway force is the closed form of "
-            "`rover_gym.steady_state.point_turn_breakaway`; the wheels slide sideways "
+            "`rover_gym.analysis.steady_state.point_turn_breakaway`; the wheels slide sideways "
             f"through the turn (the peak friction column){made}.",
             "", point_turn_table(turns),
         ]  # fmt: skip
@@ -1065,7 +1065,7 @@ def main(argv=None) -> int:
         if args.point_turns:
             return 0
     if user_path is not None:
-        from rover_gym.vehicles import get
+        from rover_gym.physics.vehicles import get
 
         grid = [(v, user_path, speed) for v in vehicles for speed in speeds_for(user_path, get(v))]
     else:

@@ -3,15 +3,17 @@
 Physics of G. Genta, "Conventional and slip steering for multi-wheel planetary rovers"
 (Acc. Sc. Torino, Memorie Sc. Fis. 34, 2010), with the signs of docs/model.md:
 
-- :mod:`rover_gym.vehicles`: parameters and the paper's presets (MER, LRV)
-- :mod:`rover_gym.tires`: tire laws (section 5.1)
-- :mod:`rover_gym.steering`: Ackermann, minimum-radius and slip-steering laws (eqs. 6, 34, 44)
-- :mod:`rover_gym.dynamics`: non-steady equations of motion (eq. 27)
-- :mod:`rover_gym.kinematics`: the non-holonomic model (eqs. 5, 15, 17-20)
-- :mod:`rover_gym.linear`: linearized model and gains (eqs. 31, 32, 39, 40, 49)
-- :mod:`rover_gym.steady_state`: Newton steady-state solvers (sections 3.3, 3.4, 4.2)
-- :mod:`rover_gym.feasibility`: whether the steady states along a path exist, their friction
-  margin and stability (the benchmark's certificate of a case)
+- :mod:`rover_gym.physics`: the model as pure batched functions: vehicles, tires, drives,
+  steering laws, equations of motion, integrators, kinematics, the linearized model
+- :mod:`rover_gym.analysis`: steady-state solvers, feasibility certificates, the paper's
+  figures
+- :mod:`rover_gym.tasks`: reference paths and path-relative errors
+- :mod:`rover_gym.envs`: the Gymnasium environments (single, vector, SB3 batch) and their
+  compiled kernel
+- :mod:`rover_gym.commands`: the installed command lines
+
+The former flat names (``rover_gym.steady_state``, ``rover_gym.tires``, ...) still import,
+with a ``DeprecationWarning`` (:mod:`rover_gym._moved`).
 
 Importing the package registers the Gymnasium ids (idempotently) and loads nothing else:
 submodules load on first use.
@@ -24,21 +26,11 @@ from __future__ import annotations
 
 import importlib
 
+from . import _moved
+
 __version__ = "0.1.0"
 
-_SUBMODULES = (
-    "vehicles",
-    "tasks",
-    "integrators",
-    "envs",
-    "tires",
-    "steering",
-    "dynamics",
-    "kinematics",
-    "linear",
-    "steady_state",
-    "feasibility",
-)
+_SUBMODULES = ("physics", "analysis", "tasks", "envs", "commands")
 
 __all__ = list(_SUBMODULES) + ["__version__", "ENV_IDS"]
 
@@ -80,7 +72,13 @@ def _register() -> None:
 _register()
 
 
+_moved.install()
+
+
 def __getattr__(name: str):
     if name in _SUBMODULES:
         return importlib.import_module(f"{__name__}.{name}")
+    if f"{__name__}.{name}" in _moved.MOVED:
+        module = globals()[name] = _moved.resolve(f"{__name__}.{name}")  # warned once
+        return module
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

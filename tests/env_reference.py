@@ -5,9 +5,9 @@ The kernel (rover_gym.envs.kernels) arranges the library's scalar functions in i
 blocks of rovers in SIMD lanes, flat configuration arrays indexed by layout enums, the
 quantities of a control period computed once. This reference goes the plain way, rover by
 rover: the commands from the documented action scales and steering laws
-(rover_gym.steering), the documented number of RK4 steps (rover_gym.integrators.rk4), or
-of exponential RK4 steps (integrators.etdrk4_step), of
-rover_gym.dynamics.relaxed_rhs with the documented drive limits, then the path errors
+(rover_gym.physics.steering), the documented number of RK4 steps
+(rover_gym.physics.integrators.rk4), or of exponential RK4 steps (integrators.etdrk4_step), of
+rover_gym.physics.dynamics.relaxed_rhs with the documented drive limits, then the path errors
 (rover_gym.tasks.path_errors), and the reward terms, observation, episode end and info
 written out here from the docstring. A column read from the wrong slot, a weight applied
 to the wrong term, a scale or a period constant of the wrong rover: any of them makes the
@@ -20,8 +20,9 @@ import math
 
 import numpy as np
 
-from rover_gym import dynamics, integrators, steering, tasks
-from rover_gym.drives import DriveLimits
+from rover_gym import tasks
+from rover_gym.physics import dynamics, integrators, steering
+from rover_gym.physics.drives import DriveLimits
 
 FLUSH_BELOW = 1e-100  # the docstring: states below this are set to 0 after each period
 R_REF = 5.0  # m, the observation's scale of yaw rate and curvature

@@ -11,7 +11,8 @@ from stable_baselines3.common.evaluation import evaluate_policy
 import rover_gym  # noqa: F401  (registers the ids)
 from agents import CONTROLLERS, make_controller
 from agents.controllers import LQRController
-from rover_gym import steady_state, steering
+from rover_gym.analysis import steady_state
+from rover_gym.physics import steering
 
 FEEDBACK = {
     "SlipSteerRover-v0": ["linear_feedforward", "steady_state_feedforward", "pid", "lqr"],
@@ -210,8 +211,8 @@ def test_lqr_gain_is_the_riccati_optimum():
     # an independent route: the cost of the loop simulated from a start state is lowest at
     # the Riccati gain (every gain changed by +-10% in turn costs more)
     from agents.controllers import discrete_lqr, zero_order_hold
-    from rover_gym import linear
-    from rover_gym.vehicles import MER
+    from rover_gym.physics import linear
+    from rover_gym.physics.vehicles import MER
 
     a, b = linear.linear_model(MER, 1.0).tracking_matrices("slip")
     q, r, dt = np.array([4.0, 4.0, 400.0, 100.0, 25.0]), 1 / 6.7**2, 0.1
@@ -249,8 +250,8 @@ def test_lqr_stabilises_the_lunar_buggys_open_loop_unstable_slip_turns():
 
 def test_linearize_matches_the_steady_state_eigenvalues_and_a_finite_difference():
     # A's eigenvalues are the solver's stability; B against a central difference of eq. 27
-    from rover_gym import dynamics
-    from rover_gym.vehicles import LRV
+    from rover_gym.physics import dynamics
+    from rover_gym.physics.vehicles import LRV
 
     res = steady_state.slip_steady_state(LRV, 10.0, 1.0)
     a, b = steady_state.linearize(res)

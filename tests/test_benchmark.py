@@ -16,7 +16,7 @@ from agents import make_controller
 from agents.evaluation import run_episode, summarise
 from agents.sb3_agents import code_fingerprint
 from benchmarks import steering as bench
-from rover_gym.vehicles import MER
+from rover_gym.physics.vehicles import MER
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -17,7 +17,7 @@ TOOLS = [
     ["-m", "benchmarks.physics"],
     ["-m", "benchmarks.tune"],
     ["-m", "benchmarks.animate"],
-    ["-m", "rover_gym.figures"],
+    ["-m", "rover_gym.analysis.figures"],
     ["-m", "rover_gym.commands.steady"],
 ]
 
@@ -75,7 +75,7 @@ def test_json_output_that_cannot_be_written_is_rejected_before_measuring(tool, w
 FOLDER_TOOLS = [
     (["-m", "benchmarks.steering", "--quick"], "--out"),
     (["-m", "benchmarks.animate"], "--out"),
-    (["-m", "rover_gym.figures", "--only", "5"], "--out"),
+    (["-m", "rover_gym.analysis.figures", "--only", "5"], "--out"),
     (["-m", "benchmarks.tune", "--env", "SlipSteerRover-v0", "--candidates", "base_1M"], "--out"),
     (["train.py", "--timesteps", "64"], "--output"),
 ]

@@ -15,6 +15,7 @@ import re
 import shutil
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -136,10 +137,13 @@ def test_env_pages_follow_the_env():
 
 @pytest.mark.parametrize("block", _python_blocks(), ids=lambda b: b[0])
 def test_python_block_runs(block, tmp_path, monkeypatch):
-    """Every Python code block of the README and the site runs as written."""
+    """Every Python code block of the README and the site runs as written, and uses none of
+    the package's deprecated names."""
     name, code = block
     monkeypatch.chdir(tmp_path)
-    exec(compile(code, name, "exec"), {"__name__": "__docs__"})
+    with warnings.catch_warnings():
+        warnings.filterwarnings("error", r"rover_gym\.\S+ is now", DeprecationWarning)
+        exec(compile(code, name, "exec"), {"__name__": "__docs__"})
 
 
 def test_included_files_exist_and_pages_name_their_command():

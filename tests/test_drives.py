@@ -1,11 +1,11 @@
-"""The drive limits (rover_gym.drives) against their documented rules, case by case."""
+"""The drive limits (rover_gym.physics.drives) against their documented rules, case by case."""
 
 import math
 
 import numpy as np
 import pytest
 
-from rover_gym.drives import DriveLimits, drive_forces
+from rover_gym.physics.drives import DriveLimits, drive_forces
 
 FZ, MU = 200.0, 0.5  # a wheel's load (N) and friction: the friction limit is 100 N
 LIMITS = DriveLimits(max_power=60.0, max_wheel_speed=2.0, rolling_resistance=0.03)

@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-import rover_gym.drives
-from rover_gym import dynamics, steering
-from rover_gym.vehicles import LRV, MER
+import rover_gym.physics.drives
+from rover_gym.physics import dynamics, steering
+from rover_gym.physics.vehicles import LRV, MER
 
 
 def _reference_derivatives(veh, state, steer, drive, slope, interaction=True):
@@ -207,7 +207,7 @@ def test_wheel_force_sums_are_eq_27s_projections():
 
 
 def test_bad_drive_limits_raise():
-    from rover_gym.drives import DriveLimits
+    from rover_gym.physics.drives import DriveLimits
 
     state, slip = np.array([0, 0, 0, 1.0, 0, 0]), np.zeros(6)
     with pytest.raises(TypeError, match="DriveLimits"):
@@ -220,7 +220,7 @@ def test_bad_drive_limits_raise():
         with pytest.raises(ValueError, match=match):
             DriveLimits(**kwargs)
     with pytest.raises(ValueError, match="finite"):
-        rover_gym.drives.drive_forces(np.nan, 1.0, 100.0, 0.6, DriveLimits(5.0, 1.0))
+        rover_gym.physics.drives.drive_forces(np.nan, 1.0, 100.0, 0.6, DriveLimits(5.0, 1.0))
 
 
 def test_relaxed_lag_rates_are_the_lag_s_relaxation_at_each_wheel_speed():

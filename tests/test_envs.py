@@ -11,11 +11,12 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import rover_gym
-from rover_gym import dynamics, steady_state, steering
+from rover_gym.analysis import steady_state
 from rover_gym.envs import kernels
 from rover_gym.envs.core import RoverCore
 from rover_gym.envs.layout import INTEGRATORS
 from rover_gym.envs.sb3 import make_sb3_vec_env
+from rover_gym.physics import dynamics, steering
 
 IDS = rover_gym.ENV_IDS
 
@@ -74,7 +75,7 @@ def test_unknown_kwargs_raise_type_error_and_bad_values_value_error():
 
 def test_action_scales_are_documented_attributes():
     env = gym.make("SlipSteerRover-v0").unwrapped
-    mer = rover_gym.vehicles.MER
+    mer = rover_gym.physics.vehicles.MER
     assert env.max_drive_force == pytest.approx(0.6 * mer.mass * mer.gravity / 6)  # mu_x F_z
     assert env.max_differential_force == pytest.approx(0.6 * mer.mass * mer.gravity / 6)
     conv = gym.make("ConventionalSteerRover-v0", max_steer_angle=0.4).unwrapped
@@ -555,7 +556,7 @@ def _library_solution(env, y0, action, seconds, full=False):
     dynamics.relaxed_rhs with the env's settings."""
     from scipy.integrate import solve_ivp
 
-    from rover_gym.drives import DriveLimits
+    from rover_gym.physics.drives import DriveLimits
 
     cfg, veh = env.cfg, env.vehicle
     a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
@@ -659,7 +660,7 @@ def _lag_elastic_energy(vehicle, slip, relaxation_length=0.1):
     total = 0.0
     for s in slip:
         grid = np.linspace(0.0, s, 401)
-        force = -rover_gym.tires.lateral_force(
+        force = -rover_gym.physics.tires.lateral_force(
             np.arctan(grid), fz, vehicle.mu_y_max, vehicle.cornering_stiffness
         )
         total += relaxation_length * np.trapezoid(force, grid)
@@ -893,7 +894,7 @@ def test_the_lagged_model_at_its_quasi_static_slips_is_the_paper_s():
     # with every transient slip at v_t / |v_l| the tire lag is at rest (ds/dt = 0, no
     # damping force) and atan(s) is eq. 26's angle: relaxed_derivatives = derivatives
     rng = np.random.default_rng(5)
-    for veh in (rover_gym.vehicles.MER, rover_gym.vehicles.LRV):
+    for veh in (rover_gym.physics.vehicles.MER, rover_gym.physics.vehicles.LRV):
         for _ in range(20):
             state = np.concatenate(
                 [rng.normal(size=3), [rng.uniform(0.3, 2.0)], rng.normal(scale=0.2, size=2)]
@@ -913,7 +914,7 @@ def test_static_loads_reach_the_physics_and_the_env():
     # load_distribution="static" (two axles): front wheels m g cos(slope) b / 2l, rear
     # m g cos(slope) a / 2l; the loads the env reports, and the body's pitch-free statics
     # (the loads add up to the weight's normal component, their moment about G is zero)
-    lrv = rover_gym.vehicles.LRV.replace(load_distribution="static")
+    lrv = rover_gym.physics.vehicles.LRV.replace(load_distribution="static")
     slope = math.radians(8.0)
     normal = lrv.weight * math.cos(slope)
     front, rear = normal * lrv.b / (2 * lrv.wheelbase), normal * lrv.a / (2 * lrv.wheelbase)

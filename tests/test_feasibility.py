@@ -1,7 +1,7 @@
 """The feasibility certificate and the steady states on sloped curves it is built on.
 
 Every expected value comes from another route than the one under test: the equations of
-motion (:func:`rover_gym.dynamics.derivatives`) at the solved point, the closed form of the
+motion (:func:`rover_gym.physics.dynamics.derivatives`) at the solved point, the closed form of the
 straight traverse (eq. 52), the flat-ground solver, the kinematic limit V -> 0, the friction
 limit V^2/R = mu_y g and tan(slope) = mu_y.
 """
@@ -11,8 +11,10 @@ import math
 import numpy as np
 import pytest
 
-from rover_gym import dynamics, feasibility, steady_state, steering, tasks
-from rover_gym.vehicles import LRV, MER
+from rover_gym import tasks
+from rover_gym.analysis import feasibility, steady_state
+from rover_gym.physics import dynamics, steering
+from rover_gym.physics.vehicles import LRV, MER
 
 DEG = math.pi / 180
 

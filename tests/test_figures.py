@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rover_gym import figures
-from rover_gym.vehicles import LRV, MER
+from rover_gym.analysis import figures
+from rover_gym.physics.vehicles import LRV, MER
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -198,7 +198,15 @@ def test_page_option_writes_the_sections_and_refuses_only(tmp_path, monkeypatch,
 
 def test_command_line(tmp_path):
     out = subprocess.run(
-        [sys.executable, "-m", "rover_gym.figures", "--out", str(tmp_path), "--only", "3,13"],
+        [
+            sys.executable,
+            "-m",
+            "rover_gym.analysis.figures",
+            "--out",
+            str(tmp_path),
+            "--only",
+            "3,13",
+        ],
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -206,7 +214,7 @@ def test_command_line(tmp_path):
     assert out.returncode == 0, out.stderr
     assert sorted(p.name for p in tmp_path.glob("*.png")) == ["fig03.png", "fig13.png"]
     bad = subprocess.run(
-        [sys.executable, "-m", "rover_gym.figures", "--only", "2"],
+        [sys.executable, "-m", "rover_gym.analysis.figures", "--only", "2"],
         cwd=ROOT,
         capture_output=True,
         text=True,

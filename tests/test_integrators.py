@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rover_gym import integrators
+from rover_gym.physics import integrators
 
 LAM = np.array([[-1.0, -2.0], [-0.5, 0.3]])  # a batch (2, 2) of scalar test equations
 

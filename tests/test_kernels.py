@@ -24,14 +24,14 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import rover_gym
-from rover_gym import dynamics
 from rover_gym.envs import _compiled
 from rover_gym.envs import layout as L
 from rover_gym.envs.config import DEFAULT_RANDOMIZE, STEER_MODES
 from rover_gym.envs.core import RoverCore
 from rover_gym.envs.rover_env import _build_config
+from rover_gym.physics import dynamics
+from rover_gym.physics.vehicles import MER, VehicleParams
 from rover_gym.tasks import POINT_TURN, REWARD_TERMS, TASKS
-from rover_gym.vehicles import MER, VehicleParams
 
 TOL = 1e-12
 
@@ -225,7 +225,7 @@ def _drive_states(env_id):
 def _library_etd_steps():
     """Three exponential RK4 steps of the library's relaxed model (the env's integrator
     option, from the library side: the stage formulas' Python functions on arrays)."""
-    from rover_gym import integrators
+    from rover_gym.physics import integrators
 
     vehicle = MER
     n = vehicle.n_wheels

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from rover_gym import dynamics, kinematics, steering
-from rover_gym.vehicles import LRV, MER
+from rover_gym.physics import dynamics, kinematics, steering
+from rover_gym.physics.vehicles import LRV, MER
 
 
 @pytest.mark.parametrize("vehicle", [MER, LRV], ids=["mer", "lrv"])

@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from rover_gym import dynamics, linear, steady_state
-from rover_gym.vehicles import LRV, MER
+from rover_gym.analysis import steady_state
+from rover_gym.physics import dynamics, linear
+from rover_gym.physics.vehicles import LRV, MER
 
 
 @pytest.mark.parametrize("vehicle", [MER, LRV], ids=["mer", "lrv"])

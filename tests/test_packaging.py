@@ -29,6 +29,6 @@ def test_the_wheel_carries_the_hyperparameter_files_and_the_commands(tmp_path):
         "rover-train = agents.training:main",
         "rover-steady = rover_gym.commands.steady:main",
         "rover-bench = benchmarks.steering:main",
-        "rover-figures = rover_gym.figures:main",
+        "rover-figures = rover_gym.analysis.figures:main",
     ):
         assert line in scripts

@@ -11,8 +11,8 @@ import rover_gym  # noqa: F401  (registers the ids)
 from agents import make_controller
 from agents.evaluation import run_episode
 from rover_gym import tasks
-from rover_gym.steady_state import point_turn_breakaway
-from rover_gym.vehicles import get
+from rover_gym.analysis.steady_state import point_turn_breakaway
+from rover_gym.physics.vehicles import get
 
 
 def _turn_env(vehicle="mer", **kwargs):

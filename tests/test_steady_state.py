@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from rover_gym import dynamics, kinematics, steady_state, steering
-from rover_gym.vehicles import LRV, MER, get
+from rover_gym.analysis import steady_state
+from rover_gym.physics import dynamics, kinematics, steering
+from rover_gym.physics.vehicles import LRV, MER, get
 
 DEG = math.pi / 180
 

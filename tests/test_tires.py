@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from rover_gym import tires
-from rover_gym.vehicles import LRV, MER
+from rover_gym.physics import tires
+from rover_gym.physics.vehicles import LRV, MER
 
 
 def _fz(vehicle):

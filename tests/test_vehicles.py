@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from rover_gym import vehicles
-from rover_gym.vehicles import LRV, MER, VehicleParams
+from rover_gym.physics import vehicles
+from rover_gym.physics.vehicles import LRV, MER, VehicleParams
 
 
 def test_presets_match_tables_1_and_2():

@@ -1,11 +1,11 @@
 """``rover-steady``: a steady state of the rover, or a sweep over speeds, as a table or JSON
-(the solvers of :mod:`rover_gym.steady_state`).
+(the solvers of :mod:`rover_gym.analysis.steady_state`).
 
     rover-steady --vehicle mer --mode slip --radius 5 --speed 1
     rover-steady --vehicle lrv --radius 20 --sweep-speed 0.1:3:30 --json
     rover-steady --vehicle lrv --mode slip --certify traverse_turn --slope 10 --speed 1
 
-``--certify TASK`` prints the feasibility certificate (:mod:`rover_gym.feasibility`) of
+``--certify TASK`` prints the feasibility certificate (:mod:`rover_gym.analysis.feasibility`) of
 following the task's path at ``--speed`` across ``--slope`` (``--radius`` and
 ``--path-length`` set the path as the env's kwargs do, ``--seed`` the random task's draw);
 ``--mode dynamic`` certifies conventional steering.
@@ -23,18 +23,18 @@ from collections.abc import Sequence
 import numpy as np
 
 from .._cli import ArgumentParser
-from ..envs.config import EnvConfig
-from ..feasibility import certify_task
-from ..steady_state import (
+from ..analysis.feasibility import certify_task
+from ..analysis.steady_state import (
     SteadyState,
     dynamic_steady_state,
     slip_slope_straight,
     slip_steady_state,
     sweep_speed,
 )
-from ..steering import STEER_MODES
+from ..envs.config import EnvConfig
+from ..physics.steering import STEER_MODES
+from ..physics.vehicles import get as get_vehicle
 from ..tasks import TASKS
-from ..vehicles import get as get_vehicle
 
 __all__ = ["main"]
 

@@ -8,9 +8,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import tasks
-from ..steering import STEER_MODES, STEERINGS
-from ..vehicles import VehicleParams
-from ..vehicles import get as get_vehicle
+from ..physics.steering import STEER_MODES, STEERINGS
+from ..physics.vehicles import VehicleParams
+from ..physics.vehicles import get as get_vehicle
 from .layout import INTEGRATORS, LAG_STEP
 
 __all__ = ["EnvConfig", "DEFAULT_REWARD_WEIGHTS", "DEFAULT_RANDOMIZE", "STEER_MODES"]

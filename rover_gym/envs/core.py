@@ -2,14 +2,14 @@
 
 One :class:`RoverCore` holds N rovers. The single env is a core of one; the vector env and the
 SB3 adapter are cores of N. A step is one call of the compiled env step
-(:mod:`rover_gym.envs.kernels`: commands, RK4 of :func:`rover_gym.dynamics.relaxed_rhs`,
+(:mod:`rover_gym.envs.kernels`: commands, RK4 of :func:`rover_gym.physics.dynamics.relaxed_rhs`,
 path errors, reward, observation and info for all N rovers); this module holds the episode
 state, draws the episodes (resets, from each rover's own seeded generator) and turns the
 kernel's outputs into the info dicts.
 
 Integrated state per rover: ``[X, Y, psi, u, v, r, s_1..s_2n, E_drive, E_roll, E_slide]``
 with s the transient slip of each wheel and three energies integrated along with the motion
-(:func:`rover_gym.dynamics.relaxed_rhs`).
+(:func:`rover_gym.physics.dynamics.relaxed_rhs`).
 """
 
 from __future__ import annotations
@@ -20,9 +20,10 @@ import numpy as np
 from gymnasium.utils import seeding
 from numba import typed
 
-from .. import dynamics, tasks
-from ..drives import DriveLimits
-from ..vehicles import VehicleParams
+from .. import tasks
+from ..physics import dynamics
+from ..physics.drives import DriveLimits
+from ..physics.vehicles import VehicleParams
 from . import kernels
 from ._compiled import StepKernel, interrupts_kept
 from .config import EnvConfig
@@ -259,7 +260,7 @@ class RoverCore:
 
     @property
     def drive_limits(self) -> DriveLimits:
-        """The drive limits of every wheel (:mod:`rover_gym.drives`)."""
+        """The drive limits of every wheel (:mod:`rover_gym.physics.drives`)."""
         cfg = self.cfg
         return DriveLimits(self.max_drive_power, cfg.max_wheel_speed, cfg.rolling_resistance)
 

@@ -4,11 +4,11 @@ control period and computes everything the environments return.
 Per rover: the drive commands (eq. 44, or eq. 6 with the minimum-radius law or two control
 angles, and the steering rate limit), ``substeps`` RK4 steps (more where the rover's wheels
 are fast enough for the tire lag's stability to ask for them: :func:`substeps_of`) of
-:func:`rover_gym.dynamics.relaxed_rhs` (eq. 27 with the tire lag, the drive limits and the
+:func:`rover_gym.physics.dynamics.relaxed_rhs` (eq. 27 with the tire lag, the drive limits and the
 energies), the path errors, the reward terms, the observation and the info quantities. It is
 written once: every formula is a scalar function of the physics library
-(:mod:`rover_gym.dynamics`, :mod:`rover_gym.tires`, :mod:`rover_gym.drives`,
-:mod:`rover_gym.steering`, :mod:`rover_gym.tasks`) inlined here; this module only arranges
+(:mod:`rover_gym.physics.dynamics`, :mod:`rover_gym.physics.tires`, :mod:`rover_gym.physics.drives`,
+:mod:`rover_gym.physics.steering`, :mod:`rover_gym.tasks`) inlined here; this module only arranges
 them. Quantities constant over a control period (cos/sin of the steering angles, the loads
 and what they fix) are computed once per period, which gives the same values.
 
@@ -38,7 +38,7 @@ from numba import njit, prange
 from .. import _jit
 from .._jit import JIT_OPTIONS
 from .._vmath import clip, sincos
-from ..dynamics import (
+from ..physics.dynamics import (
     body_rates,
     contact_velocity,
     lag_rate,
@@ -47,7 +47,7 @@ from ..dynamics import (
     wheel_powers,
     yaw_moment,
 )
-from ..integrators import (
+from ..physics.integrators import (
     etd_stage,
     etd_third_stage,
     etd_update,
@@ -55,7 +55,8 @@ from ..integrators import (
     rk4_stage,
     rk4_update,
 )
-from ..steering import ackermann_angle, slip_wheel_force
+from ..physics.steering import ackermann_angle, slip_wheel_force
+from ..physics.tires import friction_utilisation
 from ..tasks import (
     curvature_at,
     integrate_arcs,
@@ -64,7 +65,6 @@ from ..tasks import (
     task_errors,
     turn_done,
 )
-from ..tires import friction_utilisation
 from .layout import (
     BLOCK,
     FLUSH_BELOW,
@@ -110,8 +110,8 @@ if "NUMBA_THREADING_LAYER" not in os.environ:
 @njit(**JIT_OPTIONS, inline="always")
 def _constants(wheel, w, b):
     """The load constants of wheel w from lane b of its chunk (LIMIT .. EXP_RATE rows, the
-    order of :func:`~rover_gym.dynamics.wheel_constants`). Everything goes into
-    :func:`~rover_gym.dynamics.lagged_wheel` as values: with the wheel's chunk passed in as
+    order of :func:`~rover_gym.physics.dynamics.wheel_constants`). Everything goes into
+    :func:`~rover_gym.physics.dynamics.lagged_wheel` as values: with the wheel's chunk passed in as
     an array instead, the loop over the rovers did not vectorise (measured 45 instead of 19
     ns per evaluation)."""
     return (
@@ -128,7 +128,7 @@ def _constants(wheel, w, b):
 def _rhs(nb, src, out, wheel, lane, spread, geom, cfg, icfg, last):
     """d/dt of the states of the nb rovers of a block, [X, Y, psi, u, v, r, s_1..s_2n,
     E_drive, E_roll, E_slide] x lanes (rover index last, so that the loops over the rovers
-    compile to SIMD code from SIMD_MIN rovers on): :func:`rover_gym.dynamics.relaxed_rhs`.
+    compile to SIMD code from SIMD_MIN rovers on): :func:`rover_gym.physics.dynamics.relaxed_rhs`.
 
     ``wheel`` (2n, N_WORK, BLOCK) holds the per-wheel inputs (rows COMMAND, COS, SIN and
     the load constants LIMIT .. EXP_RATE of :data:`.layout.Work`) and receives the forces,
@@ -261,7 +261,7 @@ def _spread_inputs(nb, wheel, geom, spread):
 
 @njit(**JIT_OPTIONS, inline="always")
 def _store(wheel, w, b, f):
-    """The results ``f`` of :func:`~rover_gym.dynamics.lagged_wheel` into lane b of wheel
+    """The results ``f`` of :func:`~rover_gym.physics.dynamics.lagged_wheel` into lane b of wheel
     w's chunk."""
     wheel[w, Work.BODY_X, b], wheel[w, Work.BODY_Y, b] = f[0], f[1]
     wheel[w, Work.SLIP_RATE, b], wheel[w, Work.MOTOR, b] = f[2], f[3]
@@ -271,7 +271,7 @@ def _store(wheel, w, b, f):
 
 @njit(**JIT_OPTIONS, inline="always")
 def _accumulate(lane, b, body_x, body_y, moment, motor, drive, lat, l_speed, t_speed, wx, wy, r):
-    """Add one wheel's forces (at (wx, wy); :func:`~rover_gym.dynamics.lagged_wheel`'s
+    """Add one wheel's forces (at (wx, wy); :func:`~rover_gym.physics.dynamics.lagged_wheel`'s
     results) to the sums of eq. 27 and of the three powers in lane b of ``lane``."""
     powers = wheel_powers(motor, drive, lat, moment, l_speed, t_speed, r)
     lane[Lane.ACC_X, b] += body_x
@@ -533,8 +533,9 @@ def substeps_of(u, v, r, geom, cfg, icfg):
 @njit(**JIT_OPTIONS)
 def _lag_weights(nb, cur, wheel, etd, geom, cfg, icfg, h):
     """``etd`` (N_ETD, 2n, BLOCK) <- the exponential RK4's linear part of each slip at the
-    substep's start ``cur`` (:func:`~rover_gym.dynamics.lag_rate` of the wheel's speed) and
-    its weights for the lane's substep ``h`` (:func:`~rover_gym.integrators.etd_weights`)."""
+    substep's start ``cur`` (:func:`~rover_gym.physics.dynamics.lag_rate` of the wheel's
+    speed) and its weights for the lane's substep ``h``
+    (:func:`~rover_gym.physics.integrators.etd_weights`)."""
     sigma = cfg[Cfg.SIGMA]
     steered = icfg[ICfg.MODE] != Mode.SLIP
     for w in range(etd.shape[1]):
@@ -552,7 +553,7 @@ def _lag_weights(nb, cur, wheel, etd, geom, cfg, icfg, h):
 
 @njit(**JIT_OPTIONS)
 def _etd_stage(stage, after, nb, cur, tmp, ks, etd, first, counts, substep):
-    """The exponential RK4 (:func:`~rover_gym.integrators.etdrk4_step`) on the slips, rows
+    """The exponential RK4 (:func:`~rover_gym.physics.integrators.etdrk4_step`) on the slips, rows
     6 .. 6 + 2n - 1, around RK4's combination of ``stage`` of a substep. Before it
     (``after`` False): the stage's derivatives become N = k - lam y of the stage's input,
     and at stage 3 tmp <- the slips at the substep's end. After it: tmp <- the next stage's

@@ -119,11 +119,11 @@ ICfg = _layout(
 )
 Mode = _layout("Mode", "SLIP ACKERMANN TWO_ANGLE FRONT")
 # the substep's method (the env's ``integrator``): classical RK4, or the exponential RK4
-# that takes the tire lag's relaxation of the slips exactly (rover_gym.integrators)
+# that takes the tire lag's relaxation of the slips exactly (rover_gym.physics.integrators)
 Integrator = _layout("Integrator", "RK4 ETDRK4")
 INTEGRATORS = tuple(m.name.lower() for m in Integrator)
 # per slip and lane, the exponential RK4's linear part (the lag rate, 1/s) and its weights
-# (rover_gym.integrators.etd_weights), set at the start of each substep
+# (rover_gym.physics.integrators.etd_weights), set at the start of each substep
 Etd = _layout("Etd", "LAM HALF FULL P B1 B2 B4")
 # per-wheel outputs (len(WheelOut), N, 2n), one row per info key
 WHEEL_INFO = (

@@ -128,7 +128,7 @@ _DOC_COMMON = """
     0.01 rad/s. ``reset(options={"turn_angle": a})`` sets this episode's turn;
     ``info["path_length"]`` is 0. At rest the wheels' lateral friction holds the rover
     until the differential exceeds the breakaway force
-    (``rover_gym.steady_state.point_turn_breakaway``); the ``breakaway_turn`` controller
+    (``rover_gym.analysis.steady_state.point_turn_breakaway``); the ``breakaway_turn`` controller
     drives the task.
 
     ## Noise and delay
@@ -179,7 +179,7 @@ _DOC_COMMON = """
     f_r F_z tanh(v_l / 0.01 m/s) opposes the wheel speed.
 
     ``integrator="etdrk4"`` integrates each slip by the exponential fourth-order
-    Runge-Kutta method of ``rover_gym.integrators.etdrk4_step`` instead: its relaxation
+    Runge-Kutta method of ``rover_gym.physics.integrators.etdrk4_step`` instead: its relaxation
     ds/dt = -|v_l| s / sigma + ..., with |v_l| taken at each substep's start, exactly, the
     rest of the state as RK4 does, so the lag is stable at any wheel speed and a period
     always takes ``substeps``. It keeps every steady state and the standstill; the tire's
@@ -281,7 +281,7 @@ class RoverEnv(ActionScales, gym.Env):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode to gym.make")
             return None
-        from ..render import Renderer
+        from .render import Renderer
 
         if self._renderer is None:
             self._renderer = Renderer(self.cfg, mode=self.render_mode)

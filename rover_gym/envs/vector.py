@@ -100,7 +100,7 @@ class RoverVectorEnv(ActionScales, VectorEnv):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        from ..render import Renderer
+        from .render import Renderer
 
         if self._renderer is None:
             self._renderer = Renderer(self.cfg, mode="rgb_array")

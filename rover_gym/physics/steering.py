@@ -20,9 +20,9 @@ import math
 import numpy as np
 from numba import njit
 
-from . import _jit
-from ._jit import JIT_OPTIONS
-from ._vmath import at
+from .. import _jit
+from .._jit import JIT_OPTIONS
+from .._vmath import at
 from .vehicles import VehicleParams
 
 __all__ = [

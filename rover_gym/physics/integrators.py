@@ -26,9 +26,9 @@ from collections.abc import Callable
 import numpy as np
 from numba import njit
 
-from . import _jit
-from ._jit import JIT_OPTIONS
-from ._vmath import exp, expm1
+from .. import _jit
+from .._jit import JIT_OPTIONS
+from .._vmath import exp, expm1
 
 __all__ = [
     "rk4_step",

@@ -157,7 +157,7 @@ def linear_model(vehicle: VehicleParams, speed: float, steer_gains=None) -> Line
         vehicle: the rover (flat ground, its wheel loads set the aligning stiffness).
         speed: V (m/s), positive.
         steer_gains: K_i per axle; default: the linearized minimum-radius law (eq. 23 with
-            delta_n = -delta_1, :func:`rover_gym.steering.linear_steer_gains`).
+            delta_n = -delta_1, :func:`rover_gym.physics.steering.linear_steer_gains`).
     """
     speed = float(speed)
     if not math.isfinite(speed) or speed <= 0.0:

@@ -1,5 +1,5 @@
 """The paper's Figures 3-21 regenerated from the code: ``rover-figures [--out DIR] [--only 5,9]
-[--page MD]`` (also ``python -m rover_gym.figures``).
+[--page MD]`` (also ``python -m rover_gym.analysis.figures``).
 
 Each ``figure_N()`` returns a :class:`Figure` holding the data of every curve and a caption
 with what the paper states about it; :func:`plot` draws it with matplotlib (imported only
@@ -17,11 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import steady_state, steering, tires
-from ._cli import ArgumentParser
-from ._io import write_text
-from .linear import linear_model
-from .vehicles import LRV, MER
+from .._cli import ArgumentParser
+from .._io import write_text
+from ..physics import steering, tires
+from ..physics.linear import linear_model
+from ..physics.vehicles import LRV, MER
+from . import steady_state
 
 __all__ = ["Series", "Panel", "Figure", "FIGURES", "make_figure", "verdict", "page", "plot", "main"]
 
@@ -158,7 +159,7 @@ def _kinematic_vs_dynamic(number, vehicle, top):
     for radius, sweep in sweeps.items():
         v = sweep.speeds
         delta = float(steering.min_radius_angle(vehicle, radius))
-        from .kinematics import kinematic_steady_state
+        from ..physics.kinematics import kinematic_steady_state
 
         kin = [kinematic_steady_state(vehicle, delta, -delta, s) for s in v]
         panels[0].series += [

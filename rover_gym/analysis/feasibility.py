@@ -6,11 +6,11 @@ the path's curvature at that point, with the slope's components at the path's he
 (quasi-steady: the heading changes slowly against the handling's time constants). The
 certificate solves that steady state at every distinct (curvature, heading) of the path:
 
-- slip steering: :func:`rover_gym.steady_state.slip_steady_state` (eqs. 45-48 on the sloped
+- slip steering: :func:`rover_gym.analysis.steady_state.slip_steady_state` (eqs. 45-48 on the sloped
   curve; at zero curvature the straight traverse of eq. 52 with the Fx-Fy interaction);
 - conventional steering: the control angle delta_1 (under the env's ``steer_mode``) whose
-  dynamic steady state (:func:`rover_gym.steady_state.dynamic_steady_state`, eq. 33) has the
-  yaw rate r = V k, found by bracketing and Brent's method from the kinematic angle.
+  dynamic steady state (:func:`rover_gym.analysis.steady_state.dynamic_steady_state`, eq. 33)
+  has the yaw rate r = V k, found by bracketing and Brent's method from the kinematic angle.
 
 and reports whether every point has one, the peak friction utilisation of the worst wheel
 over the path (1 = at the limit of its friction ellipse), the friction margin
@@ -30,7 +30,10 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from . import tasks
+from .. import tasks
+from ..physics.steering import STEER_MODES, STEERINGS, control_steer, kinematic_control_angle
+from ..physics.vehicles import VehicleParams
+from ..physics.vehicles import get as get_vehicle
 from .steady_state import (
     SteadyState,
     _check_angle,
@@ -38,9 +41,6 @@ from .steady_state import (
     dynamic_steady_state,
     slip_steady_state,
 )
-from .steering import STEER_MODES, STEERINGS, control_steer, kinematic_control_angle
-from .vehicles import VehicleParams
-from .vehicles import get as get_vehicle
 
 __all__ = ["MARGIN", "Certificate", "curve_steady_state", "certify", "certify_task"]
 
@@ -73,7 +73,7 @@ def curve_steady_state(
     left; 0 straight) at ``speed`` (m/s), across a ``slope`` (rad) at ``heading`` (rad,
     the yaw angle in the slope's frame: 0 along the contour line, pi/2 straight up).
 
-    Slip steering: :func:`~rover_gym.steady_state.slip_steady_state` with R = 1/k.
+    Slip steering: :func:`~rover_gym.analysis.steady_state.slip_steady_state` with R = 1/k.
     Conventional: the control angle delta_1 within ``max_steer_angle`` whose steady state has
     r = V k (returned in ``steer``; ``converged=False`` with the reason when none does).
     """
@@ -255,7 +255,7 @@ def certify(
     (rad; the path's x axis along the contour line, y up-slope, as in the envs).
 
     Args:
-        vehicle: a :class:`~rover_gym.vehicles.VehicleParams` or preset name.
+        vehicle: a :class:`~rover_gym.physics.vehicles.VehicleParams` or preset name.
         steering: ``"slip"`` or ``"conventional"``.
         path: a :class:`rover_gym.tasks.Path`.
         steer_mode: the conventional env's steering law.

@@ -24,9 +24,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from . import _jit
-from ._jit import JIT_OPTIONS, flat_broadcast
-from ._vmath import at, clip, sign, tanh
+from .. import _jit
+from .._jit import JIT_OPTIONS, flat_broadcast
+from .._vmath import at, clip, sign, tanh
 
 __all__ = ["ROLLING_SPEED_SCALE", "DriveLimits", "drive_force", "drive_forces"]
 

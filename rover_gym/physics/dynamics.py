@@ -6,7 +6,7 @@ body-frame velocity of G and yaw rate. Inputs are per-wheel steering angles ``st
 and per-wheel drive forces ``drive`` (N, along each wheel's mid-plane), both of length 2n in
 the wheel order ``[11, 12, 21, 22, ...]`` (left before right), or scalars applied to every
 wheel. Slip steering is ``steer = 0`` with the drive split of eq. 44
-(:func:`rover_gym.steering.slip_drive_forces`).
+(:func:`rover_gym.physics.steering.slip_drive_forces`).
 
 Every batched function is pure and broadcasts over leading dimensions: ``state`` of shape
 (..., 6), ``steer`` and ``drive`` of shape (..., 2n) or broadcastable, ``slope`` a scalar or
@@ -18,8 +18,9 @@ Each equation is written once, as a compiled scalar function: :func:`contact_vel
 (eqs. 1, 2), :func:`body_force` and :func:`yaw_moment` (the sums of eq. 27),
 :func:`body_rates` (eqs. 16, 27), and the wheels of the two models, :func:`quasi_static_wheel`
 and :func:`lagged_wheel` (with the tire lag), built from them, from the tire law of
-:mod:`rover_gym.tires` and from the drive limits of :mod:`rover_gym.drives`. The env step
-kernel calls them rover by rover; the batched functions here map them over their arguments.
+:mod:`rover_gym.physics.tires` and from the drive limits of :mod:`rover_gym.physics.drives`.
+The env step kernel calls them rover by rover; the batched functions here map them over
+their arguments.
 """
 
 from __future__ import annotations
@@ -30,9 +31,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from . import _jit
-from ._jit import JIT_OPTIONS
-from ._vmath import at, atan, clip, sincos
+from .. import _jit
+from .._jit import JIT_OPTIONS
+from .._vmath import at, atan, clip, sincos
 from .drives import DriveLimits, drive_force
 from .tires import ellipse_factor, exponential_law
 from .vehicles import VehicleParams
@@ -174,7 +175,7 @@ def quasi_static_wheel(u, v, r, x, y, c, s, drive, limit, mu_fz, exp_rate, m0, c
 def lagged_wheel(u, v, r, slip, x, y, c, s, command, constants, damping, par, steered,
                  interaction, limited):  # fmt: skip
     """One wheel of the model with the tire lag (:func:`relaxed_derivatives`) and, when
-    ``limited``, the drive limits of :mod:`rover_gym.drives`: ``(body x force, body y
+    ``limited``, the drive limits of :mod:`rover_gym.physics.drives`: ``(body x force, body y
     force, ds/dt, motor force, net drive force, F_y, M_z, v_l, v_t)``.
 
     ``constants`` is :func:`wheel_constants` of its load, ``par`` = (sigma, top wheel speed,
@@ -210,7 +211,7 @@ def lagged_wheel(u, v, r, slip, x, y, c, s, command, constants, damping, par, st
 def lag_rate(l_speed, sigma):
     """-|v_l| / sigma (1/s): d(ds/dt)/ds of the tire lag sigma ds/dt = v_t - |v_l| s at the
     wheel speed v_l, the rate at which a slip relaxes; the linear part that the exponential
-    integrator (:func:`rover_gym.integrators.etdrk4_step`) takes exactly. Its Python
+    integrator (:func:`rover_gym.physics.integrators.etdrk4_step`) takes exactly. Its Python
     function (``_jit.python_function(lag_rate)``) works on arrays."""
     return -abs(l_speed) / sigma
 
@@ -548,7 +549,7 @@ def _lagged(vehicle, state, slip, steer, drive, slope, interaction, relaxation_l
     if damping is None:
         damping = critical_lag_damping(vehicle, relaxation_length)
     if drives is not None and not isinstance(drives, DriveLimits):
-        raise TypeError(f"drives must be a rover_gym.drives.DriveLimits, got {drives!r}")
+        raise TypeError(f"drives must be a rover_gym.physics.drives.DriveLimits, got {drives!r}")
     steered = not (steer.ndim == 0 and steer == 0.0)
     lead, y, (slip_rows, steer_rows, drive_rows), fz, down = _rows(
         vehicle, state, [slip, steer, drive], slope
@@ -616,7 +617,7 @@ def relaxed_derivatives(
         interaction: as in :func:`derivatives`.
         relaxation_length: sigma (m), positive.
         damping: k_d (N s/m); default :func:`critical_lag_damping`.
-        drives: the drive limits of :mod:`rover_gym.drives`, with which ``drive`` is each
+        drives: the drive limits of :mod:`rover_gym.physics.drives`, with which ``drive`` is each
             motor's commanded force (the environments' model); None: ``drive`` is the
             force at the contact.
 

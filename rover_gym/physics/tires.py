@@ -25,9 +25,9 @@ import math
 import numpy as np
 from numba import njit
 
-from . import _jit
-from ._jit import JIT_OPTIONS, flat_broadcast
-from ._vmath import at, exp, expm1, sign
+from .. import _jit
+from .._jit import JIT_OPTIONS, flat_broadcast
+from .._vmath import at, exp, expm1, sign
 
 __all__ = [
     "exponential_law",

@@ -32,16 +32,22 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from . import _jit, tires
-from ._jit import JIT_OPTIONS
-from ._vmath import sign
-from .dynamics import body_force, contact_velocity, wheel_constants, yaw_moment
-from .kinematics import kinematic_steady_state
-from .linear import LinearModel, linear_model
-from .steering import min_radius_angle, min_radius_steer, slip_drive_forces
-from .tires import ellipse_factor, ellipse_factor_slope, exponential_law, exponential_law_slopes
-from .vehicles import VehicleParams
-from .vehicles import get as get_vehicle
+from .. import _jit
+from .._jit import JIT_OPTIONS
+from .._vmath import sign
+from ..physics import tires
+from ..physics.dynamics import body_force, contact_velocity, wheel_constants, yaw_moment
+from ..physics.kinematics import kinematic_steady_state
+from ..physics.linear import LinearModel, linear_model
+from ..physics.steering import min_radius_angle, min_radius_steer, slip_drive_forces
+from ..physics.tires import (
+    ellipse_factor,
+    ellipse_factor_slope,
+    exponential_law,
+    exponential_law_slopes,
+)
+from ..physics.vehicles import VehicleParams
+from ..physics.vehicles import get as get_vehicle
 
 __all__ = [
     "SteadyState",
@@ -245,7 +251,7 @@ def _forces_and_partials(vehicle, u, v, r, steer, drive, fz, interaction):
 
     Returns ``(sums (3,), d_sums/d[u, v, r] (3, 3), d_sums/d drive (3, 2n), wheel dict)``.
     Chain rule through eqs. 1, 2, 26 and the tire law of section 5.1 (its compiled scalar
-    forms and their slopes, :mod:`rover_gym.tires`).
+    forms and their slopes, :mod:`rover_gym.physics.tires`).
     """
     n = vehicle.n_wheels
     steer = np.ascontiguousarray(np.broadcast_to(np.asarray(steer, dtype=float), (n,)))
@@ -607,7 +613,8 @@ def _explain_failure(vehicle, speed, radius, slope, reason):
 
 
 def _friction(vehicle: VehicleParams, drive, fy, fz) -> np.ndarray:
-    """Friction utilisation of every wheel (:func:`rover_gym.tires.friction_utilisation`)."""
+    """Friction utilisation of every wheel
+    (:func:`rover_gym.physics.tires.friction_utilisation`)."""
     return np.array([
         tires.friction_utilisation(float(x), float(y), vehicle.mu_x_max * z, vehicle.mu_y_max * z)
         for x, y, z in zip(np.broadcast_to(drive, fz.shape), fy, fz, strict=True)
