@@ -26,6 +26,7 @@ COMPILED_SOURCES = (
     "physics/integrators.py",
     "analysis/steady_state.py",
     "tasks.py",
+    "envs/reward.py",
     "envs/layout.py",
     "envs/kernels.py",
 )

@@ -187,7 +187,7 @@ def test_info_contents_and_the_powers_of_steady_straight_running():
     *_, info = env.step(action)
     for key in ("wheel_slip_angle", "wheel_fx", "wheel_fy", "wheel_mz", "friction_utilisation"):
         assert info[key].shape == (6,)
-    assert set(info["reward_terms"]) == set(rover_gym.tasks.REWARD_TERMS)
+    assert set(info["reward_terms"]) == set(rover_gym.envs.reward.REWARD_TERMS)
     applied = float(action[0]) * env.max_drive_force  # the float32 action's force
     power = mer.n_wheels * applied * 1.0
     assert info["state"][3] == pytest.approx(1.0, abs=1e-6)

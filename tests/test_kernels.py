@@ -28,10 +28,11 @@ from rover_gym.envs import _compiled
 from rover_gym.envs import layout as L
 from rover_gym.envs.config import DEFAULT_RANDOMIZE, STEER_MODES
 from rover_gym.envs.core import RoverCore
+from rover_gym.envs.reward import REWARD_TERMS
 from rover_gym.envs.rover_env import _build_config
 from rover_gym.physics import dynamics
 from rover_gym.physics.vehicles import MER, VehicleParams
-from rover_gym.tasks import POINT_TURN, REWARD_TERMS, TASKS
+from rover_gym.tasks import POINT_TURN, TASKS
 
 TOL = 1e-12
 

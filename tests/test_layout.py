@@ -6,7 +6,7 @@ import pytest
 
 import rover_gym  # noqa: F401  (registers the ids)
 from rover_gym.envs import layout
-from rover_gym.tasks import REWARD_TERMS
+from rover_gym.envs.reward import REWARD_TERMS
 
 
 def test_every_name_maps_to_a_distinct_index_within_its_array():

@@ -56,3 +56,14 @@ def test_no_former_name_is_left_as_a_file_of_the_flat_folder():
 def test_an_unknown_name_is_still_an_attribute_error():
     with pytest.raises(AttributeError, match="no attribute 'not_a_module'"):
         rover_gym.not_a_module  # noqa: B018
+
+
+def test_the_reward_names_of_tasks_are_the_env_reward_module_s_with_a_warning():
+    from rover_gym import tasks
+    from rover_gym.envs import reward
+
+    for name in ("REWARD_TERMS", "reward_terms", "reward_terms_one"):
+        with pytest.warns(DeprecationWarning, match=f"rover_gym.envs.reward.{name}"):
+            assert getattr(tasks, name) is getattr(reward, name)
+    with pytest.raises(AttributeError, match="no attribute 'reward'"):
+        tasks.reward  # noqa: B018

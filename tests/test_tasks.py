@@ -105,27 +105,6 @@ def test_path_batch_widens_for_longer_paths():
     np.testing.assert_allclose(batch.x[1, -1], 3.0)  # padding repeats the end
 
 
-def test_reward_terms_follow_their_formulas_with_distinct_weights():
-    # weights all distinct and none 1: a term that ignores its weight, or reads another's,
-    # gives another value; expected values computed by hand from the docstring's formulas
-    weights = dict(zip(tasks.REWARD_TERMS, (0.7, 2.3, 0.35, 0.55, 0.031, 0.27), strict=True))
-    terms = tasks.reward_terms(
-        weights,
-        np.array([0.8, 1.5]),
-        np.array([0.5, 0.0]),
-        np.array([0.1, -0.2]),
-        np.array([0.2, 0.0]),
-        np.array([[0.3, -0.4], [1.0, 0.0]]),
-        np.array([[0.1, 0.3], [0.0, -2.0]]),
-    )
-    np.testing.assert_allclose(terms["progress"], [0.7 * 0.8, 0.7])  # capped at 1 per step
-    np.testing.assert_allclose(terms["cross_track"], [-2.3 * 0.25, 0.0])
-    np.testing.assert_allclose(terms["heading"], [-0.35 * 0.01, -0.35 * 0.04])
-    np.testing.assert_allclose(terms["speed"], [-0.55 * 0.04, 0.0])
-    np.testing.assert_allclose(terms["control_effort"], [-0.031 * 0.125, -0.031 * 0.5])
-    np.testing.assert_allclose(terms["control_rate"], [-0.27 * 0.05, -0.27 * 2.0])
-
-
 def test_bad_input():
     with pytest.raises(ValueError):
         tasks.make_path("spiral")

@@ -46,6 +46,7 @@ from .layout import (
     ScalarOut,
     WheelOut,
 )
+from .reward import REWARD_TERMS
 
 __all__ = ["RoverCore"]
 
@@ -106,7 +107,7 @@ def _compiled_row(values: list, wheel, state, ends: list) -> dict:
 # scalars of SCALAR_INFO, the reward; the per-wheel rows in WHEEL_INFO order
 _probe = _compiled_row(list(range(len(ScalarOut))), list(range(len(WheelOut))), "s", ["s", "u"])
 assert list(_probe) == list(_ROW_KEYS) and ScalarOut.REWARD == len(ScalarOut) - 1
-assert list(_probe["reward_terms"].items()) == [(n, k) for k, n in enumerate(tasks.REWARD_TERMS)]
+assert list(_probe["reward_terms"].items()) == [(n, k) for k, n in enumerate(REWARD_TERMS)]
 assert [_probe[name] for name in SCALAR_INFO] == list(_SCALAR_ROWS)
 assert [_probe[name] for name in WHEEL_INFO] == list(range(len(WheelOut)))
 del _probe
@@ -306,7 +307,7 @@ class RoverCore:
         f[Cfg.SPEED_TARGET] = 0.0 if turn else 1.0
         f[Cfg.TURN_RATE] = 1.0 / float(np.max(np.hypot(veh.wheel_x, veh.wheel_y)))
         f[Cfg.TURN_TOLERANCE] = cfg.turn_tolerance
-        for col, name in zip(REWARD_COLUMNS, tasks.REWARD_TERMS, strict=True):
+        for col, name in zip(REWARD_COLUMNS, REWARD_TERMS, strict=True):
             f[col] = cfg.reward_weights[name]
         i = np.zeros(len(ICfg), dtype=np.int64)
         i[ICfg.MODE] = Mode.SLIP if cfg.steering == "slip" else _STEER_MODES[cfg.steer_mode]
@@ -618,7 +619,7 @@ class RoverCore:
                 self.reset_rows(np.flatnonzero(rows))
                 obs[rows] = self.observe(np.flatnonzero(rows))
                 wheel, scalar, flags = self._out
-                scalar[: len(tasks.REWARD_TERMS), before] = 0.0
+                scalar[: len(REWARD_TERMS), before] = 0.0
                 scalar[ScalarOut.REWARD, before] = 0.0
                 flags[:, before] = False
             return obs, reward, terminated, truncated, terminal_obs, terminal_state
@@ -680,7 +681,7 @@ class RoverCore:
         """The info arrays of the last step, (N, ...) each."""
         wheel, scalar, flags = self._out
         info = {"state": self.y[:, :6].copy()}
-        info["reward_terms"] = {name: scalar[k] for k, name in enumerate(tasks.REWARD_TERMS)}
+        info["reward_terms"] = {name: scalar[k] for k, name in enumerate(REWARD_TERMS)}
         info.update({name: wheel[k] for k, name in enumerate(WHEEL_INFO)})
         info.update({name: scalar[k] for k, name in zip(_SCALAR_ROWS, SCALAR_INFO, strict=True)})
         info["success"] = flags[Flag.SUCCESS]

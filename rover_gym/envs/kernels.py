@@ -61,7 +61,6 @@ from ..tasks import (
     curvature_at,
     integrate_arcs,
     random_curvature,
-    reward_terms_one,
     task_errors,
     turn_done,
 )
@@ -92,6 +91,7 @@ from .layout import (
     WheelOut,
     Work,
 )
+from .reward import reward_terms_one
 
 N_LANE = len(Lane)
 N_WORK = len(Work)

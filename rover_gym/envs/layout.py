@@ -17,7 +17,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ..tasks import REWARD_TERMS
+from .reward import REWARD_TERMS
 
 __all__ = [
     "Rover",
