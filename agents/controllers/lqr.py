@@ -1,0 +1,240 @@
+"""The gain-scheduled linear-quadratic regulator over the steady-state feedforward."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from rover_gym.analysis import steady_state
+
+from .feedforward import SteadyStateFeedforward
+
+
+def zero_order_hold(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """(A_d, B_d (n, 1)) of x[k+1] = A_d x[k] + B_d u[k] for dx/dt = A x + B u with u held
+    over each period ``dt``: the exact discretisation by the matrix exponential."""
+    from scipy.linalg import expm
+
+    n = a.shape[0]
+    block = np.zeros((n + 1, n + 1))
+    block[:n, :n], block[:n, n] = a * dt, b * dt
+    phi = expm(block)
+    return phi[:n, :n], phi[:n, n:]
+
+
+def discrete_lqr(a: np.ndarray, b: np.ndarray, q, r: float, dt: float) -> np.ndarray:
+    """The gain K of u[k] = -K x[k] minimising sum(x' Q x + r u^2) for dx/dt = A x + B u
+    sampled with :func:`zero_order_hold` (the discrete Riccati equation of
+    :mod:`scipy.linalg`)."""
+    from scipy.linalg import solve_discrete_are
+
+    ad, bd = zero_order_hold(a, b, dt)
+    q = np.diag(q) if np.ndim(q) == 1 else np.asarray(q)
+    p = solve_discrete_are(ad, bd, q, np.array([[r]]))
+    return np.linalg.solve(r + bd.T @ p @ bd, bd.T @ p @ ad)[0]
+
+
+class LQRController(SteadyStateFeedforward):
+    """Gain-scheduled linear-quadratic regulator with the steady-state feedforward.
+
+    The model: the lateral-yaw equations linearized (eqs. 31-32,
+    :meth:`rover_gym.physics.linear.LinearModel.tracking_matrices`) with the cross-track error e,
+    the heading error and the integral of e as states; the input is the control angle
+    delta_1 (conventional) or dF_x (slip, M_ze = dF_x sum(t_i)). Conventional steering is
+    scheduled over speed on the model about straight running. Slip steering is scheduled
+    over speed and curvature: about a steady turn its lateral-yaw block is the turn's own
+    linearization (:func:`rover_gym.analysis.steady_state.linearize`), which differs from straight
+    running by much (the lunar buggy's slip turns are open-loop unstable with dF_x held).
+    The gains come from the discrete Riccati equation at the control period (zero-order
+    hold) at every point of the table, and are interpolated. The action is
+
+        u = u_ss(k, V) + u_slope - K(V, k) [beta - beta_ss, r - V k, e, e_psi + beta_ss, z]
+
+    with the nonlinear steady-state input u_ss and sideslip beta_ss of the path's
+    curvature k (the tables of :class:`SteadyStateFeedforward`) and the straight
+    traverse's input on the observed slope (eq. 52 or its steered analogue); the integral
+    z takes up what the feedforward misses (a slope's steady yaw moment, model errors).
+
+    Args:
+        weights: (beta rad, r rad/s, e m, e_psi rad, z m s, u) of Bryson's rule: the
+            deviation of each that costs as much as the others; u in N (slip) or rad.
+            Default, chosen on the benchmark's traverses, circles and random paths (both
+            presets, 0.2-2.5 m/s): slip (0.5, 0.5, 0.05, 0.1, 0.2, 0.2 max dF_x): dF_x
+            kept small, as every newton of it costs lateral grip on the friction ellipse;
+            conventional (0.05, 0.1, 0.05, 0.05, 0.05, 0.15 rad).
+        integral_limit: bound of |z| (m s), anti-windup.
+        grip_budget: slip steering: keep the lateral grip the path needs. The lateral
+            acceleration the tires must give, a_y = V^2 k - g_y (turn and slope, g_y the
+            observed gravity along body y), takes u_y = |a_y| / (mu_y g cos(slope)) of each
+            wheel's friction ellipse, which leaves sqrt(1 - u_y^2) of mu_x F_z for the
+            drive and the differential together: the differential is clipped to it and the
+            speed loop gets what remains (without it a start across a slope, drive and
+            differential at the friction limit, slides down the slope).
+        low_speed: the start from rest, as a share of the target speed V_ref. Below
+            low_speed V_ref the gains and the steady states are those of low_speed V_ref
+            (the path-error gains grow as 1/V toward rest, where the rover cannot use
+            them); the steady crab angle is scaled by ramp = V / (low_speed V_ref) and the
+            feedback of the path errors and their integral by sqrt(ramp): at rest the
+            rover has no sideslip to correct and no speed to correct the path with, so it
+            gets up to speed first (a slip-steered start across a slope that spends the
+            grip on the differential at rest slides down the slope), while the square
+            root lets the path errors back in early enough for a long acceleration (to
+            2.5 m/s the buggy accelerates over most of a 20 m traverse). The buggy's slip
+            traverses (``python -m benchmarks.steering --scenarios
+            traverse_10deg,traverse_15deg --vehicles lrv``) chose the design: without the
+            scaling the one at 1 m/s followed its path several times less closely, and
+            the fast ones followed it more closely with the feedback scaled by sqrt(ramp)
+            than by ramp.
+        max_yaw_slip: slip steering on a slope: the largest slip angle (rad) a yaw rate
+            away from the path's may give the wheels, l |r - u k| / u with l the farthest
+            axle's distance from the centre of mass; the feedback that drives the yaw past
+            it is faded out, linearly to nothing at twice it (0: no limit). On a slope the
+            tires' lateral grip holds the rover against gravity; a skid-turn spends it, and
+            at low speed, where a small yaw rate is a large slip angle, the heading
+            feedback skid-turned the rover: the buggy's 15 degree traverse at 0.2 m/s
+            started with the whole differential and slid down the slope, where the limit
+            holds it as closely as conventional steering's best. Off on flat ground,
+            where a skid-turn costs no hold and the slalom and random paths need the fast
+            yaw (with a limit there the buggy's slalom followed its path several times
+            less closely).
+    """
+
+    name = "lqr"
+
+    def __init__(
+        self, env, weights=None, integral_limit: float = 1.0, grip_budget: bool = True,
+        low_speed: float = 0.8, max_yaw_slip: float = 0.1, **kwargs,
+    ):  # fmt: skip
+        kwargs.setdefault("feedback", False)
+        super().__init__(env, **kwargs)
+        self.grip_budget = bool(grip_budget)
+        if not (isinstance(max_yaw_slip, (int, float)) and math.isfinite(max_yaw_slip)
+                and max_yaw_slip >= 0):  # fmt: skip
+            raise ValueError(
+                f"max_yaw_slip must be a non-negative angle (rad), got {max_yaw_slip!r}"
+            )
+        self.max_yaw_slip = float(max_yaw_slip)
+        self._arm = float(np.max(np.abs(self.vehicle.axle_x)))  # the farthest axle (m)
+        if not (isinstance(low_speed, (int, float)) and 0.0 < low_speed <= 1.0):
+            raise ValueError(f"low_speed must lie in (0, 1], got {low_speed!r}")
+        self.low_speed = float(low_speed)
+        if weights is None:
+            if self.mode == "slip":
+                weights = (0.5, 0.5, 0.05, 0.1, 0.2, 0.2 * self.max_differential_force)
+            else:
+                weights = (0.05, 0.1, 0.05, 0.05, 0.05, 0.15)
+        weights = tuple(float(w) for w in weights)
+        if len(weights) != 6 or not all(math.isfinite(w) and w > 0 for w in weights):
+            raise ValueError(f"weights must be 6 positive numbers, got {weights}")
+        if not (math.isfinite(integral_limit) and integral_limit > 0):
+            raise ValueError(f"integral_limit must be positive, got {integral_limit}")
+        self.weights = weights
+        self.integral_limit = float(integral_limit)
+        inverse = 1.0 / np.square(weights)
+        self._q, self._r = inverse[:5], float(inverse[5])
+        # (speeds, curvatures, 5): the gains are even in the curvature (mirror symmetry)
+        n_k = len(self.curvatures) if self.mode == "slip" else 1
+        self.gain_table = np.empty((len(self.speeds), n_k, 5))
+        for i, speed in enumerate(self.speeds):
+            for j in range(n_k):
+                self.gain_table[i, j] = self.gain(speed, self._table_point(i, j))
+
+    def _table_point(self, i: int, j: int):
+        """The steady state of the table at speed i, curvature j (the nearest solved one
+        below it where the turn has none), or None for straight running."""
+        if self.mode != "slip":
+            return None
+        row = self.slip_states[i][: j + 1]
+        return next((res for res in reversed(row) if res is not None), None)
+
+    def model(self, speed: float, turn=None) -> tuple[np.ndarray, np.ndarray]:
+        """(A, B) of the tracking model at ``speed``: about straight running
+        (:meth:`LinearModel.tracking_matrices`), or about the slip-steering steady state
+        ``turn`` (its :func:`~rover_gym.analysis.steady_state.linearize`, in beta = v/V)."""
+        a, b = self._model(speed).tracking_matrices(self.mode)
+        if turn is not None:
+            a_vr, b_vr = steady_state.linearize(turn, self.vehicle)
+            v = turn.speed
+            a[:2, :2] = [[a_vr[0, 0], a_vr[0, 1] / v], [a_vr[1, 0] * v, a_vr[1, 1]]]
+            b[:2] = b_vr[0] / v, b_vr[1]
+        return a, b
+
+    def gain(self, speed: float, turn=None) -> np.ndarray:
+        """K (5,) of the Riccati solution for :meth:`model` at ``speed`` (and ``turn``)."""
+        a, b = self.model(speed, turn)
+        return discrete_lqr(a, b, self._q, self._r, self.cfg.control_dt)
+
+    def _gain_at(self, speed: float, curvature: float = 0.0) -> np.ndarray:
+        """The scheduled gain, bilinear in speed and |curvature| over the table."""
+        v = float(np.clip(speed, self.speeds[0], self.speeds[-1]))
+        table = self.gain_table
+        if table.shape[1] > 1:
+            k = min(abs(curvature), self.curvatures[-1])
+            by_speed = np.array([[np.interp(k, self.curvatures, table[i, :, c]) for c in
+                                  range(5)] for i in range(len(self.speeds))])  # fmt: skip
+        else:
+            by_speed = table[:, 0]
+        return np.array([np.interp(v, self.speeds, by_speed[:, c]) for c in range(5)])
+
+    def closed_loop_eigenvalues(
+        self, a: np.ndarray, b: np.ndarray, speed: float, curvature: float = 0.0
+    ) -> np.ndarray:
+        """Continuous-time equivalents log(z)/dt (1/s) of the eigenvalues z of the sampled
+        loop x[k+1] = (A_d - B_d K) x[k] for a model (A, B) of the tracking states and the
+        gain scheduled at ``speed`` and ``curvature``: all real parts negative when the loop
+        is stable."""
+        ad, bd = zero_order_hold(a, b, self.cfg.control_dt)
+        closed = ad - bd @ self._gain_at(speed, curvature)[None, :]
+        return np.log(np.linalg.eigvals(closed).astype(complex)) / self.cfg.control_dt
+
+    def _grip(self, d, speed: float, kappa: float) -> float:
+        """The share of mu_x F_z the drive and differential may take (see ``grip_budget``)."""
+        if not self.grip_budget:
+            return 1.0
+        g = self.vehicle.gravity
+        cos_slope = math.sqrt(max(1.0 - d["sin_slope"] ** 2, 0.0))
+        lateral = abs(speed * speed * kappa - d["gravity_body"][1])
+        use = min(lateral / (self.vehicle.mu_y_max * g * max(cos_slope, 1e-3)), 1.0)
+        return max(math.sqrt(1.0 - use * use), 0.2)
+
+    def scheduled_speed(self, speed: float, target_speed: float) -> float:
+        """The speed the gains and steady states are taken at: the rover's, but at least
+        ``low_speed`` times the target speed (the start from rest) and 0.05 m/s."""
+        return max(speed, self.low_speed * target_speed, 0.05)
+
+    def _yaw_governor(self, d, kappa: float, feedback: float) -> float:
+        """The feedback, faded out where it drives the yaw rate's departure from the path's
+        past u max_yaw_slip / l on a slope (slip steering; see ``max_yaw_slip``)."""
+        if self.mode != "slip" or self.max_yaw_slip <= 0 or d["sin_slope"] < 1e-3:
+            return feedback
+        u = max(d["u"], 0.0)
+        departure = d["r"] - u * kappa
+        limit = u * self.max_yaw_slip / self._arm
+        over = abs(departure) - limit
+        if over > 0 and feedback * departure > 0:
+            feedback *= max(0.0, 1.0 - over / max(limit, 1e-6))
+        return feedback
+
+    def _act(self, d, state):
+        # a start from rest (see low_speed): the gains of low_speed V_ref, the crab angle
+        # scaled by V / (low_speed V_ref), the path errors by its square root
+        floor = self.low_speed * d["target_speed"]
+        speed = self.scheduled_speed(d["speed"], d["target_speed"])
+        ramp = min(max(d["speed"], 0.0) / floor, 1.0) if floor > 0 else 1.0
+        kappa = self._preview_curvature(d, self.preview)
+        command = self._lookup(kappa, speed) + self._slope_term(d)
+        beta_ss = self._lookup(kappa, speed, self.beta_table)
+        beta_ss += self._slope_term(d, self.slope_beta)
+        beta_ss *= ramp
+        beta = math.atan2(d["v"], max(abs(d["u"]), floor, 1e-6))
+        e = d["cross_track"]
+        z = state[1]
+        x = np.array([beta - beta_ss, d["r"] - speed * kappa, e, d["heading_error"] + beta_ss, z])
+        x[2:] *= math.sqrt(ramp)
+        command += self._yaw_governor(d, kappa, -float(self._gain_at(speed, kappa) @ x))
+        state[1] = float(np.clip(z + e * self.cfg.control_dt, -self.integral_limit,
+                                 self.integral_limit))  # fmt: skip
+        if self.mode == "slip":
+            return self._slip_action(d, state, command, self._grip(d, speed, kappa))
+        return np.concatenate([[self._drive(d, state)], self._steer_action(command)])
