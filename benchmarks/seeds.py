@@ -26,7 +26,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from benchmarks import ROOT, train_command
+from benchmarks.runs import ROOT, die_with_parent, parse_seeds, train_command
 from rover_gym._cli import ArgumentParser
 
 __all__ = [
@@ -75,12 +75,11 @@ def train_and_evaluate(job: dict) -> dict:
            "NUMBA_NUM_THREADS": str(job["threads"])}  # fmt: skip
     if job.get("pid_file"):
         Path(job["pid_file"]).write_text(str(os.getpid()))
-    from benchmarks.study import _die_with_parent  # the training dies with its worker
 
     with open(out / "grid.log", "w") as log:
         done = subprocess.run(
             cmd, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT, env=env,
-            preexec_fn=_die_with_parent if os.name == "posix" else None,
+            preexec_fn=die_with_parent if os.name == "posix" else None,
         )  # fmt: skip
     if done.returncode != 0:
         raise RuntimeError(f"train.py exited {done.returncode} for {job['env']} {job['algo']} "
@@ -205,9 +204,8 @@ def main(argv=None) -> int:
     algos = [a for a in args.algo.split(",") if a]
     if not algos or any(a not in ("ppo", "sac", "td3") for a in algos):
         parser.error(f"--algo must be among ppo, sac, td3, got {args.algo!r}")
-    from benchmarks.tune import _seeds
 
-    seeds = _seeds(args.seeds, parser.error)
+    seeds = parse_seeds(args.seeds, parser.error)
     for flag in ("n_timesteps", "eval_episodes", "cpus_per_task"):
         value = getattr(args, flag)
         if value is not None and value < 1:

@@ -29,7 +29,6 @@ from __future__ import annotations
 import copy
 import math
 import os
-import signal
 import subprocess
 import threading
 import time
@@ -38,7 +37,7 @@ from pathlib import Path
 
 import yaml
 
-from benchmarks import ROOT, train_command
+from benchmarks.runs import ROOT, agent_rows, die_with_parent, train_command
 
 STALE_AFTER = 3.0  # heartbeats without news after which a running trial counts as dead
 READY_TIMEOUT = 120.0  # s a joining worker waits for the creator to queue the trials
@@ -362,16 +361,6 @@ def run_worker(study, run_trial: Callable, heartbeat: float = 30.0, log: Callabl
 # ---------------------------------------------------------------- the trials themselves
 
 
-def _die_with_parent():  # pragma: no cover - runs in the child before exec
-    """Linux: the training subprocess is killed when its worker dies."""
-    try:
-        import ctypes
-
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    except Exception:
-        pass
-
-
 def trial_runner(
     env_id: str, algo: str, base: dict, n_timesteps: int, budgets: list[int] | None,
     seeds: list[int], out: Path, eval_episodes: int = 10,
@@ -380,8 +369,6 @@ def trial_runner(
     ``out/trial_<n>/hyperparams.yml``, trained by ``train.py`` with each seed into
     ``out/trial_<n>/seed_<s>``, evaluated on the training and held-out paths (agent only)."""
     import optuna
-
-    from benchmarks.tune import _agent_rows  # the agent's rows of a run's eval.csv
 
     def run_trial(trial) -> float:
         params = suggest(trial, algo, budgets)
@@ -403,11 +390,11 @@ def trial_runner(
             with open(folder / f"seed_{seed}.log", "w") as logfile:
                 done = subprocess.run(
                     cmd, cwd=ROOT, stdout=logfile, stderr=subprocess.STDOUT,
-                    preexec_fn=_die_with_parent if os.name == "posix" else None,
+                    preexec_fn=die_with_parent if os.name == "posix" else None,
                 )  # fmt: skip
             if done.returncode != 0:
                 raise RuntimeError(f"train.py exited {done.returncode}: see {logfile.name}")
-            rows = _agent_rows(run_dir)
+            rows = agent_rows(run_dir)
             train, held = rows["training paths"], rows["held-out paths"]
             score = (1.0 - float(train["completed"])) + float(train["rms_cross_track"])
             scores.append(score)

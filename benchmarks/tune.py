@@ -45,7 +45,7 @@ from pathlib import Path
 import yaml
 
 from agents.evaluation import write_csv
-from benchmarks import ROOT, train_command
+from benchmarks.runs import ROOT, agent_rows, parse_seeds, train_command
 from rover_gym._cli import ArgumentParser
 from rover_gym._io import write_text
 
@@ -138,16 +138,10 @@ def tuning_base(algo: str, env_id: str) -> dict:
     return base
 
 
-def _agent_rows(run_dir: Path) -> dict:
-    with open(run_dir / "eval.csv") as fh:
-        rows = [r for r in csv.DictReader(fh) if r["policy"] == "agent"]
-    return {r["group"]: r for r in rows}
-
-
 def _result(name: str, overrides: dict, params: dict, run_dir: Path, seconds) -> dict:
     if seconds is None and (run_dir / "wall_seconds.txt").is_file():
         seconds = float((run_dir / "wall_seconds.txt").read_text())
-    rows = _agent_rows(run_dir)
+    rows = agent_rows(run_dir)
     train, held = rows["training paths"], rows["held-out paths"]
     return {
         "candidate": name,
@@ -240,21 +234,6 @@ def _combine(runs: list[dict]) -> dict:
     return row
 
 
-def _seeds(text: str, fail) -> list[int]:
-    """Comma-separated seeds (``0,1,2``) or a range (``0-4``), distinct non-negative ints."""
-    try:
-        if "-" in text and "," not in text:
-            low, high = (int(x) for x in text.split("-"))
-            seeds = list(range(low, high + 1))
-        else:
-            seeds = [int(x) for x in text.split(",")]
-    except ValueError:
-        fail(f"--seeds must be comma-separated integers or a range like 0-4, got {text!r}")
-    if not seeds or any(x < 0 for x in seeds) or len(set(seeds)) != len(seeds):
-        fail(f"--seeds must be distinct non-negative integers, got {text!r}")
-    return seeds
-
-
 def _optuna_main(args, parser) -> int:
     """The Optuna study (``--n-trials``): see :mod:`benchmarks.study`."""
     try:
@@ -275,7 +254,7 @@ def _optuna_main(args, parser) -> int:
         parser.error("--heartbeat must be a positive number of seconds")
     if args.eval_episodes < 1:
         parser.error("--eval-episodes must be a positive integer")
-    seeds = _seeds(args.seeds or "0", parser.error)
+    seeds = parse_seeds(args.seeds or "0", parser.error)
     try:
         base = tuning_base(args.algo, args.env)
     except ValueError as exc:

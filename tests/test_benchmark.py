@@ -16,6 +16,7 @@ from agents import make_controller
 from agents.evaluation import run_episode, summarise
 from agents.sb3_agents import code_fingerprint
 from benchmarks import steering as bench
+from benchmarks.steering import reporting
 from rover_gym.physics.vehicles import MER
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -111,7 +112,7 @@ def test_benchmark_runs_on_the_users_path(tmp_path):
         cwd=ROOT, capture_output=True, text=True, timeout=600,
     )  # fmt: skip
     assert out.returncode == 0, out.stderr[-2000:]
-    rows = bench._read_csv(tmp_path / "out" / "results.csv")
+    rows = reporting.read_csv(tmp_path / "out" / "results.csv")
     assert {r["scenario"] for r in rows} == {"path_route"}
     assert {r["mode"] for r in rows} == {"slip", "conventional"}
     assert {float(r["speed"]) for r in rows} == {0.2, 1.0, 2.5}  # a 10 m bump: R > 10 m
@@ -130,7 +131,7 @@ def test_point_turns_run_alone_and_reach_the_report(tmp_path):
         cwd=ROOT, capture_output=True, text=True, timeout=600,
     )  # fmt: skip
     assert out.returncode == 0, out.stderr[-2000:]
-    turns = bench._read_csv(tmp_path / "point_turns.csv")
+    turns = reporting.read_csv(tmp_path / "point_turns.csv")
     assert [(r["turn_deg"], r["slope_deg"]) for r in turns] == list(bench.POINT_TURNS)
     assert {r["controller"] for r in turns} == {"breakaway_turn"}
     flat = [r for r in turns if r["slope_deg"] == 0.0]
@@ -187,9 +188,9 @@ def test_quick_benchmark_runs(tmp_path):
     ran = (tmp_path / "results.command.txt").read_text()
     assert ran.startswith("python -m benchmarks.steering --quick --out")
     assert summary.strip() in out.stdout  # the file holds the printed summary
-    rows = bench._read_csv(tmp_path / "results.csv")
+    rows = reporting.read_csv(tmp_path / "results.csv")
     assert {r["verdict"] for r in rows} <= {"feasible", "marginal", "infeasible"}
-    assert any(r["controller"] == "mppi" and bench._flag(r["privileged"]) for r in rows)
+    assert any(r["controller"] == "mppi" and reporting.flag(r["privileged"]) for r in rows)
 
 
 @pytest.mark.slow  # over 30 s: make test-slow
@@ -347,14 +348,14 @@ def test_the_code_fingerprint_ignores_docstrings_and_comments_but_not_code():
 def test_speed_observing_agents_are_recognised_from_their_run_config(tmp_path):
     # an agent trained with target_speed_range observes the target speed: the benchmark gives
     # it the scenario's env with a range of one speed (the same episodes, test_envs)
-    from benchmarks.steering import _agent_reads_target_speed
+    from benchmarks.steering.run import agent_reads_target_speed
 
     for kwargs, expected in (({"target_speed_range": [0.2, 2.5]}, True), ({}, False)):
         run = tmp_path / str(expected)
         run.mkdir()
         (run / "config.yml").write_text(yaml.safe_dump({"env": "SlipSteerRover-v0",
                                                         "env_kwargs": kwargs}))  # fmt: skip
-        assert _agent_reads_target_speed(str(run / "model.zip")) is expected
+        assert agent_reads_target_speed(str(run / "model.zip")) is expected
 
 
 @pytest.mark.slow
@@ -463,7 +464,7 @@ def test_summary_tables_on_synthetic_rows():
         ("circle", "1", "conventional"),
         ("slope", "2", "conventional"),
     }
-    table = bench._table([dict(r) for r in rows[:2]])
+    table = reporting.results_table([dict(r) for r in rows[:2]])
     assert table.splitlines()[0].startswith("| vehicle | scenario | V (m/s) | steering |")
     assert "0.300 ± 0.010" in table and "0.100 ± 0.010" in table
 
@@ -484,9 +485,9 @@ def test_report_page_is_written_from_the_csv(tmp_path):
     text = page.read_text()
     assert f"--summary-from {tmp_path / 'results.csv'} --report {page}" in text
     assert "(made by `python -m benchmarks.steering --quick`)" in text  # the run's command
-    for block in bench.summary_tables(bench._read_csv(tmp_path / "results.csv")).split("\n\n"):
+    for block in bench.summary_tables(reporting.read_csv(tmp_path / "results.csv")).split("\n\n"):
         assert block in text
-    assert text.count("\n## ") == len(bench._SECTIONS) + 1
+    assert text.count("\n## ") == len(reporting.SECTIONS) + 1
     out = subprocess.run(
         [sys.executable, "-m", "benchmarks.steering", "--report", str(page)],
         cwd=ROOT, capture_output=True, text=True,
@@ -513,7 +514,7 @@ def test_verdict_file_and_kinematic_section_come_from_the_saved_csvs(tmp_path):
     page, verdict = tmp_path / "page.md", tmp_path / "verdict.md"
     args = ["--summary-from", str(tmp_path / "results.csv"), "--report", str(page)]
     assert bench.main([*args, "--verdict", str(verdict)]) == 0
-    blocks = bench.summary_tables(bench._read_csv(tmp_path / "results.csv")).split("\n\n")
+    blocks = bench.summary_tables(reporting.read_csv(tmp_path / "results.csv")).split("\n\n")
     assert verdict.read_text() == blocks[bench.VERDICT_SECTION] + "\n"
     assert blocks[bench.VERDICT_SECTION].startswith("| vehicle | steering | certificate |")
     text = page.read_text()
@@ -562,7 +563,7 @@ def test_path_plots_have_one_panel_row_per_steering_mode(tmp_path):
     as tall as a case with one; each controller keeps one colour in every panel."""
     import matplotlib.image as mpimg
 
-    from benchmarks.steering import _plot_style, _plots
+    from benchmarks.steering.reporting import plot_style, plots
 
     def trace(mode, controller, scenario):
         t = np.linspace(0.0, 2.0, 21)
@@ -576,10 +577,10 @@ def test_path_plots_have_one_panel_row_per_steering_mode(tmp_path):
               trace("slip", "pid", "one")]  # fmt: skip
     rows = [{"mode": "slip", "controller": "lqr", "drive_energy_per_m": 1.0,
              "sliding_energy_per_m": 0.1}]  # fmt: skip
-    written = _plots(tmp_path, rows, traces)
+    written = plots(tmp_path, rows, traces)
     both = mpimg.imread(tmp_path / "paths_mer_both_1.png")
     one = mpimg.imread(tmp_path / "paths_mer_one_1.png")
     assert both.shape[0] == 2 * one.shape[0] and both.shape[1] == one.shape[1]
     assert len(written) == 3
-    assert _plot_style("lqr") != _plot_style("pid")
-    assert _plot_style("lqr") == _plot_style("lqr")
+    assert plot_style("lqr") != plot_style("pid")
+    assert plot_style("lqr") == plot_style("lqr")

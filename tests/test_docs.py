@@ -164,7 +164,8 @@ def test_included_files_exist_and_pages_name_their_command():
 def test_readme_verdict_is_the_benchmark_file():
     """The README's verdict table equals the file the benchmark writes, and that file equals
     what the benchmark's own function makes of the saved results."""
-    from benchmarks.steering import _read_csv, verdict_table
+    from benchmarks.steering import verdict_table
+    from benchmarks.steering.reporting import read_csv
 
     readme = README.read_text()
     assert VERDICT_MARK in readme
@@ -172,7 +173,7 @@ def test_readme_verdict_is_the_benchmark_file():
     table = after.split("\n\n", 1)[0].strip()
     generated = (DOCS / "results" / "benchmark_verdict.md").read_text().strip()
     assert table == generated
-    assert generated == verdict_table(_read_csv(DOCS / "benchmark_results.csv")).strip()
+    assert generated == verdict_table(read_csv(DOCS / "benchmark_results.csv")).strip()
 
 
 def test_readme_is_a_landing_page():

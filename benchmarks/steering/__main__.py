@@ -1,0 +1,5 @@
+"""``python -m benchmarks.steering``."""
+
+from .cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,116 @@
+"""The benchmark's cases: scenarios, their speeds, and each case's feasibility certificate."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+ENV_IDS = {"slip": "SlipSteerRover-v0", "conventional": "ConventionalSteerRover-v0"}
+BAR = 0.10  # m: the RMS cross-track error a completed case must meet to count as followed
+MPPI_DEFAULTS = {"samples": 256, "horizon": 30}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A path task with its env keyword arguments and the tightest radius (for speeds)."""
+
+    name: str
+    env_kwargs: dict = field(default_factory=dict)
+    tightest_radius: float = 5.0
+    seeds: tuple[int, ...] = (0,)
+
+
+SCENARIOS = (
+    Scenario("circle_5m", {"task": "circle", "radius": 5.0}, 5.0),
+    Scenario("circle_20m", {"task": "circle", "radius": 20.0}, 20.0),
+    Scenario("traverse_10deg", {"task": "straight", "path_length": 20.0, "slope_deg": 10.0}, 20.0),
+    Scenario("traverse_15deg", {"task": "straight", "path_length": 20.0, "slope_deg": 15.0}, 20.0),
+    Scenario("turn_on_10deg", {"task": "traverse_turn", "slope_deg": 10.0, "radius": 5.0}, 5.0),
+    Scenario("figure_eight", {"task": "figure_eight", "radius": 10.0}, 10.0),
+    Scenario("slalom", {"task": "slalom"}, 5.0),
+    Scenario(
+        "random", {"task": "random", "path_length": 40.0}, 5.0, seeds=(10_000, 10_001, 10_002)
+    ),
+)
+
+
+def speeds_for(scenario: Scenario, vehicle) -> list[float]:
+    """0.2 m/s, 1 m/s and near the friction limit on the scenario's tightest radius."""
+    near = math.sqrt(0.6 * vehicle.mu_y_max * vehicle.gravity * scenario.tightest_radius)
+    return sorted({0.2, 1.0, round(min(near, 2.5), 2)})
+
+
+def scenarios(quick: bool = False, names=None, vehicles=("mer", "lrv")):
+    """(vehicle, scenario, speed) triples: the full grid (optionally only the scenarios
+    ``names`` and the presets ``vehicles``) or the quick subset."""
+    from rover_gym.physics.vehicles import get
+
+    if quick:
+        picks = {"circle_20m", "traverse_10deg", "random"}
+        out = []
+        for sc in SCENARIOS:
+            if sc.name in picks:
+                sc = Scenario(sc.name, sc.env_kwargs, sc.tightest_radius, sc.seeds[:1])
+                out.append(("mer", sc, 1.0))
+        return out
+    chosen = [sc for sc in SCENARIOS if names is None or sc.name in names]
+    return [(veh, sc, v) for veh in vehicles for sc in chosen for v in speeds_for(sc, get(veh))]
+
+
+def path_scenario(file, slope_deg: float = 0.0, min_radius: float = 5.0) -> Scenario:
+    """The scenario of the user's own path: a CSV file of waypoints (x, y in metres, fitted
+    by :func:`rover_gym.tasks.from_waypoints`), on a side slope of ``slope_deg`` (the world's
+    Y axis up-slope). Named ``path_<file stem>``; its speeds come from the fitted path's
+    tightest radius. Raises ValueError naming the problem of a bad file or path."""
+    from rover_gym import tasks
+
+    if not (math.isfinite(slope_deg) and abs(slope_deg) < 45.0):
+        raise ValueError(f"slope_deg must lie in (-45, 45) degrees, got {slope_deg}")
+    path = tasks.as_path(file, min_radius=min_radius)
+    peak = float(np.max(np.abs(path.curvature)))
+    tightest = 1.0 / peak if peak > 1e-9 else math.inf
+    kwargs = {"path": str(file), "min_path_radius": min_radius}
+    if slope_deg:
+        kwargs["slope_deg"] = float(slope_deg)
+    return Scenario(f"path_{Path(file).stem}", kwargs, tightest)
+
+
+def path_length(env) -> float:
+    return float(env.unwrapped.core.paths.length[0])
+
+
+def certify_case(env, seeds) -> dict:
+    """The feasibility certificate of an env's case (its vehicle, steering, path, target
+    speed and slope), the worst over the episodes of ``seeds``: ``verdict``
+    (``feasible`` / ``marginal`` / ``infeasible``), ``friction_margin`` (1 - peak friction
+    use, NaN when infeasible) and ``open_loop_stable``."""
+    from rover_gym.analysis.feasibility import certify
+
+    base = env.unwrapped
+    cfg = base.cfg
+    order = {"feasible": 0, "marginal": 1, "infeasible": 2}
+    worst = None
+    for seed in seeds:
+        env.reset(seed=seed)
+        cert = certify(
+            cfg.vehicle, cfg.steering, base.core.paths.path(0), float(base.core.target_speed[0]),
+            float(base.core.slope[0]), cfg.steer_mode, cfg.max_steer_angle, cfg.interaction,
+        )  # fmt: skip
+        if (
+            worst is None
+            or order[cert.verdict] > order[worst.verdict]
+            or (cert.verdict == worst.verdict and cert.margin < worst.margin)
+        ):
+            worst = cert
+    return {
+        "verdict": worst.verdict,
+        "friction_margin": worst.margin,
+        "open_loop_stable": worst.stable,
+    }
+
+
+# the shipped agents the benchmark runs (agents.load_pretrained): those of the sloped ids,
+# trained on slopes of 0-15 degrees
