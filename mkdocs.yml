@@ -61,4 +61,5 @@ nav:
   - Performance: performance.md
   - Reliability: reliability.md
   - Design notes: design-notes.md
+  - Package layout: layout.md
   - API reference: api.md
