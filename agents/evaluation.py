@@ -18,6 +18,7 @@ Per episode (all from ``info``, the env's documented outputs):
 
 from __future__ import annotations
 
+import csv
 import math
 
 import numpy as np
@@ -150,7 +151,6 @@ def summarise(episodes: list[dict]) -> dict:
 def write_csv(path, rows: list[dict], columns: list[str] | None = None) -> None:
     """Write ``rows`` (dicts) as CSV, atomically: the columns ``columns`` (default the keys
     of the first row), a key missing from a row left empty."""
-    import csv
 
     def write(tmp):
         with open(tmp, "w", newline="") as fh:

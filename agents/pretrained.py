@@ -17,6 +17,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import yaml
+
+# stable-baselines3 (torch) is imported where an agent is loaded: importing agents for its
+# controllers does not pay for it
+
 __all__ = [
     "PRETRAINED_DIR",
     "PRETRAINED_VEHICLES",
@@ -60,7 +65,6 @@ def load_pretrained(env_id: str = "SlipSteerRover-v0", vehicle: str = "mer", dev
     with the training statistics) with ``env_kwargs``: the keyword arguments of ``gym.make``
     it was trained with (reward weights, slope and speed ranges, the vehicle), which also
     fix its observation layout."""
-    import yaml
 
     from .sb3_agents import load_agent
 

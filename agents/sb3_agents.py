@@ -13,13 +13,25 @@ import ast
 import hashlib
 import json
 import os
+import pickle
 import platform
 from pathlib import Path
 
+import gymnasium
 import numpy as np
+import scipy
+import stable_baselines3
+import torch
+import torch.nn as nn
 import yaml
+from stable_baselines3 import PPO, SAC, TD3
+from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
+import rover_gym
 from rover_gym._io import atomic_write, write_text
+from rover_gym.envs.sb3 import make_sb3_vec_env
+
+from .evaluation import NormalizedPolicy
 
 __all__ = [
     "ALGOS",
@@ -51,7 +63,6 @@ _RUN_KEYS = {
 
 
 def _algo_class(algo: str):
-    from stable_baselines3 import PPO, SAC, TD3
 
     return {"ppo": PPO, "sac": SAC, "td3": TD3}[algo]
 
@@ -77,7 +88,6 @@ def _parse_value(key: str, value):
 
 
 def _policy_kwargs(raw: dict) -> dict:
-    import torch.nn as nn
 
     activations = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}
     out = dict(raw or {})
@@ -140,9 +150,6 @@ def make_training_env(
 ):
     """The batched SB3 VecEnv (one numpy core for all n_envs rovers), monitored and, unless
     ``normalize`` is false, wrapped in VecNormalize (see :func:`normalize_options`)."""
-    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
-
-    from rover_gym.envs.sb3 import make_sb3_vec_env
 
     options = normalize_options(normalize)
     env = make_sb3_vec_env(env_id, n_envs, seed=seed, **env_kwargs)
@@ -185,7 +192,6 @@ def make_model(
 
 def save_model_and_stats(model, folder: Path, stem: str = "model") -> None:
     """Save ``model.zip`` and (if any) ``vecnormalize.pkl`` atomically into ``folder``."""
-    from stable_baselines3.common.vec_env import VecNormalize
 
     folder = Path(folder)
     atomic_write(folder / f"{stem}.zip", lambda p: model.save(p))
@@ -217,9 +223,6 @@ def load_agent(path: str | os.PathLike, algo: str | None = None, device: str = "
     Returns :class:`~agents.evaluation.NormalizedPolicy`. ``algo`` defaults to the
     ``config.yml`` of the run folder, else PPO.
     """
-    import pickle
-
-    from .evaluation import NormalizedPolicy
 
     path = Path(path)
     if path.is_dir():
@@ -284,12 +287,6 @@ def code_fingerprint() -> str:
 
 
 def package_versions() -> dict:
-    import gymnasium
-    import scipy
-    import stable_baselines3
-    import torch
-
-    import rover_gym
 
     return {
         "python": platform.python_version(),

@@ -26,13 +26,20 @@ and TensorBoard logs under ``tb/``. Ctrl-C saves a checkpoint and exits with sta
 from __future__ import annotations
 
 import json
+import pickle
 import shlex
 import sys
 import time
 from pathlib import Path
 
+import yaml
+
 from rover_gym._cli import ArgumentParser, make_output_folder
 from rover_gym._io import write_json, write_text
+
+# torch, stable-baselines3 and the compiled env are imported in the functions that use
+# them: rover-train --help and a bad argument answer without their seconds of import
+# (python -X importtime train.py --help)
 
 __all__ = ["EVAL_SEED", "build_parser", "evaluate", "train", "main"]
 
@@ -242,7 +249,6 @@ def train(args, env_kwargs: dict, params: dict | None = None) -> int:
     """Train (or with ``args.resume`` continue) the run; ``params`` is the hyperparameter
     entry (:func:`~agents.sb3_agents.load_hyperparams`, read by the argument check)."""
     import torch
-    import yaml
     from stable_baselines3.common.callbacks import CallbackList, EvalCallback
 
     from . import sb3_agents
@@ -362,7 +368,6 @@ def train(args, env_kwargs: dict, params: dict | None = None) -> int:
 
 
 def _restore(algo, folder: Path, env, device):
-    import pickle
 
     from . import sb3_agents
 

@@ -41,8 +41,12 @@ Prints a table; ``--json PATH`` writes the numbers.
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
+from scipy.integrate import solve_ivp
 
+import rover_gym  # noqa: F401
+from benchmarks.throughput import _interleaved_medians, drive_actions
 from rover_gym._cli import ArgumentParser, table_to
 from rover_gym._io import write_json
 from rover_gym.envs import kernels
@@ -93,8 +97,6 @@ def _stepper(method: str, f, rates):
 
 
 def _reference_period(f, y, command, dt):
-    from scipy.integrate import solve_ivp
-
     sol = solve_ivp(lambda t, z: f(z, command), (0.0, dt), y, method="DOP853", rtol=1e-11,
                     atol=1e-12)  # fmt: skip
     if not sol.success:
@@ -104,9 +106,6 @@ def _reference_period(f, y, command, dt):
 
 def _env(**kwargs):
     """SlipSteerRover-v0 (unwrapped) on a long straight path it does not leave."""
-    import gymnasium as gym
-
-    import rover_gym  # noqa: F401
 
     return gym.make(
         "SlipSteerRover-v0", task="straight", path_length=200.0, max_cross_track=50.0, **kwargs
@@ -175,7 +174,6 @@ def drive(method: str, substeps: int, actions: np.ndarray, env=None,
 def accuracy(drives=None) -> dict:
     """(b): per drive, method and substep count, evaluations per period and the 20 s
     position error (m) against the solve_ivp reference."""
-    from benchmarks.throughput import drive_actions
 
     drives = drives or {"smooth": drive_actions(), "random": random_actions()}
     out = {}
@@ -193,9 +191,6 @@ def accuracy(drives=None) -> dict:
 def _drive_env(max_wheel_speed: float, integrator: str = "rk4"):
     """SlipSteerRover-v0 (unwrapped) at a wheel-speed limit and integrator, on a straight
     path long enough for (c)'s drive."""
-    import gymnasium as gym
-
-    import rover_gym  # noqa: F401
 
     return gym.make(
         "SlipSteerRover-v0", task="straight", path_length=400.0, max_cross_track=50.0,
@@ -254,7 +249,6 @@ def step_costs(repeats: int = 15, number: int = 200) -> dict:
     (c)'s full drive reaches in 8 s, turning (drive and differential 0.5), with the
     substeps that state takes, keyed ``"<limit> m/s <integrator>"``, each with its
     ``wheel_speed_limit`` (m/s); the repeats taken in turn."""
-    from benchmarks.throughput import _interleaved_medians
 
     runners, substeps = {}, {}
     turn = np.array([0.5, 0.5], dtype=np.float32)

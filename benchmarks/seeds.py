@@ -22,12 +22,17 @@ import contextlib
 import csv
 import json
 import os
+import socket
 import subprocess
 import sys
 from pathlib import Path
 
 from benchmarks.runs import ROOT, die_with_parent, parse_seeds, train_command
 from rover_gym._cli import ArgumentParser
+from rover_gym._io import write_text
+
+# ray is optional; the agents' module (torch) is imported where a grid runs, so --help and
+# argument errors answer at once
 
 __all__ = [
     "train_and_evaluate",
@@ -84,7 +89,6 @@ def train_and_evaluate(job: dict) -> dict:
     if done.returncode != 0:
         raise RuntimeError(f"train.py exited {done.returncode} for {job['env']} {job['algo']} "
                            f"seed {job['seed']}: see {out / 'grid.log'}")  # fmt: skip
-    from rover_gym._io import write_text
 
     write_text(marker, json.dumps(cmd[1:]))
     return {**job, "pid": os.getpid(), "node": _node_id(), "reused": False}
@@ -158,7 +162,6 @@ def _reachable(address: str) -> str | None:
     """None when a Ray cluster may answer at ``address`` (``auto``: one is running here;
     ``HOST:PORT``: something listens there), else why not, in one line, within seconds
     (``ray.init`` itself waits minutes for an address where nothing listens)."""
-    import socket
 
     if address == "auto":
         import ray

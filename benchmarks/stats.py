@@ -35,6 +35,9 @@ import numpy as np
 
 from rover_gym._cli import ArgumentParser
 
+# scipy.stats and the agents' CSV writer are imported where used: the statistics of a
+# results file start without the compiled env
+
 __all__ = [
     "iqm",
     "stratified_bootstrap_ci",

@@ -38,6 +38,7 @@ from pathlib import Path
 import yaml
 
 from benchmarks.runs import ROOT, agent_rows, die_with_parent, train_command
+from rover_gym._io import write_text
 
 STALE_AFTER = 3.0  # heartbeats without news after which a running trial counts as dead
 READY_TIMEOUT = 120.0  # s a joining worker waits for the creator to queue the trials
@@ -376,7 +377,6 @@ def trial_runner(
         folder = out / f"trial_{trial.number:04d}"
         folder.mkdir(parents=True, exist_ok=True)
         hp_file = folder / "hyperparams.yml"
-        from rover_gym._io import write_text
 
         write_text(hp_file, yaml.safe_dump({env_id: entry}, sort_keys=False))
         scores = []

@@ -44,14 +44,28 @@ step <= 25 ms).
 
 from __future__ import annotations
 
+import os
 import platform
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 
+import gymnasium as gym
 import numpy as np
+from numba import njit
+from stable_baselines3 import PPO
+from stable_baselines3.common.vec_env import DummyVecEnv
 
+import rover_gym  # noqa: F401
+from agents import make_controller
+from agents.sb3_agents import available_cores
+from benchmarks.physics import solve_time_median
 from rover_gym._cli import ArgumentParser, table_to
 from rover_gym._io import write_json
+from rover_gym.envs import kernels
+from rover_gym.envs.sb3 import make_sb3_vec_env
 
 
 def _median(fn, number: int, repeats: int) -> float:
@@ -93,9 +107,6 @@ def _interleaved_medians(runners: dict, counts: dict, repeats: int) -> dict:
 
 
 def single_step_times(repeats: int, number: int) -> dict:
-    import gymnasium as gym
-
-    import rover_gym  # noqa: F401
 
     cases = {
         "Pendulum-v1": ("Pendulum-v1", {}, number),
@@ -122,10 +133,6 @@ def single_step_breakdown(repeats: int, number: int) -> dict:
     8 substeps (their difference: 4 substeps of one rover, its wheels as the SIMD lanes),
     and numba's unboxing of the 22 arrays the kernel takes (a compiled function that
     returns at once)."""
-    import gymnasium as gym
-    from numba import njit
-
-    import rover_gym  # noqa: F401
 
     def runners(substeps):
         env = gym.make("SlipSteerRover-v0", substeps=substeps).unwrapped
@@ -177,9 +184,6 @@ def single_step_breakdown(repeats: int, number: int) -> dict:
 
 
 def vector_rates(sizes, repeats: int, steps: int) -> dict:
-    import gymnasium as gym
-
-    import rover_gym  # noqa: F401
 
     out = {}
     for env_id in ("CartPole-v1", "SlipSteerRover-v0"):
@@ -201,11 +205,6 @@ def vector_rates(sizes, repeats: int, steps: int) -> dict:
 
 
 def ppo_fps(timesteps: int) -> dict:
-    import gymnasium as gym
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import DummyVecEnv
-
-    from rover_gym.envs.sb3 import make_sb3_vec_env
 
     out = {}
     settings = {"n_steps": 256, "batch_size": 256, "n_epochs": 10, "seed": 0, "device": "cpu"}
@@ -234,9 +233,6 @@ def substep_sweep(repeats: int, number: int, counts=(3, 4, 5, 8, 10)) -> dict:
     """Single-env step time (random actions) and the accuracy of a 20 s drive (a smooth
     random steering sequence at 0.3 drive, the environment tests' halving case) for each
     number of RK4 substeps: the position error against 80 substeps (m)."""
-    import gymnasium as gym
-
-    import rover_gym  # noqa: F401
 
     steering = drive_actions()
 
@@ -273,10 +269,6 @@ def vector_breakdown(repeats: int, n: int = 4096, counts=(3, 4, 6, 8)) -> dict:
     the fixed per-rover work: commands, path projection, reward, observation, info), the
     threaded kernel at the default 4 substeps, and the resets (the vector env's autoreset of
     the rovers whose episodes ended, under the random actions of (b))."""
-    import gymnasium as gym
-
-    import rover_gym  # noqa: F401
-    from rover_gym.envs import kernels
 
     def kernel_time(step, substeps):
         vec = gym.make_vec(
@@ -337,11 +329,6 @@ def vector_breakdown(repeats: int, n: int = 4096, counts=(3, 4, 6, 8)) -> dict:
 
 
 def adapter_vs_dummy(n: int = 16, steps: int = 100) -> dict:
-    import gymnasium as gym
-    from stable_baselines3.common.vec_env import DummyVecEnv
-
-    import rover_gym  # noqa: F401
-    from rover_gym.envs.sb3 import make_sb3_vec_env
 
     out = {}
     for name, env in (
@@ -376,10 +363,6 @@ print(t1 - t0, time.perf_counter() - t1)
 def compile_times(repeats: int) -> dict:
     """(h): seconds to the first single-env step and then to the first vector step, each
     process compiling into an empty cache folder; medians over ``repeats`` processes."""
-    import os
-    import subprocess
-    import sys
-    import tempfile
 
     single, vector = [], []
     for _ in range(repeats):
@@ -400,10 +383,6 @@ def compile_times(repeats: int) -> dict:
 
 def mppi_step_time(repeats: int, samples: int = 512, horizon: int = 30) -> dict:
     """(i): median seconds of one ``mppi`` control step (``plan_step``) mid-episode."""
-    import gymnasium as gym
-
-    import rover_gym  # noqa: F401
-    from agents import make_controller
 
     env = gym.make("SlipSteerRover-v0")
     obs, _ = env.reset(seed=0)
@@ -451,7 +430,6 @@ def _verdict(ok: bool, target: str) -> str:
 
 
 def solve_times() -> float:
-    from benchmarks.physics import solve_time_median
 
     return solve_time_median()
 
@@ -548,7 +526,6 @@ def _run(args) -> int:
         f"{parts['reset_s'] * us:.0f} us each in the compiled batch reset;\n"
         f"    one rover's reset_row {parts['python_reset_s'] * us:.0f} us)"
     )
-    from agents.sb3_agents import available_cores
 
     cores = available_cores()
     besides = parts["fixed_s_per_rover"] + parts["reset_s_per_rover_step"]

@@ -49,6 +49,8 @@ from benchmarks.runs import ROOT, agent_rows, parse_seeds, train_command
 from rover_gym._cli import ArgumentParser
 from rover_gym._io import write_text
 
+# optuna is optional; the agents' module (torch) is imported where a study runs
+
 # off-policy candidates: the replay buffer holds raw rewards that VecNormalize rescales at
 # sampling time with its running statistics; "obsnorm" keeps the observation scaling only
 _OFF_POLICY = {
@@ -241,7 +243,6 @@ def _optuna_main(args, parser) -> int:
     except ImportError:
         parser.error("Optuna is not installed: pip install -e '.[tune]'")
     from benchmarks import study as st
-    from rover_gym._io import write_text
 
     if args.candidates is not None or args.seed is not None or args.timesteps is not None:
         parser.error("--n-trials runs a study: use --n-timesteps and --seeds, not "

@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import importlib
 
+from gymnasium.envs.registration import register, registry
+
 from . import _moved
 
 __version__ = "0.1.0"
@@ -45,7 +47,6 @@ MAX_EPISODE_STEPS = 1000
 
 
 def _register() -> None:
-    from gymnasium.envs.registration import register, registry
 
     entries = {
         "SlipSteerRover-v0": ("SlipSteerRoverEnv", "make_slip_vector", {}),

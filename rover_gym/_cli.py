@@ -10,6 +10,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from ._io import write_text
+
 
 class ArgumentParser(argparse.ArgumentParser):
     """``argparse.ArgumentParser`` whose errors are one line, ``<prog>: error: <message>``,
@@ -88,7 +90,6 @@ def table_to(path):
     if path is None:
         yield
         return
-    from ._io import write_text
 
     buffer = io.StringIO()
     with contextlib.redirect_stdout(_Tee(sys.stdout, buffer)):

@@ -14,6 +14,8 @@ from __future__ import annotations
 import zlib
 from pathlib import Path
 
+import numpy as np
+
 __all__ = ["COMPILED_SOURCES", "FINGERPRINT", "JIT_OPTIONS", "check_cache", "python_function"]
 
 COMPILED_SOURCES = (
@@ -74,7 +76,6 @@ def flat_broadcast(*values):
     or of size 1 where it is a scalar or of size 1 (the loops read it as ``a[i % a.size]``,
     without a broadcast copy). ``out.reshape(shape)[()]`` then gives an array, or a numpy
     scalar for scalar arguments, as a numpy ufunc would."""
-    import numpy as np
 
     arrays = [np.asarray(v, dtype=np.float64) for v in values]
     shape = np.broadcast_shapes(*(a.shape for a in arrays))

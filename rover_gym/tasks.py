@@ -21,11 +21,14 @@ the batched functions map them. The reward terms are the env's
 
 from __future__ import annotations
 
+import csv
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+from scipy.interpolate import CubicSpline
 
 from . import _jit
 from ._jit import JIT_OPTIONS
@@ -306,7 +309,6 @@ def point_turn(turn_angle: float, x: float = 0.0, y: float = 0.0, heading: float
 def read_waypoints(file) -> np.ndarray:
     """The (N, 2) waypoints of a CSV file of two columns x, y in metres (a header line of
     names is skipped; blank lines too)."""
-    import csv
 
     rows = []
     with open(file, newline="") as fh:
@@ -342,7 +344,6 @@ def from_waypoints(
     consecutive ones at the same place, or a fitted curvature above 1 / ``min_radius``
     (with where it peaks): a path the rover cannot be asked to follow.
     """
-    from scipy.interpolate import CubicSpline
 
     pts = np.asarray(waypoints, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 2:
@@ -651,7 +652,6 @@ def as_path(path, min_radius: float = 5.0) -> Path:
     an (N, 2) array of waypoints (m), or the name of a CSV file of them (x, y columns,
     :func:`read_waypoints`); waypoints are fitted by :func:`from_waypoints` with the
     curvature bound 1 / ``min_radius``. Raises ValueError naming the problem."""
-    import os
 
     if isinstance(path, Path):
         if path.n_points < 2 or not (

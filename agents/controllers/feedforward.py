@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.optimize import brentq
 
 from rover_gym.analysis import steady_state
 from rover_gym.physics import linear, steering
@@ -165,7 +166,6 @@ class SteadyStateFeedforward(LinearFeedforward):
         sideslip angle beta of that steady state (NaN, NaN where there is none)."""
         if slope == 0.0:
             return 0.0, 0.0
-        from scipy.optimize import brentq
 
         speed = self.cfg.target_speed
         if self.cfg.target_speed_range is not None:

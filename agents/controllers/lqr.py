@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.linalg import expm, solve_discrete_are
 
 from rover_gym.analysis import steady_state
 
@@ -14,7 +15,6 @@ from .feedforward import SteadyStateFeedforward
 def zero_order_hold(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """(A_d, B_d (n, 1)) of x[k+1] = A_d x[k] + B_d u[k] for dx/dt = A x + B u with u held
     over each period ``dt``: the exact discretisation by the matrix exponential."""
-    from scipy.linalg import expm
 
     n = a.shape[0]
     block = np.zeros((n + 1, n + 1))
@@ -27,7 +27,6 @@ def discrete_lqr(a: np.ndarray, b: np.ndarray, q, r: float, dt: float) -> np.nda
     """The gain K of u[k] = -K x[k] minimising sum(x' Q x + r u^2) for dx/dt = A x + B u
     sampled with :func:`zero_order_hold` (the discrete Riccati equation of
     :mod:`scipy.linalg`)."""
-    from scipy.linalg import solve_discrete_are
 
     ad, bd = zero_order_hold(a, b, dt)
     q = np.diag(q) if np.ndim(q) == 1 else np.asarray(q)

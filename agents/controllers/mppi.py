@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 
+from rover_gym.envs.rollout import Rollouts
+
 from .base import Controller
 from .lqr import LQRController
 
@@ -94,7 +96,6 @@ class MPPIController(Controller):
         **kwargs,
     ):  # fmt: skip
         super().__init__(env, **kwargs)
-        from rover_gym.envs.rollout import Rollouts
 
         if feedback is None:
             feedback = self.mode == "slip"

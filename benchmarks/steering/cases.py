@@ -8,6 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
+# the compiled physics, the agents and matplotlib are imported in the functions that use
+# them: rover-bench --help and a report from a saved CSV (--summary-from) need none of it
+
 ENV_IDS = {"slip": "SlipSteerRover-v0", "conventional": "ConventionalSteerRover-v0"}
 BAR = 0.10  # m: the RMS cross-track error a completed case must meet to count as followed
 MPPI_DEFAULTS = {"samples": 256, "horizon": 30}

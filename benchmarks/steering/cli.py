@@ -27,6 +27,9 @@ from .reporting import (
 )
 from .run import agent_is_slip, run_benchmark
 
+# the compiled physics, the agents and matplotlib are imported in the functions that use
+# them: rover-bench --help and a report from a saved CSV (--summary-from) need none of it
+
 
 def main(argv=None) -> int:
     parser = ArgumentParser(prog="rover-bench", description=__doc__.split("\n")[0])

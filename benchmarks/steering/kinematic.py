@@ -6,6 +6,9 @@ import math
 
 import numpy as np
 
+# the compiled physics, the agents and matplotlib are imported in the functions that use
+# them: rover-bench --help and a report from a saved CSV (--summary-from) need none of it
+
 
 def kinematic_prediction(
     vehicle: str,

@@ -8,6 +8,9 @@ import numpy as np
 
 from .cases import ENV_IDS
 
+# the compiled physics, the agents and matplotlib are imported in the functions that use
+# them: rover-bench --help and a report from a saved CSV (--summary-from) need none of it
+
 POINT_TURNS = ((30.0, 0.0), (90.0, 0.0), (180.0, 0.0), (90.0, 10.0))
 
 

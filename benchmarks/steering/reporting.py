@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import csv
 import math
+from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
 from .cases import BAR, ENV_IDS
 from .point_turns import point_turn_table
+
+# the compiled physics, the agents and matplotlib are imported in the functions that use
+# them: rover-bench --help and a report from a saved CSV (--summary-from) need none of it
 
 CONTROLLER_ORDER = (
     "kinematic_ackermann", "linear_feedforward_pure", "linear_feedforward",
@@ -143,7 +148,6 @@ def summary_tables(rows: list[dict]) -> str:
     5. the open problems: feasible cases no non-privileged controller of a mode follows
        within the bar.
     """
-    from collections import defaultdict
 
     groups = defaultdict(list)
     for r in rows:
@@ -377,7 +381,6 @@ def turns_beside(csv: Path) -> Path | None:
 
 
 def read_csv(path: Path) -> list[dict]:
-    import csv
 
     rows = []
     with open(path) as fh:

@@ -6,6 +6,9 @@ import time
 
 from .cases import ENV_IDS, MPPI_DEFAULTS, certify_case, path_length
 
+# the compiled physics, the agents and matplotlib are imported in the functions that use
+# them: rover-bench --help and a report from a saved CSV (--summary-from) need none of it
+
 
 def agent_reads_target_speed(model_path: str) -> bool:
     """Whether the model was trained with ``target_speed_range`` (the speed observed)."""

@@ -29,6 +29,8 @@ import math
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np
+from gymnasium.utils import seeding
+from scipy.optimize import brentq
 
 from .. import tasks
 from ..physics.steering import STEER_MODES, STEERINGS, control_steer, kinematic_control_angle
@@ -148,7 +150,6 @@ def curve_steady_state(
         if f_hi * f_lo <= 0.0:
             break
         lo, f_lo, step = hi, f_hi, step * 1.6
-    from scipy.optimize import brentq
 
     delta = brentq(lambda d: excess(solve(d)), lo, hi, xtol=1e-12, rtol=1e-12)
     return solve(delta)
@@ -321,7 +322,6 @@ def certify_task(
     """:func:`certify` on a named task's path (:func:`rover_gym.tasks.make_path`; the
     ``random`` task draws its path as the env does at ``reset(seed=seed)`` with the default
     configuration)."""
-    from gymnasium.utils import seeding
 
     rng = seeding.np_random(seed)[0] if task == "random" else None
     path = tasks.make_path(task, rng, **path_kwargs)

@@ -20,6 +20,7 @@ import numpy as np
 from .._cli import ArgumentParser
 from .._io import write_text
 from ..physics import steering, tires
+from ..physics.kinematics import kinematic_steady_state
 from ..physics.linear import linear_model
 from ..physics.vehicles import LRV, MER
 from . import steady_state
@@ -159,7 +160,6 @@ def _kinematic_vs_dynamic(number, vehicle, top):
     for radius, sweep in sweeps.items():
         v = sweep.speeds
         delta = float(steering.min_radius_angle(vehicle, radius))
-        from ..physics.kinematics import kinematic_steady_state
 
         kin = [kinematic_steady_state(vehicle, delta, -delta, s) for s in v]
         panels[0].series += [

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
+from scipy.optimize import brentq
 
 from .. import _jit
 from .._jit import JIT_OPTIONS
@@ -998,7 +999,6 @@ def point_turn_breakaway(vehicle: VehicleParams | str, interaction: bool = True)
 
     if not interaction:
         return resisting(0.0) / lever_sum
-    from scipy.optimize import brentq
 
     top = float(vehicle.mu_x_max * fz.min())  # the drive cannot give more
     excess = lambda dfx: dfx * lever_sum - resisting(dfx)  # noqa: E731

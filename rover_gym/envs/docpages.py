@@ -16,21 +16,24 @@ import re
 import sys
 from pathlib import Path
 
+import gymnasium as gym
+
+import rover_gym  # noqa: F401  (registers the ids)
+from rover_gym._io import write_text
+
+from .rover_env import env_class
+
 __all__ = ["env_page", "index_page", "pages", "documented_kwargs", "main"]
 
 _KWARG_ROW = re.compile(r"^\s*\|\s*``(\w+)``\s*\|", re.MULTILINE)
 
 
 def _env_class(env_id: str):
-    from .rover_env import env_class
 
     return env_class(env_id)
 
 
 def _spec(env_id: str):
-    import gymnasium as gym
-
-    import rover_gym  # noqa: F401  (registers the ids)
 
     return gym.spec(env_id)
 
@@ -53,7 +56,6 @@ def _cell(text) -> str:
 
 def env_page(env_id: str) -> str:
     """The Markdown page of one registered id."""
-    import gymnasium as gym
 
     spec = _spec(env_id)
     cls = _env_class(env_id)
@@ -116,7 +118,6 @@ def env_page(env_id: str) -> str:
 
 def index_page() -> str:
     """The environments' overview page: one row per registered id."""
-    import rover_gym
 
     lines = [
         "# Environments",
@@ -148,7 +149,6 @@ def index_page() -> str:
 
 def pages() -> dict[str, str]:
     """{path under docs/: Markdown} of every environment page and the index."""
-    import rover_gym
 
     out = {"environments/index.md": index_page()}
     for env_id in rover_gym.ENV_IDS:
@@ -162,7 +162,6 @@ def main(argv=None) -> int:
     if len(argv) != 1:
         print("usage: python -m rover_gym.envs.docpages OUT", file=sys.stderr)
         return 2
-    from rover_gym._io import write_text
 
     for rel, text in pages().items():
         target = Path(argv[0]) / rel

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+from gymnasium import spaces
 
 from .reward import REWARD_TERMS
 
@@ -334,7 +335,6 @@ class ActionLayout(_Elements):
         return self.elements[self.names.index(name)].scale
 
     def space(self):
-        from gymnasium import spaces
 
         return spaces.Box(-1.0, 1.0, (self.size,), np.float32)
 
@@ -421,7 +421,6 @@ class ObservationLayout(_Elements):
         return np.array([k for k, e in enumerate(self.elements) if e.source == source], dtype=int)
 
     def space(self):
-        from gymnasium import spaces
 
         return spaces.Box(-OBS_LIMIT, OBS_LIMIT, (self.size,), np.float32)
 

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import fields
 
 import gymnasium as gym
 
 from .config import EnvConfig
 from .core import RoverCore
+from .render import Renderer
 
 __all__ = [
     "RoverEnv",
@@ -281,7 +283,6 @@ class RoverEnv(ActionScales, gym.Env):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode to gym.make")
             return None
-        from .render import Renderer
 
         if self._renderer is None:
             self._renderer = Renderer(self.cfg, mode=self.render_mode)
@@ -302,7 +303,6 @@ class RoverEnv(ActionScales, gym.Env):
 def env_class(env_id: str) -> type[RoverEnv]:
     """The rover env class a registered id's entry point names; ValueError for an id that
     is not a rover env."""
-    import importlib
 
     try:
         entry = gym.spec(env_id).entry_point

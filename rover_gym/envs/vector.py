@@ -16,6 +16,7 @@ from gymnasium.vector.utils import batch_space
 
 from .. import tasks
 from .core import RoverCore
+from .render import Renderer
 from .rover_env import ActionScales, _build_config
 
 __all__ = ["RoverVectorEnv", "make_slip_vector", "make_conventional_vector"]
@@ -100,7 +101,6 @@ class RoverVectorEnv(ActionScales, VectorEnv):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        from .render import Renderer
 
         if self._renderer is None:
             self._renderer = Renderer(self.cfg, mode="rgb_array")

@@ -20,6 +20,8 @@ by wheel, and the batched functions below map them over their (broadcast) argume
 
 from __future__ import annotations
 
+import functools
+import inspect
 import math
 
 import numpy as np
@@ -57,8 +59,6 @@ _NON_NEGATIVE = {"m0", "c1", "margin"}
 def _validated(fn):
     """Check a tire function's inputs (finite; loads, friction and stiffness positive) and
     raise ValueError naming the argument; ``fn.unchecked`` skips the checks (solver loops)."""
-    import functools
-    import inspect
 
     names = list(inspect.signature(fn).parameters)
 
