@@ -46,7 +46,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import rover_gym  # noqa: F401
-from benchmarks.throughput import _interleaved_medians, drive_actions
+from benchmarks.throughput import drive_actions, interleaved_medians
 from rover_gym._cli import ArgumentParser, table_to
 from rover_gym._io import write_json
 from rover_gym.envs import kernels
@@ -201,8 +201,8 @@ def _drive_env(max_wheel_speed: float, integrator: str = "rk4"):
 def _substeps(env) -> int:
     """The substeps the env's rover 0 takes in its next control period (kernels.substeps_of)."""
     y = env.core.y[0]
-    return int(kernels.substeps_of(y[3], y[4], y[5], env.core._geom, env.core._cfg_f,
-                                   env.core._cfg_i))  # fmt: skip
+    return int(kernels.substeps_of(y[3], y[4], y[5], env.core.geom, env.core.cfg_floats,
+                                   env.core.cfg_ints))  # fmt: skip
 
 
 def top_speed(seconds: float = 10.0, substeps: int = 4) -> dict:
@@ -268,7 +268,7 @@ def step_costs(repeats: int = 15, number: int = 200) -> dict:
             key = (limit, integrator)
             runners[key] = run
             substeps[key] = _substeps(env)
-    times = _interleaved_medians(runners, dict.fromkeys(runners, number), repeats)
+    times = interleaved_medians(runners, dict.fromkeys(runners, number), repeats)
     return {
         f"{limit:g} m/s {integrator}": {"wheel_speed_limit": float(limit),
                                         "step_s": times[(limit, integrator)],

@@ -94,7 +94,7 @@ def _random_action_runner(env):
     return run
 
 
-def _interleaved_medians(runners: dict, counts: dict, repeats: int) -> dict:
+def interleaved_medians(runners: dict, counts: dict, repeats: int) -> dict:
     """Median seconds per step of each runner, the repeats taken in turn (A, B, C, A, B, C,
     ...) so that a drift of the machine's speed hits every env alike."""
     times = {name: [] for name in runners}
@@ -117,7 +117,7 @@ def single_step_times(repeats: int, number: int) -> dict:
         name: _random_action_runner(gym.make(eid, **kw)) for name, (eid, kw, _) in cases.items()
     }
     counts = {name: max(count, 10) for name, (_, _, count) in cases.items()}
-    return _interleaved_medians(runners, counts, repeats)
+    return interleaved_medians(runners, counts, repeats)
 
 
 def _restore(state: tuple, saved: list) -> None:
@@ -138,11 +138,11 @@ def single_step_breakdown(repeats: int, number: int) -> dict:
         env = gym.make("SlipSteerRover-v0", substeps=substeps).unwrapped
         env.reset(seed=0)
         core = env.core
-        state = core._state()
+        state = core.kernel_state()
         saved = [a.copy() for a in state]
         action = np.array([[0.3, 0.1]])
-        args = (action, state, core._model(), core._paths(), core._new_outputs())
-        kernel = core._kernel
+        args = (action, state, core.kernel_model(), core.kernel_paths(), core.new_outputs())
+        kernel = core.step_kernel
 
         def run(k):
             for _ in range(k):
@@ -171,7 +171,7 @@ def single_step_breakdown(repeats: int, number: int) -> dict:
             entry(*args)
 
     # taken in turn, so that a drift of the machine's speed hits the differences' terms alike
-    times = _interleaved_medians(
+    times = interleaved_medians(
         {"four": run4, "eight": run8, "restore": restore, "unbox": unbox},
         dict.fromkeys(("four", "eight", "restore", "unbox"), number),
         repeats,
@@ -255,7 +255,7 @@ def substep_sweep(repeats: int, number: int, counts=(3, 4, 5, 8, 10)) -> dict:
         env = gym.make("SlipSteerRover-v0", substeps=substeps)
         error = float(np.hypot(*(end_position(substeps) - reference)))
         out[substeps] = {"error_20s_m": error, "runner": _random_action_runner(env)}
-    times = _interleaved_medians(
+    times = interleaved_medians(
         {k: v.pop("runner") for k, v in out.items()}, dict.fromkeys(out, number), repeats
     )
     for substeps, seconds in times.items():
@@ -279,9 +279,9 @@ def vector_breakdown(repeats: int, n: int = 4096, counts=(3, 4, 6, 8)) -> dict:
         core = vec.unwrapped.core
         action = np.random.default_rng(0).uniform(-0.3, 0.3, (n, 2))
         action[:, 0] = 0.5
-        state = core._state()
+        state = core.kernel_state()
         saved = [a.copy() for a in state]
-        args = (action, state, core._model(), core._paths(), core._new_outputs())
+        args = (action, state, core.kernel_model(), core.kernel_paths(), core.new_outputs())
 
         def run(k):
             for _ in range(k):
@@ -413,7 +413,7 @@ def mppi_step_time(repeats: int, samples: int = 512, horizon: int = 30) -> dict:
             for t in range(horizon):
                 rollouts.core.step_batch(np.ascontiguousarray(actions[:, t]))
 
-    run, steps_run = _interleaved_medians({"run": runs, "stepped": stepped},
+    run, steps_run = interleaved_medians({"run": runs, "stepped": stepped},
                                           {"run": 3, "stepped": 3}, repeats).values()  # fmt: skip
     return {
         "step_s": step,

@@ -36,6 +36,7 @@ from ._vmath import clip
 
 __all__ = [
     "PATH_SPACING",
+    "sample_count",
     "TASKS",
     "Path",
     "PathBatch",
@@ -216,7 +217,8 @@ def random_curvature(rng, n, spacing, min_radius, modes, out):
         out[k] = out[k] * scale * clip((k * spacing) / 3.0, 0.0, 1.0)
 
 
-def _samples(length: float, spacing: float = PATH_SPACING) -> int:
+def sample_count(length: float, spacing: float = PATH_SPACING) -> int:
+    """The samples of a path of ``length`` (m) at ``spacing``: both ends included."""
     if not (length > 0 and math.isfinite(length)):
         raise ValueError(f"path length must be positive and finite, got {length}")
     return int(round(length / spacing)) + 1
@@ -228,32 +230,32 @@ def circle(radius: float = 20.0, laps: float = 1.0, direction: int = 1) -> Path:
         raise ValueError(f"radius must be positive, got {radius}")
     if direction not in (1, -1):
         raise ValueError("direction must be 1 (left) or -1 (right)")
-    n = _samples(2 * math.pi * radius * laps)
+    n = sample_count(2 * math.pi * radius * laps)
     return Path.from_curvature(np.full(n, direction / radius), name="circle")
 
 
 def straight(length: float = 30.0) -> Path:
     """A straight line along +X (across the slope)."""
-    return Path.from_curvature(np.zeros(_samples(length)), name="straight")
+    return Path.from_curvature(np.zeros(sample_count(length)), name="straight")
 
 
 def figure_eight(radius: float = 10.0) -> Path:
     """A left circle then a right circle of ``radius`` (m), crossing at the start."""
-    n = _samples(2 * math.pi * radius)
+    n = sample_count(2 * math.pi * radius)
     kappa = np.concatenate([np.full(n, 1.0 / radius), np.full(n - 1, -1.0 / radius)])
     return Path.from_curvature(kappa, name="figure_eight")
 
 
 def slalom(length: float = 60.0, amplitude: float = 2.0, wavelength: float = 20.0) -> Path:
     """A sinusoidal curvature slalom of lateral amplitude about ``amplitude`` (m)."""
-    s = np.arange(_samples(length)) * PATH_SPACING
+    s = np.arange(sample_count(length)) * PATH_SPACING
     k = 2 * math.pi / wavelength
     return Path.from_curvature(amplitude * k * k * np.sin(k * s), name="slalom")
 
 
 def traverse_turn(leg: float = 15.0, radius: float = 5.0) -> Path:
     """Traverse the slope along +X, turn up-slope through 180 degrees, traverse back."""
-    n_leg, n_turn = _samples(leg), _samples(math.pi * radius)
+    n_leg, n_turn = sample_count(leg), sample_count(math.pi * radius)
     # n_turn - 1 samples of curvature: the arcs turn by (n_turn - 1) * spacing * kappa, set
     # to exactly pi so the return leg runs exactly along -X
     kappa_turn = math.pi / ((n_turn - 1) * PATH_SPACING)
@@ -276,7 +278,7 @@ def random_path(
     """
     if not (min_radius > 0):
         raise ValueError(f"min_radius must be positive, got {min_radius}")
-    n = _samples(length)
+    n = sample_count(length)
     kappa = np.empty(n)
     random_curvature(rng, n, PATH_SPACING, float(min_radius), int(modes), kappa)
     return Path.from_curvature(kappa, name="random")

@@ -366,8 +366,8 @@ def test_compiled_resets_draw_what_the_reset_of_one_rover_draws(monkeypatch):
     # draws and the options in Python, the same compiled draw and start functions) on
     # twin cores seeded alike: every array of the episode's start bit for bit, and the
     # Generators left in the same state; the configurations reach every draw
+    from rover_gym.envs.config import build_config
     from rover_gym.envs.core import RoverCore
-    from rover_gym.envs.rover_env import _build_config
 
     configs = [
         ("slip", {"task": "random", "target_speed_range": (0.3, 2.0)}),
@@ -377,7 +377,7 @@ def test_compiled_resets_draw_what_the_reset_of_one_rover_draws(monkeypatch):
         ("slip", {"task": "straight", "slope_deg_range": (0.0, 20.0), "path_length": 8.0}),
     ]  # fmt: skip
     for mode, kwargs in configs:
-        cores = [RoverCore(_build_config(mode, dict(kwargs)), 5) for _ in range(2)]
+        cores = [RoverCore(build_config(mode, dict(kwargs)), 5) for _ in range(2)]
         for core in cores:
             for i in range(5):
                 core.seed(i, 100 + i)
@@ -591,8 +591,8 @@ def test_a_10_m_s_wheel_speed_limit_integrates_stably_at_the_default_substeps(in
     for _ in range(80):
         if integrator == "etdrk4":  # never more than its substeps, however fast the wheels
             y = env.core.y[0]
-            assert kernels.substeps_of(y[3], y[4], y[5], env.core._geom, env.core._cfg_f,
-                                       env.core._cfg_i) == env.cfg.substeps  # fmt: skip
+            assert kernels.substeps_of(y[3], y[4], y[5], env.core.geom, env.core.cfg_floats,
+                                       env.core.cfg_ints) == env.cfg.substeps  # fmt: skip
         env.step(np.array([1.0, 0.0], np.float32))
     mid = _library_solution(env, y0, [1.0, 0.0], 8.0, full=True)
     for _ in range(20):

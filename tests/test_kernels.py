@@ -26,10 +26,9 @@ from hypothesis import strategies as st
 import rover_gym
 from rover_gym.envs import _compiled
 from rover_gym.envs import layout as L
-from rover_gym.envs.config import DEFAULT_RANDOMIZE, STEER_MODES
+from rover_gym.envs.config import DEFAULT_RANDOMIZE, STEER_MODES, build_config
 from rover_gym.envs.core import RoverCore
 from rover_gym.envs.reward import REWARD_TERMS
-from rover_gym.envs.rover_env import _build_config
 from rover_gym.physics import dynamics
 from rover_gym.physics.vehicles import MER, VehicleParams
 from rover_gym.tasks import POINT_TURN, TASKS
@@ -180,7 +179,7 @@ def test_the_kernel_equals_the_reference_on_turns_on_the_spot(kwargs, random_sta
 
 
 def _compare_with_the_reference(steering, kwargs, seed, random_states):
-    core = RoverCore(_build_config(steering, kwargs), 3)
+    core = RoverCore(build_config(steering, kwargs), 3)
     rng = np.random.default_rng(seed)
     for i in range(core.n):
         core.seed(i, seed + i)
@@ -201,7 +200,7 @@ def test_a_non_default_reward_weight_read_from_another_slot_is_caught():
     # the bug this file was written for: the control-rate weight read from the control
     # period's slot gives another reward than the reference at these settings
     kwargs = {"reward_weights": {"control_rate": 1.0}, "control_dt": 0.05, "substeps": 2}
-    core = RoverCore(_build_config("slip", kwargs), 2)
+    core = RoverCore(build_config("slip", kwargs), 2)
     for i in range(2):
         core.seed(i, i)
         core.reset_row(i)

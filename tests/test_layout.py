@@ -31,15 +31,16 @@ def test_layouts_follow_the_public_names():
 def test_the_core_sizes_its_arrays_from_the_layouts():
     core = gym.make("SlipSteerRover-v0").unwrapped.core
     assert core.table.shape[1] == len(layout.Rover)
-    assert core._cfg_f.shape == (len(layout.Cfg),) and core._cfg_i.shape == (len(layout.ICfg),)
-    assert core._geom.shape == (len(layout.Geom), core.n_wheels)
-    obs, flags, wheel, scalar = core._new_outputs()
+    assert core.cfg_floats.shape == (len(layout.Cfg),)
+    assert core.cfg_ints.shape == (len(layout.ICfg),)
+    assert core.geom.shape == (len(layout.Geom), core.n_wheels)
+    obs, flags, wheel, scalar = core.new_outputs()
     assert flags.shape[0] == len(layout.Flag) and wheel.shape[0] == len(layout.WheelOut)
     assert scalar.shape[0] == len(layout.ScalarOut)
     # each reward weight sits in its own configuration column
     weights = core.cfg.reward_weights
     np.testing.assert_array_equal(
-        core._cfg_f[list(layout.REWARD_COLUMNS)], [weights[t] for t in REWARD_TERMS]
+        core.cfg_floats[list(layout.REWARD_COLUMNS)], [weights[t] for t in REWARD_TERMS]
     )
 
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -13,7 +13,14 @@ from ..physics.vehicles import VehicleParams
 from ..physics.vehicles import get as get_vehicle
 from .layout import INTEGRATORS, LAG_STEP
 
-__all__ = ["EnvConfig", "DEFAULT_REWARD_WEIGHTS", "DEFAULT_RANDOMIZE", "STEER_MODES"]
+__all__ = [
+    "EnvConfig",
+    "ENV_KWARGS",
+    "build_config",
+    "DEFAULT_REWARD_WEIGHTS",
+    "DEFAULT_RANDOMIZE",
+    "STEER_MODES",
+]
 
 DEFAULT_REWARD_WEIGHTS = {
     "progress": 1.0,
@@ -297,3 +304,18 @@ class EnvConfig:
             else:
                 raise ValueError(f"path_length does not apply to the {self.task} task")
         return out
+
+
+ENV_KWARGS = tuple(f.name for f in fields(EnvConfig) if f.name != "steering")
+
+
+def build_config(steering: str, kwargs: dict) -> EnvConfig:
+    """The configuration of a ``steering`` env from ``gym.make``'s keyword arguments, which
+    must be of :data:`ENV_KWARGS` (an unknown one raises ``TypeError`` naming the valid ones)."""
+    unknown = sorted(set(kwargs) - set(ENV_KWARGS))
+    if unknown:
+        raise TypeError(
+            f"unexpected keyword argument(s) {unknown}; "
+            f"valid keyword arguments are {list(ENV_KWARGS)}"
+        )
+    return EnvConfig.build(steering, **kwargs)

@@ -215,11 +215,11 @@ class RoverCore:
         else:
             self.paths = tasks.PathBatch.stack(
                 [tasks.straight(1.0)] * num_envs,
-                width=tasks._samples(cfg.path_length or 60.0),
+                width=tasks.sample_count(cfg.path_length or 60.0),
             )
         self.path_index = np.zeros(num_envs, dtype=np.int64)
         self.progress = np.zeros(num_envs)
-        self._geom, self._cfg_f, self._cfg_i = self._configuration()
+        self.geom, self.cfg_floats, self.cfg_ints = self._configuration()
         self._lookahead = np.array(cfg.lookahead, dtype=float)
         self._obs_codes, self._obs_scales = self.obs_layout.codes(), self.obs_layout.scales()
         self._out = None  # the outputs of the last step (the info hands out views of them)
@@ -234,7 +234,7 @@ class RoverCore:
         self._typed_rngs = _TypedGenerators()  # see _rng_list
         # the step, and the step with the resets (step_autoreset): the one this core is
         # built for (``autoreset``: a vector env's) compiled now, the other at its first use
-        self._kernel = StepKernel(num_envs)
+        self.step_kernel = StepKernel(num_envs)
         self._reset_kernel = StepKernel(num_envs)
         self._autoreset = bool(autoreset)
         self._compile()
@@ -324,14 +324,18 @@ class RoverCore:
         """Compile (or load from numba's cache) every kernel this core calls, now rather
         than inside a step, with Ctrl-C held back until it is done."""
         rows = np.zeros(0, dtype=np.int64)
-        out = self._new_outputs()
+        out = self.new_outputs()
 
         def warmup():
-            kernels.observe_rows(rows, self._state(), self._model(), self._paths(), out[0])
+            kernels.observe_rows(
+                rows, self.kernel_state(), self.kernel_model(), self.kernel_paths(), out[0]
+            )
             self._task_errors(0)
             # the resets, on copies (nothing of this core changes)
-            state, model, paths = (tuple(np.copy(a) for a in arrays) for arrays in
-                                   (self._state(), self._model(), self._paths()))  # fmt: skip
+            state, model, paths = (
+                tuple(np.copy(a) for a in arrays)
+                for arrays in (self.kernel_state(), self.kernel_model(), self.kernel_paths())
+            )
             spare = np.random.default_rng(0)
             drawn = np.empty(len(Drawn))
             kernels.draw_row(typed.List([spare]), 0, self._draw, model[0], paths,
@@ -342,12 +346,12 @@ class RoverCore:
                                model, paths)  # fmt: skip
 
         action = np.zeros((self.n, self.action_dim))
-        args = (action, self._state(), self._model(), self._paths(), out)
+        args = (action, self.kernel_state(), self.kernel_model(), self.kernel_paths(), out)
         if self._autoreset:
             self._reset_kernel.prepare((*args, self._resets(np.zeros(self.n, bool), False)),
                                        warmup)  # fmt: skip
         else:
-            self._kernel.prepare(args, warmup)
+            self.step_kernel.prepare(args, warmup)
 
     def __getstate__(self):
         state = dict(self.__dict__)
@@ -380,7 +384,7 @@ class RoverCore:
         if cfg.task == "random":
             kwargs = cfg.path_kwargs()
             d[Draw.RANDOM_PATH] = 1.0
-            d[Draw.PATH_SAMPLES] = tasks._samples(kwargs.get("length", 60.0))
+            d[Draw.PATH_SAMPLES] = tasks.sample_count(kwargs.get("length", 60.0))
             d[Draw.MIN_RADIUS] = kwargs["min_radius"]
             d[Draw.MODES] = tasks.RANDOM_PATH_MODES
         d[Draw.POINT_TURN] = float(cfg.task == tasks.POINT_TURN)
@@ -471,7 +475,7 @@ class RoverCore:
         self._restore_task_path(i)
         drawn = np.empty(len(Drawn))
         with interrupts_kept():
-            kernels.draw_row(self._rng_list((i,)), i, self._draw, self.table, self._paths(),
+            kernels.draw_row(self._rng_list((i,)), i, self._draw, self.table, self.kernel_paths(),
                              self.paths.spacing, drawn)  # fmt: skip
         if "slope_deg" in options:
             self.slope[i] = math.radians(options["slope_deg"])
@@ -485,8 +489,8 @@ class RoverCore:
         initial = options.get("initial_state", _NO_INITIAL)
         if self._noisy_cfg:  # drawn last
             self.noise_rngs[i] = np.random.default_rng(int(rng.integers(2**63)))
-        kernels.start_episode(i, drawn, initial, self._state(), self.pending, self._model(),
-                              self._paths())  # fmt: skip
+        kernels.start_episode(i, drawn, initial, self.kernel_state(), self.pending,
+                              self.kernel_model(), self.kernel_paths())  # fmt: skip
 
     def reset_rows(self, rows) -> None:
         """New episodes (no options) for ``rows``, the draws of :meth:`reset_row` for each:
@@ -502,8 +506,8 @@ class RoverCore:
         for i in rows[self._own_path[rows]]:
             self._restore_task_path(int(i))
         with interrupts_kept():
-            kernels.reset_rows(rows, self._rng_list(rows), self._draw, self._state(),
-                               self.pending, self._model(), self._paths())  # fmt: skip
+            kernels.reset_rows(rows, self._rng_list(rows), self._draw, self.kernel_state(),
+                               self.pending, self.kernel_model(), self.kernel_paths())  # fmt: skip
 
     def _rng_list(self, rows) -> typed.List:
         """The rovers' Generators as a numba typed list (the same objects: a draw in
@@ -583,8 +587,10 @@ class RoverCore:
         """Run the kernel; returns (obs, reward, terminated, truncated), the info stays in
         ``self._out`` for :meth:`batch_info` / :meth:`row_infos`."""
         action = self._actuate(self._shaped_action(action, (self.n, self.action_dim)), False)
-        obs, flags, wheel, scalar = out = self._new_outputs()
-        bad = self._kernel((action, self._state(), self._model(), self._paths(), out))
+        obs, flags, wheel, scalar = out = self.new_outputs()
+        bad = self.step_kernel(
+            (action, self.kernel_state(), self.kernel_model(), self.kernel_paths(), out)
+        )
         if bad >= 0:
             raise self._bad_action(action, bad, single=False)
         self._out = (wheel, scalar, flags)
@@ -624,10 +630,10 @@ class RoverCore:
                 flags[:, before] = False
             return obs, reward, terminated, truncated, terminal_obs, terminal_state
         action = self._actuate(self._shaped_action(action, (n, self.action_dim)), False)
-        obs, flags, wheel, scalar = out = self._new_outputs()
+        obs, flags, wheel, scalar = out = self.new_outputs()
         resets = self._resets(before, at_end)
-        bad = self._reset_kernel((action, self._state(), self._model(), self._paths(), out,
-                                  resets))  # fmt: skip
+        bad = self._reset_kernel((action, self.kernel_state(), self.kernel_model(),
+                                  self.kernel_paths(), out, resets))  # fmt: skip
         if bad >= 0:
             raise self._bad_action(action, bad, single=False)
         self._out = (wheel, scalar, flags)
@@ -666,7 +672,9 @@ class RoverCore:
         obs = np.empty((1, self.obs_dim), np.float32)
         wheel = np.empty((len(WheelOut), 1, self.n_wheels))
         out = (obs, flags, wheel, scalar)
-        bad = self._kernel((action, self._state(), self._model(), self._paths(), out))
+        bad = self.step_kernel(
+            (action, self.kernel_state(), self.kernel_model(), self.kernel_paths(), out)
+        )
         if bad >= 0:
             raise self._bad_action(action, bad, single=True)
         self._out = (wheel, scalar, flags)
@@ -705,10 +713,12 @@ class RoverCore:
         [-10, 10], of the given rows (default all)."""
         rows = np.arange(self.n) if rows is None else np.asarray(rows, dtype=np.int64)
         out = np.empty((self.n, self.obs_dim), np.float32)
-        kernels.observe_rows(rows, self._state(), self._model(), self._paths(), out)
+        kernels.observe_rows(
+            rows, self.kernel_state(), self.kernel_model(), self.kernel_paths(), out
+        )
         return self._noisy(out[rows], rows.tolist())
 
-    def _new_outputs(self) -> tuple:
+    def new_outputs(self) -> tuple:
         """Fresh kernel outputs (obs, flags, per-wheel, per-rover): the info hands out views
         of them, so every step gets its own."""
         n = self.n
@@ -719,14 +729,21 @@ class RoverCore:
             np.empty((len(ScalarOut), n)),
         )
 
-    def _state(self) -> tuple:
+    def kernel_state(self) -> tuple:
+        """The rovers' mutable state as the compiled step and rollouts take it (in the
+        order of their ``state`` argument; the arrays themselves, not copies)."""
         return (self.y, self.prev_action, self.control_angles, self.steps, self.path_index,
                 self.progress)  # fmt: skip
 
-    def _model(self) -> tuple:
-        return (self.table, self.flat_loads, self._geom, self._cfg_f, self._cfg_i,
+    def kernel_model(self) -> tuple:
+        """The constant inputs of the compiled step and rollouts: the per-rover table, the
+        flat-ground loads, the wheel geometry, the configuration floats and integers (by
+        :mod:`.layout`), the look-ahead distances and the observation's codes and scales."""
+        return (self.table, self.flat_loads, self.geom, self.cfg_floats, self.cfg_ints,
                 self._lookahead, self._obs_codes, self._obs_scales)  # fmt: skip
 
-    def _paths(self) -> tuple:
+    def kernel_paths(self) -> tuple:
+        """The rovers' paths as the compiled step and rollouts take them (x, y, heading,
+        curvature (N, width) and the sample counts)."""
         p = self.paths  # rebuilt per call: set() may widen (replace) the arrays
         return (p.x, p.y, p.heading, p.curvature, p.n_points)

@@ -130,11 +130,11 @@ class Rollouts:
         out = RolloutResult(self.k, h, self.action_dim, states)
         core = self.core
         if self._out is None:
-            self._out = core._new_outputs()
+            self._out = core.new_outputs()
         recorded = out.states if states else self._no_states
         kernels.rollout(
-            np.ascontiguousarray(actions), gains, errors, core.pending, core._state(),
-            core._model(), core._paths(), self._out, out.actions, out._values, out._ends,
-            recorded,
+            np.ascontiguousarray(actions), gains, errors, core.pending, core.kernel_state(),
+            core.kernel_model(), core.kernel_paths(), self._out, out.actions, out._values,
+            out._ends, recorded,
         )  # fmt: skip
         return out

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import importlib
-from dataclasses import fields
 
 import gymnasium as gym
 
-from .config import EnvConfig
+from .config import ENV_KWARGS, build_config
 from .core import RoverCore
 from .render import Renderer
 
@@ -19,18 +18,6 @@ __all__ = [
     "steering_of",
     "env_class",
 ]
-
-ENV_KWARGS = tuple(f.name for f in fields(EnvConfig) if f.name != "steering")
-
-
-def _build_config(steering: str, kwargs: dict) -> EnvConfig:
-    unknown = sorted(set(kwargs) - set(ENV_KWARGS))
-    if unknown:
-        raise TypeError(
-            f"unexpected keyword argument(s) {unknown}; "
-            f"valid keyword arguments are {list(ENV_KWARGS)}"
-        )
-    return EnvConfig.build(steering, **kwargs)
 
 
 _DOC_COMMON = """
@@ -237,7 +224,7 @@ class RoverEnv(ActionScales, gym.Env):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
 
     def __init__(self, steering: str = "slip", **kwargs):
-        self.cfg = _build_config(steering, kwargs)
+        self.cfg = build_config(steering, kwargs)
         self.core = RoverCore(self.cfg, 1)
         self.render_mode = self.cfg.render_mode
         self.metadata = dict(self.metadata, render_fps=int(round(1.0 / self.cfg.control_dt)))

@@ -12,8 +12,9 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from .config import build_config
 from .core import RoverCore
-from .rover_env import _build_config, steering_of
+from .rover_env import steering_of
 
 __all__ = ["RoverSB3VecEnv", "make_sb3_vec_env"]
 
@@ -24,7 +25,7 @@ class RoverSB3VecEnv(VecEnv):
     def __init__(
         self, num_envs: int, steering: str = "slip", max_episode_steps: int | None = 1000, **kwargs
     ):
-        cfg = _build_config(steering, dict(kwargs, max_episode_steps=max_episode_steps))
+        cfg = build_config(steering, dict(kwargs, max_episode_steps=max_episode_steps))
         self.core = RoverCore(cfg, num_envs, autoreset=True)
         self.cfg = cfg
         super().__init__(num_envs, self.core.obs_layout.space(), self.core.action_layout.space())

@@ -15,9 +15,10 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .. import tasks
+from .config import build_config
 from .core import RoverCore
 from .render import Renderer
-from .rover_env import ActionScales, _build_config
+from .rover_env import ActionScales
 
 __all__ = ["RoverVectorEnv", "make_slip_vector", "make_conventional_vector"]
 
@@ -45,7 +46,7 @@ class RoverVectorEnv(ActionScales, VectorEnv):
     }
 
     def __init__(self, num_envs: int = 1, steering: str = "slip", **kwargs):
-        self.cfg = _build_config(steering, kwargs)
+        self.cfg = build_config(steering, kwargs)
         self.core = RoverCore(self.cfg, num_envs, autoreset=True)
         self.num_envs = num_envs
         self.render_mode = self.cfg.render_mode
