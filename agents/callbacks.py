@@ -8,7 +8,7 @@ from pathlib import Path
 
 from stable_baselines3.common.callbacks import BaseCallback
 
-from rover_gym._io import atomic_write
+from rover_gym.files import atomic_write
 
 from .sb3_agents import save_model_and_stats
 

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from rover_gym._io import atomic_write
+from rover_gym.files import atomic_write
 
 __all__ = [
     "METRICS",

@@ -28,7 +28,7 @@ from stable_baselines3 import PPO, SAC, TD3
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
 import rover_gym
-from rover_gym._io import atomic_write, write_text
+from rover_gym.files import atomic_write, write_text
 from rover_gym.envs.sb3 import make_sb3_vec_env
 
 from .evaluation import NormalizedPolicy
@@ -63,7 +63,6 @@ _RUN_KEYS = {
 
 
 def _algo_class(algo: str):
-
     return {"ppo": PPO, "sac": SAC, "td3": TD3}[algo]
 
 
@@ -88,7 +87,6 @@ def _parse_value(key: str, value):
 
 
 def _policy_kwargs(raw: dict) -> dict:
-
     activations = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}
     out = dict(raw or {})
     if "activation_fn" in out:
@@ -254,7 +252,7 @@ def available_cores() -> int:
 
 _ROOT = Path(__file__).resolve().parents[1]
 # rover_gym's modules that do not change what an env does or a run learns
-_NOT_FINGERPRINTED = {"figures.py", "render.py", "_cli.py", "_io.py"}
+_NOT_FINGERPRINTED = {"figures.py", "render.py", "cli.py", "files.py"}
 
 
 def _tree_digest(source: str) -> str:
@@ -287,7 +285,6 @@ def code_fingerprint() -> str:
 
 
 def package_versions() -> dict:
-
     return {
         "python": platform.python_version(),
         "rover_gym": rover_gym.__version__,

@@ -34,8 +34,8 @@ from pathlib import Path
 
 import yaml
 
-from rover_gym._cli import ArgumentParser, make_output_folder
-from rover_gym._io import write_json, write_text
+from rover_gym.commands.cli import ArgumentParser, make_output_folder
+from rover_gym.files import write_json, write_text
 
 # torch, stable-baselines3 and the compiled env are imported in the functions that use
 # them: rover-train --help and a bad argument answer without their seconds of import
@@ -368,7 +368,6 @@ def train(args, env_kwargs: dict, params: dict | None = None) -> int:
 
 
 def _restore(algo, folder: Path, env, device):
-
     from . import sb3_agents
 
     stem = "checkpoint" if (folder / "checkpoint.zip").is_file() else "model"

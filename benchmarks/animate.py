@@ -15,12 +15,11 @@ import numpy as np
 
 import rover_gym  # noqa: F401
 from agents import make_controller
-from rover_gym._cli import ArgumentParser
+from rover_gym.commands.cli import ArgumentParser
 from rover_gym.envs.render import Renderer
 
 
 def record(env_id: str, path: Path, every: int = 3, size=(320, 320), seed: int = 0) -> int:
-
     env = gym.make(
         env_id, task="traverse_turn", slope_deg=10.0, target_speed=1.0, max_episode_steps=2000
     )

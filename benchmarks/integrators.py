@@ -47,8 +47,8 @@ from scipy.integrate import solve_ivp
 
 import rover_gym  # noqa: F401
 from benchmarks.throughput import drive_actions, interleaved_medians
-from rover_gym._cli import ArgumentParser, table_to
-from rover_gym._io import write_json
+from rover_gym.commands.cli import ArgumentParser, table_to
+from rover_gym.files import write_json
 from rover_gym.envs import kernels
 from rover_gym.envs.config import EnvConfig
 from rover_gym.envs.layout import INTEGRATORS, Rover

@@ -28,8 +28,8 @@ import sys
 from pathlib import Path
 
 from benchmarks.runs import ROOT, die_with_parent, parse_seeds, train_command
-from rover_gym._cli import ArgumentParser
-from rover_gym._io import write_text
+from rover_gym.commands.cli import ArgumentParser
+from rover_gym.files import write_text
 
 # ray is optional; the agents' module (torch) is imported where a grid runs, so --help and
 # argument errors answer at once

@@ -18,8 +18,8 @@ import gymnasium as gym
 import numpy as np
 
 import rover_gym  # noqa: F401  (registers the ids)
-from rover_gym._cli import ArgumentParser
-from rover_gym._io import write_json
+from rover_gym.commands.cli import ArgumentParser
+from rover_gym.files import write_json
 from rover_gym.envs.sb3 import make_sb3_vec_env
 
 # (front, env id, kwargs): both steering modes, both vehicles, flat and sloped, both

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rover_gym._cli import ArgumentParser
+from rover_gym.commands.cli import ArgumentParser
 
 # scipy.stats and the agents' CSV writer are imported where used: the statistics of a
 # results file start without the compiled env
@@ -269,7 +269,7 @@ def main(argv=None) -> int:
     print(text)
     if out is not None:
         from agents.evaluation import write_csv
-        from rover_gym._io import write_text
+        from rover_gym.files import write_text
 
         write_csv(out / "stats.csv", table)
         write_text(out / "stats.md", text + "\n")

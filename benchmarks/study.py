@@ -38,7 +38,7 @@ from pathlib import Path
 import yaml
 
 from benchmarks.runs import ROOT, agent_rows, die_with_parent, train_command
-from rover_gym._io import write_text
+from rover_gym.files import write_text
 
 STALE_AFTER = 3.0  # heartbeats without news after which a running trial counts as dead
 READY_TIMEOUT = 120.0  # s a joining worker waits for the creator to queue the trials

@@ -62,8 +62,8 @@ import rover_gym  # noqa: F401
 from agents import make_controller
 from agents.sb3_agents import available_cores
 from benchmarks.physics import solve_time_median
-from rover_gym._cli import ArgumentParser, table_to
-from rover_gym._io import write_json
+from rover_gym.commands.cli import ArgumentParser, table_to
+from rover_gym.files import write_json
 from rover_gym.envs import kernels
 from rover_gym.envs.sb3 import make_sb3_vec_env
 
@@ -107,7 +107,6 @@ def interleaved_medians(runners: dict, counts: dict, repeats: int) -> dict:
 
 
 def single_step_times(repeats: int, number: int) -> dict:
-
     cases = {
         "Pendulum-v1": ("Pendulum-v1", {}, number),
         "SlipSteerRover-v0": ("SlipSteerRover-v0", {}, number),
@@ -184,7 +183,6 @@ def single_step_breakdown(repeats: int, number: int) -> dict:
 
 
 def vector_rates(sizes, repeats: int, steps: int) -> dict:
-
     out = {}
     for env_id in ("CartPole-v1", "SlipSteerRover-v0"):
         for n in sizes:
@@ -205,7 +203,6 @@ def vector_rates(sizes, repeats: int, steps: int) -> dict:
 
 
 def ppo_fps(timesteps: int) -> dict:
-
     out = {}
     settings = {"n_steps": 256, "batch_size": 256, "n_epochs": 10, "seed": 0, "device": "cpu"}
     envs = {
@@ -329,7 +326,6 @@ def vector_breakdown(repeats: int, n: int = 4096, counts=(3, 4, 6, 8)) -> dict:
 
 
 def adapter_vs_dummy(n: int = 16, steps: int = 100) -> dict:
-
     out = {}
     for name, env in (
         ("adapter", make_sb3_vec_env("SlipSteerRover-v0", n, seed=0)),
@@ -430,7 +426,6 @@ def _verdict(ok: bool, target: str) -> str:
 
 
 def solve_times() -> float:
-
     return solve_time_median()
 
 

@@ -46,8 +46,8 @@ import yaml
 
 from agents.evaluation import write_csv
 from benchmarks.runs import ROOT, agent_rows, parse_seeds, train_command
-from rover_gym._cli import ArgumentParser
-from rover_gym._io import write_text
+from rover_gym.commands.cli import ArgumentParser
+from rover_gym.files import write_text
 
 # optuna is optional; the agents' module (torch) is imported where a study runs
 

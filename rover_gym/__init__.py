@@ -47,7 +47,6 @@ MAX_EPISODE_STEPS = 1000
 
 
 def _register() -> None:
-
     entries = {
         "SlipSteerRover-v0": ("SlipSteerRoverEnv", "make_slip_vector", {}),
         "SlipSteerRoverSlope-v0": ("SlipSteerRoverEnv", "make_slip_vector", {"slope_deg": 10.0}),

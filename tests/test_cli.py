@@ -99,7 +99,7 @@ def test_table_to_tees_the_printed_table_into_a_code_block(tmp_path, capsys):
     """``--table`` of the benchmarks: what the block prints still reaches stdout, and the
     same text lands in the file as one Markdown code block; a block that fails writes no
     file (nothing half-written)."""
-    from rover_gym._cli import table_to
+    from rover_gym.commands.cli import table_to
 
     target = tmp_path / "table.md"
     with table_to(target):

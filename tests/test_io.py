@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from agents.evaluation import write_csv
-from rover_gym._io import atomic_write, write_json
+from rover_gym.files import atomic_write, write_json
 
 
 def test_write_json_never_leaves_a_partial_file(tmp_path, monkeypatch):

@@ -9,8 +9,8 @@ import math
 import sys
 from pathlib import Path
 
-from rover_gym._cli import ArgumentParser
-from rover_gym._io import atomic_write
+from rover_gym.commands.cli import ArgumentParser
+from rover_gym.files import atomic_write
 
 from .cases import MPPI_DEFAULTS, SCENARIOS, path_scenario, scenarios, speeds_for
 from .kinematic import kinematic_prediction

@@ -381,7 +381,6 @@ def turns_beside(csv: Path) -> Path | None:
 
 
 def read_csv(path: Path) -> list[dict]:
-
     rows = []
     with open(path) as fh:
         for row in csv.DictReader(fh):

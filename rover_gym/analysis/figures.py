@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .._cli import ArgumentParser
-from .._io import write_text
+from ..commands.cli import ArgumentParser
+from ..files import write_text
 from ..physics import steering, tires
 from ..physics.kinematics import kinematic_steady_state
 from ..physics.linear import linear_model

@@ -22,7 +22,6 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .._cli import ArgumentParser
 from ..analysis.feasibility import certify_task
 from ..analysis.steady_state import (
     SteadyState,
@@ -35,6 +34,7 @@ from ..envs.config import EnvConfig
 from ..physics.steering import STEER_MODES
 from ..physics.vehicles import get as get_vehicle
 from ..tasks import TASKS
+from .cli import ArgumentParser
 
 __all__ = ["main"]
 

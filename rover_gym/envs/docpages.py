@@ -19,7 +19,7 @@ from pathlib import Path
 import gymnasium as gym
 
 import rover_gym  # noqa: F401  (registers the ids)
-from rover_gym._io import write_text
+from rover_gym.files import write_text
 
 from .rover_env import env_class
 
@@ -29,12 +29,10 @@ _KWARG_ROW = re.compile(r"^\s*\|\s*``(\w+)``\s*\|", re.MULTILINE)
 
 
 def _env_class(env_id: str):
-
     return env_class(env_id)
 
 
 def _spec(env_id: str):
-
     return gym.spec(env_id)
 
 

@@ -335,7 +335,6 @@ class ActionLayout(_Elements):
         return self.elements[self.names.index(name)].scale
 
     def space(self):
-
         return spaces.Box(-1.0, 1.0, (self.size,), np.float32)
 
 
@@ -421,7 +420,6 @@ class ObservationLayout(_Elements):
         return np.array([k for k, e in enumerate(self.elements) if e.source == source], dtype=int)
 
     def space(self):
-
         return spaces.Box(-OBS_LIMIT, OBS_LIMIT, (self.size,), np.float32)
 
     def codes(self) -> np.ndarray:

@@ -10,7 +10,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from ._io import write_text
+from ..files import write_text
 
 
 class ArgumentParser(argparse.ArgumentParser):
