@@ -26,7 +26,7 @@ COMPILED_SOURCES = (
     "physics/steering.py",
     "physics/dynamics.py",
     "physics/integrators.py",
-    "analysis/steady_state.py",
+    "analysis/steady_state/forces.py",
     "tasks.py",
     "envs/reward.py",
     "envs/layout.py",

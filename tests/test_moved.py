@@ -50,7 +50,8 @@ def test_no_former_name_is_left_as_a_file_of_the_flat_folder():
     root = Path(rover_gym.__file__).parent
     for former, current in _moved.MOVED.items():
         assert not (root / f"{former.rpartition('.')[2]}.py").exists(), former
-        assert (root.parent / f"{current.replace('.', '/')}.py").exists(), current
+        where = root.parent / current.replace(".", "/")
+        assert where.with_suffix(".py").exists() or (where / "__init__.py").exists(), current
 
 
 def test_an_unknown_name_is_still_an_attribute_error():

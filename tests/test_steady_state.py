@@ -11,6 +11,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from rover_gym.analysis import steady_state
+from rover_gym.analysis.steady_state.dynamic import dynamic_system
 from rover_gym.physics import dynamics, kinematics, steering
 from rover_gym.physics.vehicles import LRV, MER, get
 
@@ -220,9 +221,7 @@ def test_branch_end_of_the_oversteering_buggy_is_a_fold():
     dets = []
     for frac in (0.8, 0.95, 0.999):
         res = steady_state.dynamic_steady_state(LRV, 20.0, frac * sweep.branch_end)
-        fun = steady_state._dynamic_system(
-            LRV, res.speed, res.steer, LRV.wheel_loads(), 0.0, 0.0, True
-        )
+        fun = dynamic_system(LRV, res.speed, res.steer, LRV.wheel_loads(), 0.0, 0.0, True)
         z = np.array([res.v / res.speed, res.r / res.speed, res.fx * LRV.n_wheels / LRV.weight])
         dets.append(abs(np.linalg.det(fun(z)[1])))
     assert dets[0] > dets[1] > dets[2] and dets[2] < 0.1 * dets[0]

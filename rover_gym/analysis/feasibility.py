@@ -36,13 +36,8 @@ from .. import tasks
 from ..physics.steering import STEER_MODES, STEERINGS, control_steer, kinematic_control_angle
 from ..physics.vehicles import VehicleParams
 from ..physics.vehicles import get as get_vehicle
-from .steady_state import (
-    SteadyState,
-    _check_angle,
-    _check_speed,
-    dynamic_steady_state,
-    slip_steady_state,
-)
+from .steady_state import SteadyState, dynamic_steady_state, slip_steady_state
+from .steady_state.solver import check_angle, check_speed
 
 __all__ = ["MARGIN", "Certificate", "curve_steady_state", "certify", "certify_task"]
 
@@ -57,7 +52,7 @@ def _check(vehicle, steering: str, speed, slope, steer_mode: str) -> tuple:
         raise ValueError(f"steer_mode must be one of {STEER_MODES}, got {steer_mode!r}")
     if isinstance(speed, bool) or not isinstance(speed, (int, float, np.floating)):
         raise ValueError(f"speed must be a number (m/s), got {speed!r}")
-    return vehicle, _check_speed(speed), _check_angle("slope", slope)
+    return vehicle, check_speed(speed), check_angle("slope", slope)
 
 
 def curve_steady_state(
