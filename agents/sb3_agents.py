@@ -28,8 +28,8 @@ from stable_baselines3 import PPO, SAC, TD3
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
 import rover_gym
-from rover_gym.files import atomic_write, write_text
 from rover_gym.envs.sb3 import make_sb3_vec_env
+from rover_gym.files import atomic_write, write_text
 
 from .evaluation import NormalizedPolicy
 

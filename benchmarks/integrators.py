@@ -48,10 +48,10 @@ from scipy.integrate import solve_ivp
 import rover_gym  # noqa: F401
 from benchmarks.throughput import drive_actions, interleaved_medians
 from rover_gym.commands.cli import ArgumentParser, table_to
-from rover_gym.files import write_json
 from rover_gym.envs import kernels
 from rover_gym.envs.config import EnvConfig
 from rover_gym.envs.layout import INTEGRATORS, Rover
+from rover_gym.files import write_json
 from rover_gym.physics import dynamics, integrators, steering
 
 RK4_REAL_BOUND = 2.785  # RK4's stability interval on the negative real axis: [-2.785, 0]

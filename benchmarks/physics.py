@@ -17,9 +17,9 @@ import time
 
 import numpy as np
 
+from rover_gym.analysis import steady_state
 from rover_gym.commands.cli import ArgumentParser
 from rover_gym.files import write_json
-from rover_gym.analysis import steady_state
 from rover_gym.physics import dynamics, steering
 from rover_gym.physics.vehicles import LRV, MER
 

@@ -19,8 +19,8 @@ import numpy as np
 
 import rover_gym  # noqa: F401  (registers the ids)
 from rover_gym.commands.cli import ArgumentParser
-from rover_gym.files import write_json
 from rover_gym.envs.sb3 import make_sb3_vec_env
+from rover_gym.files import write_json
 
 # (front, env id, kwargs): both steering modes, both vehicles, flat and sloped, both
 # integrators, a point turn, per-episode randomisation and a random target speed

@@ -63,9 +63,9 @@ from agents import make_controller
 from agents.sb3_agents import available_cores
 from benchmarks.physics import solve_time_median
 from rover_gym.commands.cli import ArgumentParser, table_to
-from rover_gym.files import write_json
 from rover_gym.envs import kernels
 from rover_gym.envs.sb3 import make_sb3_vec_env
+from rover_gym.files import write_json
 
 
 def _median(fn, number: int, repeats: int) -> float:
