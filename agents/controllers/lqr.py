@@ -37,66 +37,30 @@ def discrete_lqr(a: np.ndarray, b: np.ndarray, q, r: float, dt: float) -> np.nda
 class LQRController(SteadyStateFeedforward):
     """Gain-scheduled linear-quadratic regulator with the steady-state feedforward.
 
-    The model: the lateral-yaw equations linearized (eqs. 31-32,
-    :meth:`rover_gym.physics.linear.LinearModel.tracking_matrices`) with the cross-track error e,
-    the heading error and the integral of e as states; the input is the control angle
-    delta_1 (conventional) or dF_x (slip, M_ze = dF_x sum(t_i)). Conventional steering is
-    scheduled over speed on the model about straight running. Slip steering is scheduled
-    over speed and curvature: about a steady turn its lateral-yaw block is the turn's own
-    linearization (:func:`rover_gym.analysis.steady_state.linearize`), which differs from straight
-    running by much (the lunar buggy's slip turns are open-loop unstable with dF_x held).
-    The gains come from the discrete Riccati equation at the control period (zero-order
-    hold) at every point of the table, and are interpolated. The action is
+    The model is the lateral-yaw equations linearized (eqs. 31-32) with the cross-track
+    error e, the heading error and the integral z of e as states; the input is delta_1
+    (conventional) or dF_x (slip). Conventional steering is scheduled over speed about
+    straight running, slip steering over speed and curvature about each steady turn
+    (:func:`rover_gym.analysis.steady_state.linearize`), since the buggy's slip turns are
+    open-loop unstable. The gains solve the discrete Riccati equation at the control period
+    and are interpolated. The action is
 
         u = u_ss(k, V) + u_slope - K(V, k) [beta - beta_ss, r - V k, e, e_psi + beta_ss, z]
 
-    with the nonlinear steady-state input u_ss and sideslip beta_ss of the path's
-    curvature k (the tables of :class:`SteadyStateFeedforward`) and the straight
-    traverse's input on the observed slope (eq. 52 or its steered analogue); the integral
-    z takes up what the feedforward misses (a slope's steady yaw moment, model errors).
+    with the steady-state input and sideslip of :class:`SteadyStateFeedforward` and the
+    straight traverse's input on the observed slope. Why the start from rest, the grip
+    budget and the yaw governor are as they are: the design-notes page.
 
     Args:
-        weights: (beta rad, r rad/s, e m, e_psi rad, z m s, u) of Bryson's rule: the
-            deviation of each that costs as much as the others; u in N (slip) or rad.
-            Default, chosen on the benchmark's traverses, circles and random paths (both
-            presets, 0.2-2.5 m/s): slip (0.5, 0.5, 0.05, 0.1, 0.2, 0.2 max dF_x): dF_x
-            kept small, as every newton of it costs lateral grip on the friction ellipse;
-            conventional (0.05, 0.1, 0.05, 0.05, 0.05, 0.15 rad).
+        weights: Bryson's-rule deviations (beta rad, r rad/s, e m, e_psi rad, z m s, u in N
+            or rad); the defaults were chosen on the benchmark's cases.
         integral_limit: bound of |z| (m s), anti-windup.
-        grip_budget: slip steering: keep the lateral grip the path needs. The lateral
-            acceleration the tires must give, a_y = V^2 k - g_y (turn and slope, g_y the
-            observed gravity along body y), takes u_y = |a_y| / (mu_y g cos(slope)) of each
-            wheel's friction ellipse, which leaves sqrt(1 - u_y^2) of mu_x F_z for the
-            drive and the differential together: the differential is clipped to it and the
-            speed loop gets what remains (without it a start across a slope, drive and
-            differential at the friction limit, slides down the slope).
-        low_speed: the start from rest, as a share of the target speed V_ref. Below
-            low_speed V_ref the gains and the steady states are those of low_speed V_ref
-            (the path-error gains grow as 1/V toward rest, where the rover cannot use
-            them); the steady crab angle is scaled by ramp = V / (low_speed V_ref) and the
-            feedback of the path errors and their integral by sqrt(ramp): at rest the
-            rover has no sideslip to correct and no speed to correct the path with, so it
-            gets up to speed first (a slip-steered start across a slope that spends the
-            grip on the differential at rest slides down the slope), while the square
-            root lets the path errors back in early enough for a long acceleration (to
-            2.5 m/s the buggy accelerates over most of a 20 m traverse). The buggy's slip
-            traverses (``python -m benchmarks.steering --scenarios
-            traverse_10deg,traverse_15deg --vehicles lrv``) chose the design: without the
-            scaling the one at 1 m/s followed its path several times less closely, and
-            the fast ones followed it more closely with the feedback scaled by sqrt(ramp)
-            than by ramp.
-        max_yaw_slip: slip steering on a slope: the largest slip angle (rad) a yaw rate
-            away from the path's may give the wheels, l |r - u k| / u with l the farthest
-            axle's distance from the centre of mass; the feedback that drives the yaw past
-            it is faded out, linearly to nothing at twice it (0: no limit). On a slope the
-            tires' lateral grip holds the rover against gravity; a skid-turn spends it, and
-            at low speed, where a small yaw rate is a large slip angle, the heading
-            feedback skid-turned the rover: the buggy's 15 degree traverse at 0.2 m/s
-            started with the whole differential and slid down the slope, where the limit
-            holds it as closely as conventional steering's best. Off on flat ground,
-            where a skid-turn costs no hold and the slalom and random paths need the fast
-            yaw (with a limit there the buggy's slalom followed its path several times
-            less closely).
+        grip_budget: slip: clip the differential to the friction the turn and slope leave,
+            sqrt(1 - u_y^2) of mu_x F_z with u_y = |a_y| / (mu_y g cos(slope)).
+        low_speed: below ``low_speed`` V_ref hold the gains and steady states there, scale
+            the crab angle by the speed ratio and the path feedback by its square root.
+        max_yaw_slip: slip on a slope: fade out feedback whose yaw rate would give the
+            farthest axle a slip angle l |r - u k| / u past this (rad; 0: no limit).
     """
 
     name = "lqr"

@@ -21,61 +21,29 @@ def _positive_int(name: str, value) -> int:
 class MPPIController(Controller):
     """Model predictive path integral control on the env's own compiled step: the bound.
 
-    A privileged, model-based controller: it reads the env's full state (every wheel's
-    transient slip included) and its exact model, not the observation alone, so its results
-    are a bound on what the physics allows a controller, not a fair competitor of the
-    others (:attr:`privileged`; the benchmark reports it apart). At every step it copies the
-    rover's state into K rollouts (:class:`rover_gym.envs.rollout.Rollouts`), perturbs its
-    plan of H actions with Gaussian noise, rolls the K sequences out, and moves the plan to
-    the weighted mean of the sequences, weight exp(-(S - S_min) / (lambda (S_med - S_min)))
-    with S a sequence's cost and lambda the ``temperature`` (relative to the spread of the
-    batch's costs: the weights do not depend on the cost's units); it applies the plan's
-    first action and shifts the plan by one step.
+    Privileged: it reads the env's full state and exact model, so its results bound what
+    the physics allows a controller and the benchmark reports it apart. At every step it
+    copies the rover's state into K rollouts (:class:`rover_gym.envs.rollout.Rollouts`),
+    perturbs its plan of H actions, and moves the plan to the sequences' mean weighted by
+    exp(-(S - S_min) / (lambda (S_med - S_min))), S a sequence's cost, so the weights do not
+    depend on the cost's units; it applies the first action and shifts the plan.
 
-    The cost of a step (in place of the env's reward, whose tracking terms are scaled for
-    learning): ``cross_track e^2 + heading e_psi^2 + speed ((ds/dt - V_ref)/V_ref)^2 +
-    control_rate mean(da^2)`` with ds/dt the rate of progress along the path (so that
-    driving off backwards or sideways is no way to keep the speed); a rollout that leaves
-    the path (or whose integration fails) costs ``failure`` for each step left in the
-    horizon; one that reaches the path's end stops costing.
-
-    In slip steering the rollouts close a loop on the path errors (``feedback``): the action
-    applied at each step of a rollout, and to the rover, is the plan's plus a linear
-    feedback of the cross-track and heading errors on the differential, with the path-error
-    gains of the ``lqr`` controller's Riccati solution at the rover's speed and curvature;
-    the plan holds what the feedback does not. With open-loop plans (``feedback=False``)
-    the bound missed the slip-steered traverses at 0.2 m/s, where the heading answers over
-    tens of seconds, far beyond a horizon of a few: with the loop closed the samples are of
-    a closed-loop system whose errors answer within the horizon. On those traverses that
-    the loop is closed matters more than its gains (a reversed gain held the path too, the
-    plan working against it).
-
-    Where the horizon is shorter than ``lookahead`` (H steps at the target speed V_ref
-    cover V_ref H dt: 0.5 m at 0.2 m/s and H = 25), a rollout still running at its end adds
-    the terminal cost ``terminal (D / lookahead) (e_H + D de/ds)^2``: its cross-track error
-    projected the missing D = lookahead - V_ref H dt metres further along its course
-    (de/ds the rate of its cross-track error over the last step, per metre of progress).
-    Without it, a horizon of a fraction of a metre cannot tell a plan that drifts off the
-    path from one that stays on it (at 0.2 m/s the plan wandered off the Mars rover's 5 m
-    circle without it, ``lookahead=0``); where the horizon covers ``lookahead``,
-    the cost is the running cost alone.
+    A step costs ``cross_track e^2 + heading e_psi^2 + speed ((ds/dt - V_ref)/V_ref)^2 +
+    control_rate mean(da^2)``, ds/dt the progress rate; leaving the path costs ``failure``
+    per remaining step. A horizon shorter than ``lookahead`` adds a terminal cost on the
+    cross-track error projected to it. In slip steering each rollout step adds the ``lqr``'s
+    path-error feedback on the differential (``feedback``), whose heading answers over tens
+    of seconds; the design-notes page says why.
 
     Args:
-        samples: K rollouts per step.
-        horizon: H steps of each (H control periods).
+        samples: K rollouts per step; horizon: H control periods each.
         temperature: lambda, > 0.
-        noise: standard deviation of the perturbation of each action element (action units),
-            one number or one per element.
-        smoothing: correlation of a perturbation from one step to the next, in [0, 1)
-            (an AR(1) process of the same variance; 0: white noise, which makes the plan
-            chatter and the tires slide).
-        seed: of the perturbations; the generator restarts at every episode start, so that
-            an episode is reproducible.
+        noise: standard deviation of each action element's perturbation (one or per element).
+        smoothing: AR(1) correlation of a perturbation between steps, in [0, 1).
+        seed: of the perturbations, restarted at every episode start.
         cost_weights: overrides of :attr:`COST_WEIGHTS`.
-        lookahead: the distance (m) a plan must see ahead; the terminal cost makes up for
-            the part the horizon does not reach (0: no terminal cost).
-        feedback: close the rollouts' loop on the path errors (see above); default (None):
-            on in slip steering, off in conventional steering, which it does not apply to.
+        lookahead: the distance (m) a plan must see ahead (0: no terminal cost).
+        feedback: close the rollouts on the path errors; default: on in slip steering only.
     """
 
     name = "mppi"
