@@ -33,7 +33,7 @@ COMPILED_SOURCES = (
     "envs/kernels.py",
 )
 # numpy's error model: a division by zero gives inf or NaN instead of raising (as numpy
-# does), which also lets LLVM drop the zero checks (1.7x faster kernels)
+# does), which also lets LLVM drop the zero checks from the kernels' loops
 JIT_OPTIONS = {"cache": True, "error_model": "numpy"}
 
 

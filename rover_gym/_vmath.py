@@ -2,7 +2,7 @@
 
 LLVM cannot vectorise a loop that calls the C library's ``atan``, ``exp``, ``expm1``,
 ``tanh``, ``sin`` or ``cos`` (numba's pip wheels have no vector math library), and the first
-four were half of the cost of a wheel-force evaluation (~45 of ~93 ns). These are the
+four are a large part of a wheel-force evaluation. These are the
 Cephes Math Library algorithms (S. L. Moshier, netlib.org/cephes: atan.c, exp.c, unity.c,
 tanh.c, sin.c), written without calls and with their branches as selects, so that a loop
 over rovers compiles to SIMD code. Accuracy against numpy is tested in

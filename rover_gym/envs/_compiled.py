@@ -1,7 +1,8 @@
 """Calling the compiled env step from Python (private to :mod:`rover_gym.envs.core`).
 
 - the kernel's entry point for the core's argument types, called without numba's per-call
-  dispatch (type resolution of the 22 arrays costs about 2 us of a 15 us step);
+  dispatch (resolving the types of the 22 arrays on every call is a large part of a single
+  env's step: ``python -m benchmarks.throughput`` breaks the step down);
 - compilation with Ctrl-C held back (numba's compiler is not safe against an interrupt);
 - a Ctrl-C that lands while numba unboxes a typed list raised as the KeyboardInterrupt it is
   (numba replaces it with a TypeError);

@@ -61,8 +61,8 @@ def _compiled_row(values: list, wheel, state, ends: list) -> dict:
     (rows laid out in the order of the keys), ``wheel`` its (len(WheelOut), 2n) per-wheel
     outputs, ``state`` its [X, Y, psi, u, v, r] and ``ends`` its [success, sim_unstable].
 
-    Unpacked into a dict display rather than built with zip (2.7 vs 4.4 us of a 20 us single
-    step); the asserts below hold the names to the layout."""
+    Unpacked into a dict display rather than built with zip, which is slower on the single
+    env's hot path; the asserts below hold the names to the layout."""
     (p_term, c_term, h_term, s_term, e_term, r_term,
      drive_p, roll_p, slide_p, drive_e, roll_e, slide_e,
      cross, heading, speed, progress, length, slope, _reward) = values  # fmt: skip
@@ -660,8 +660,8 @@ class RoverCore:
         """The step of a core of one rover under its action of shape (A,), returned as the
         single env returns it:
         (observation (obs_dim,), reward, terminated, truncated, info) with Python numbers and
-        :meth:`row_infos`' dict, from two ``tolist`` calls (the single env's step is
-        dominated by such conversions: each numpy scalar costs about 0.1 us)."""
+        :meth:`row_infos`' dict, from two ``tolist`` calls (numpy scalars converted one by
+        one would dominate the single env's step)."""
         action = self._shaped_action(action, (self.action_dim,))
         if self._actuated:
             action = self._actuate(action, True)

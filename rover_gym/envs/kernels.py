@@ -22,7 +22,7 @@ gets bitwise the same trajectory alone or in any block, and N single environment
 vector environment of N.
 
 All functions use numpy's error model (a division by zero gives inf or NaN instead of
-raising; it also lets LLVM drop the zero checks: 1.7x faster). With
+raising; it also lets LLVM drop the zero checks from the loops). With
 ``NUMBA_DISABLE_JIT=1`` the same functions run as Python, for a debugger.
 """
 
@@ -112,8 +112,7 @@ def _constants(wheel, w, b):
     """The load constants of wheel w from lane b of its chunk (LIMIT .. EXP_RATE rows, the
     order of :func:`~rover_gym.physics.dynamics.wheel_constants`). Everything goes into
     :func:`~rover_gym.physics.dynamics.lagged_wheel` as values: with the wheel's chunk passed in as
-    an array instead, the loop over the rovers did not vectorise (measured 45 instead of 19
-    ns per evaluation)."""
+    an array instead, the loop over the rovers did not vectorise."""
     return (
         wheel[w, Work.LIMIT, b],
         wheel[w, Work.ROLL, b],
@@ -179,8 +178,8 @@ def _rhs(nb, src, out, wheel, lane, spread, geom, cfg, icfg, last):
         # rover by rover, its wheels as the SIMD lanes (``spread``, :func:`_spread_inputs`;
         # the same operations in the same order as the path above, so the same bits); the
         # call of lagged_wheel is written out in both paths because a shared wrapper would
-        # add a level to numba's inlining, which copies every level's code again (measured:
-        # 25 instead of 19 s to compile)
+        # add a level to numba's inlining, which copies every level's code again and
+        # lengthens the compile
         for b in range(nb):
             u, v, r = src[3, b], src[4, b], src[5, b]
             damping = lane[Lane.DAMPING, b]
@@ -736,8 +735,9 @@ def step_serial(action, state, model, paths, out):
 
 @njit(**JIT_OPTIONS, parallel=True)
 def step_parallel(action, state, model, paths, out):
-    """:func:`step_serial` with the rovers spread over numba's threads (large batches:
-    a parallel launch costs about 100 us with numba's workqueue layer)."""
+    """:func:`step_serial` with the rovers spread over numba's threads (batches of
+    ``PARALLEL_MIN_ENVS`` rovers or more: a parallel launch has a fixed cost that smaller
+    batches do not repay)."""
     bad = first_nonfinite(action)
     if bad >= 0:
         return bad

@@ -177,7 +177,7 @@ Lane = _layout("Lane", "ACC_X ACC_Y ACC_YAW ACC_DRIVE ACC_ROLL ACC_SLIDE MASS IN
 # a block of fewer than SIMD_MIN rovers takes each rover's wheels as the SIMD lanes instead:
 # its per-wheel inputs are copied, wheel-major, into rows of a (rovers, N_WORK + len(Spread),
 # lanes) scratch (the Work rows, then these), the lanes padded to a multiple of SPREAD_LANES
-# with copies of the last wheel (measured for 6 wheels: 200 instead of 370 ns an evaluation)
+# with copies of the last wheel (for one rover, its wheels as lanes beat scalar code)
 Spread = _layout("Spread", "WHEEL_X WHEEL_Y SLIP")
 SPREAD_LANES = 4
 N_ACC = Lane.ACC_SLIDE + 1
@@ -216,7 +216,7 @@ ENUMS = (
 
 # after every control period the kernel sets state entries below this magnitude to zero: a
 # coasting rover's speed decays exponentially and subnormal floats (below 2.2e-308) make x86
-# arithmetic 5-10x slower; no physical quantity here is meaningful below 1e-100
+# arithmetic several times slower; no physical quantity here is meaningful below 1e-100
 FLUSH_BELOW = 1e-100
 # the tire lag's stability bound on a substep h: w h / sigma <= LAG_STEP, w the contact
 # speed of the rover's fastest wheel at the start of the control period (RK4 measured stable
