@@ -30,7 +30,11 @@ COMPILED_SOURCES = (
     "tasks.py",
     "envs/reward.py",
     "envs/layout.py",
-    "envs/kernels.py",
+    "envs/kernels/rhs.py",
+    "envs/kernels/rover.py",
+    "envs/kernels/step.py",
+    "envs/kernels/rollouts.py",
+    "envs/kernels/resets.py",
 )
 # numpy's error model: a division by zero gives inf or NaN instead of raising (as numpy
 # does), which also lets LLVM drop the zero checks from the kernels' loops

@@ -22,7 +22,7 @@ def test_the_wheel_carries_the_hyperparameter_files_and_the_commands(tmp_path):
     names = zipfile.ZipFile(wheel).namelist()
     for algo in ("ppo", "sac", "td3"):  # rover-train reads them (agents.sb3_agents)
         assert f"agents/hyperparams/{algo}.yml" in names
-    assert "rover_gym/envs/kernels.py" in names and "agents/training.py" in names
+    assert "rover_gym/envs/kernels/step.py" in names and "agents/training.py" in names
     (entry_points,) = [n for n in names if n.endswith("entry_points.txt")]
     scripts = zipfile.ZipFile(wheel).read(entry_points).decode()
     for line in (

@@ -181,6 +181,13 @@ Lane = _layout("Lane", "ACC_X ACC_Y ACC_YAW ACC_DRIVE ACC_ROLL ACC_SLIDE MASS IN
 Spread = _layout("Spread", "WHEEL_X WHEEL_Y SLIP")
 SPREAD_LANES = 4
 N_ACC = Lane.ACC_SLIDE + 1
+# the sizes of the kernel's scratch layouts
+N_LANE = len(Lane)
+N_WORK = len(Work)
+N_DRAWN = len(Drawn)
+N_SPREAD = len(Spread)
+N_ETD = len(Etd)
+N_TERMS = len(REWARD_COLUMNS)  # the reward terms are the first rows of ScalarOut
 
 # what an observation element is: its source (ObsSource), an argument (the look-ahead index,
 # the action index or the control angle's index) and whether it is divided by the episode's

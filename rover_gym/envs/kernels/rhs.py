@@ -1,0 +1,228 @@
+"""The right-hand side of a block of rovers: the wheel forces and body accelerations of eq.
+27 with the tire lag, over SIMD lanes of rovers or of one rover's wheels."""
+
+from __future__ import annotations
+
+from numba import njit
+
+from ... import _jit
+from ..._jit import JIT_OPTIONS
+from ..._vmath import sincos
+from ...physics.dynamics import (
+    body_rates,
+    lagged_wheel,
+    wheel_powers,
+    yaw_moment,
+)
+from ..layout import (
+    N_ACC,
+    N_WORK,
+    SIMD_MIN,
+    SPREAD_LANES,
+    Cfg,
+    Geom,
+    ICfg,
+    Lane,
+    Mode,
+    Spread,
+    Work,
+)
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def _constants(wheel, w, b):
+    """The load constants of wheel w from lane b of its chunk (LIMIT .. EXP_RATE rows, the
+    order of :func:`~rover_gym.physics.dynamics.wheel_constants`). Everything goes into
+    :func:`~rover_gym.physics.dynamics.lagged_wheel` as values: with the wheel's chunk passed in as
+    an array instead, the loop over the rovers did not vectorise."""
+    return (
+        wheel[w, Work.LIMIT, b],
+        wheel[w, Work.ROLL, b],
+        wheel[w, Work.SLIP_LIMIT, b],
+        wheel[w, Work.HALF_LIMIT, b],
+        wheel[w, Work.MU_FZ, b],
+        wheel[w, Work.EXP_RATE, b],
+    )
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def block_rhs(nb, src, out, wheel, lane, spread, geom, cfg, icfg, last):
+    """d/dt of the states of the nb rovers of a block, [X, Y, psi, u, v, r, s_1..s_2n,
+    E_drive, E_roll, E_slide] x lanes (rover index last, so that the loops over the rovers
+    compile to SIMD code from SIMD_MIN rovers on): :func:`rover_gym.physics.dynamics.relaxed_rhs`.
+
+    ``wheel`` (2n, N_WORK, BLOCK) holds the per-wheel inputs (rows COMMAND, COS, SIN and
+    the load constants LIMIT .. EXP_RATE of :data:`.layout.Work`) and receives the forces,
+    speeds and slip rates of this evaluation (MOTOR .. BODY_Y; in a block of fewer than
+    SIMD_MIN rovers only at the ``last`` evaluation of the period); ``lane`` (N_LANE, BLOCK)
+    the per-rover parameters (MASS .. DOWN of :data:`.layout.Lane`), and its rows ACC_* are
+    scratch; ``spread`` (nb, chunks, N_WORK + N_SPREAD, SPREAD_LANES) holds a block of
+    fewer than SIMD_MIN rovers' inputs wheel-major (:func:`spread_inputs`). Every array the
+    SIMD loops touch has constant inner dimensions, so LLVM sees fixed offsets between them
+    and needs few aliasing checks."""
+    nw = geom.shape[1]
+    simd = nb >= SIMD_MIN
+    par = (cfg[Cfg.SIGMA], cfg[Cfg.MAX_WHEEL_SPEED], cfg[Cfg.MAX_POWER], cfg[Cfg.M0],
+           cfg[Cfg.C1])  # fmt: skip
+    steered = icfg[ICfg.MODE] != Mode.SLIP
+    interaction = icfg[ICfg.INTERACTION] != 0
+    if simd:
+        # wheel by wheel, all lanes at once; every result goes to the wheel's own chunk (a
+        # second output array in these loops would make LLVM's aliasing checks fail and
+        # the loop run scalar)
+        for w in range(nw):
+            wx, wy = geom[Geom.WHEEL_X, w], geom[Geom.WHEEL_Y, w]
+            for b in range(nb):
+                f = lagged_wheel(
+                    src[3, b], src[4, b], src[5, b], src[6 + w, b], wx, wy,
+                    wheel[w, Work.COS, b], wheel[w, Work.SIN, b], wheel[w, Work.COMMAND, b],
+                    _constants(wheel, w, b), lane[Lane.DAMPING, b], par, steered,
+                    interaction, True,
+                )  # fmt: skip
+                _store(wheel, w, b, f)
+        for q in range(N_ACC):
+            for b in range(nb):
+                lane[q, b] = 0.0
+        for w in range(nw):
+            wx, wy = geom[Geom.WHEEL_X, w], geom[Geom.WHEEL_Y, w]
+            for b in range(nb):
+                _accumulate(lane, b, wheel[w, Work.BODY_X, b], wheel[w, Work.BODY_Y, b],
+                            wheel[w, Work.MZ, b], wheel[w, Work.MOTOR, b],
+                            wheel[w, Work.DRIVE, b], wheel[w, Work.FY, b],
+                            wheel[w, Work.VL, b], wheel[w, Work.VT, b], wx, wy,
+                            src[5, b])  # fmt: skip
+        for w in range(nw):
+            for b in range(nb):
+                out[6 + w, b] = wheel[w, Work.SLIP_RATE, b]
+        for b in range(nb):
+            _body(b, src, out, lane)
+    else:
+        # rover by rover, its wheels as the SIMD lanes (``spread``, :func:`spread_inputs`;
+        # the same operations in the same order as the path above, so the same bits); the
+        # call of lagged_wheel is written out in both paths because a shared wrapper would
+        # add a level to numba's inlining, which copies every level's code again and
+        # lengthens the compile
+        for b in range(nb):
+            u, v, r = src[3, b], src[4, b], src[5, b]
+            damping = lane[Lane.DAMPING, b]
+            for c in range(spread.shape[1]):
+                sp = spread[b, c]
+                for k in range(SPREAD_LANES):
+                    sp[N_WORK + Spread.SLIP, k] = src[6 + min(c * SPREAD_LANES + k, nw - 1), b]
+                for k in range(SPREAD_LANES):
+                    f = lagged_wheel(
+                        u, v, r, sp[N_WORK + Spread.SLIP, k], sp[N_WORK + Spread.WHEEL_X, k],
+                        sp[N_WORK + Spread.WHEEL_Y, k], sp[Work.COS, k], sp[Work.SIN, k],
+                        sp[Work.COMMAND, k], _spread_constants(sp, k), damping, par, steered,
+                        interaction, True,
+                    )  # fmt: skip
+                    _store_spread(sp, k, f)
+            for q in range(N_ACC):
+                lane[q, b] = 0.0
+            for w in range(nw):
+                sp, k = spread[b, w // SPREAD_LANES], w % SPREAD_LANES
+                _accumulate(lane, b, sp[Work.BODY_X, k], sp[Work.BODY_Y, k], sp[Work.MZ, k],
+                            sp[Work.MOTOR, k], sp[Work.DRIVE, k], sp[Work.FY, k],
+                            sp[Work.VL, k], sp[Work.VT, k], geom[Geom.WHEEL_X, w],
+                            geom[Geom.WHEEL_Y, w], r)  # fmt: skip
+                out[6 + w, b] = sp[Work.SLIP_RATE, k]
+                if last:  # the forces at the period's end, for the info
+                    _store(wheel, w, b, (
+                        sp[Work.BODY_X, k], sp[Work.BODY_Y, k], sp[Work.SLIP_RATE, k],
+                        sp[Work.MOTOR, k], sp[Work.DRIVE, k], sp[Work.FY, k], sp[Work.MZ, k],
+                        sp[Work.VL, k], sp[Work.VT, k],
+                    ))  # fmt: skip
+            _body(b, src, out, lane)
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def _spread_constants(sp, w):
+    """:func:`_constants` from lane w of one rover's ``spread`` rows."""
+    return (
+        sp[Work.LIMIT, w],
+        sp[Work.ROLL, w],
+        sp[Work.SLIP_LIMIT, w],
+        sp[Work.HALF_LIMIT, w],
+        sp[Work.MU_FZ, w],
+        sp[Work.EXP_RATE, w],
+    )
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def _store_spread(sp, w, f):
+    """:func:`_store` into lane w of one rover's ``spread`` rows."""
+    sp[Work.BODY_X, w], sp[Work.BODY_Y, w] = f[0], f[1]
+    sp[Work.SLIP_RATE, w], sp[Work.MOTOR, w] = f[2], f[3]
+    sp[Work.DRIVE, w], sp[Work.FY, w], sp[Work.MZ, w] = f[4], f[5], f[6]
+    sp[Work.VL, w], sp[Work.VT, w] = f[7], f[8]
+
+
+_SPREAD_INPUTS = tuple(int(q) for q in (Work.COMMAND, Work.COS, Work.SIN, Work.LIMIT, Work.ROLL,
+                                        Work.SLIP_LIMIT, Work.HALF_LIMIT, Work.MU_FZ,
+                                        Work.EXP_RATE))  # fmt: skip
+
+
+@njit(**JIT_OPTIONS)
+def spread_inputs(nb, wheel, geom, spread):
+    """For a block of fewer than SIMD_MIN rovers: each rover's per-wheel inputs of the
+    control period (its commands, steering cosines and sines, load constants and wheel
+    positions) wheel-major into its ``spread`` rows, SPREAD_LANES wheels a chunk; the lanes
+    past its last wheel are copies of that wheel (their results are not read)."""
+    nw = geom.shape[1]
+    for b in range(nb):
+        for c in range(spread.shape[1]):
+            sp = spread[b, c]
+            for k in range(SPREAD_LANES):
+                src = min(c * SPREAD_LANES + k, nw - 1)
+                for q in _SPREAD_INPUTS:
+                    sp[q, k] = wheel[src, q, b]
+                sp[N_WORK + Spread.WHEEL_X, k] = geom[Geom.WHEEL_X, src]
+                sp[N_WORK + Spread.WHEEL_Y, k] = geom[Geom.WHEEL_Y, src]
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def _store(wheel, w, b, f):
+    """The results ``f`` of :func:`~rover_gym.physics.dynamics.lagged_wheel` into lane b of wheel
+    w's chunk."""
+    wheel[w, Work.BODY_X, b], wheel[w, Work.BODY_Y, b] = f[0], f[1]
+    wheel[w, Work.SLIP_RATE, b], wheel[w, Work.MOTOR, b] = f[2], f[3]
+    wheel[w, Work.DRIVE, b], wheel[w, Work.FY, b], wheel[w, Work.MZ, b] = f[4], f[5], f[6]
+    wheel[w, Work.VL, b], wheel[w, Work.VT, b] = f[7], f[8]
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def _accumulate(lane, b, body_x, body_y, moment, motor, drive, lat, l_speed, t_speed, wx, wy, r):
+    """Add one wheel's forces (at (wx, wy); :func:`~rover_gym.physics.dynamics.lagged_wheel`'s
+    results) to the sums of eq. 27 and of the three powers in lane b of ``lane``."""
+    powers = wheel_powers(motor, drive, lat, moment, l_speed, t_speed, r)
+    lane[Lane.ACC_X, b] += body_x
+    lane[Lane.ACC_Y, b] += body_y
+    lane[Lane.ACC_YAW, b] += yaw_moment(body_x, body_y, moment, wx, wy)
+    lane[Lane.ACC_DRIVE, b] += powers[0]
+    lane[Lane.ACC_ROLL, b] += powers[1]
+    lane[Lane.ACC_SLIDE, b] += powers[2]
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def _body(b, src, out, lane):
+    """Lane b of the body derivatives (eqs. 16 and 27) and the powers, from the wheel sums
+    in ``lane``."""
+    sin_psi, cos_psi = sincos(src[2, b])
+    rates = body_rates(
+        sin_psi, cos_psi, src[3, b], src[4, b], src[5, b], lane[Lane.ACC_X, b],
+        lane[Lane.ACC_Y, b], lane[Lane.ACC_YAW, b], lane[Lane.MASS, b], lane[Lane.INERTIA, b],
+        lane[Lane.DOWN, b],
+    )  # fmt: skip
+    out[0, b], out[1, b], out[2, b], out[3, b], out[4, b], out[5, b] = rates
+    n = out.shape[0]
+    out[n - 3, b] = lane[Lane.ACC_DRIVE, b]
+    out[n - 2, b] = lane[Lane.ACC_ROLL, b]
+    out[n - 1, b] = -lane[Lane.ACC_SLIDE, b]
+
+
+@njit(cache=True)
+def _compiled_fingerprint():
+    return _jit.FINGERPRINT
+
+
+_jit.check_cache(globals(), _compiled_fingerprint)
