@@ -252,7 +252,7 @@ def available_cores() -> int:
 
 _ROOT = Path(__file__).resolve().parents[1]
 # rover_gym's modules that do not change what an env does or a run learns
-_NOT_FINGERPRINTED = {"figures.py", "render.py", "cli.py", "files.py"}
+_NOT_FINGERPRINTED = ("analysis/figures/", "envs/render.py", "commands/cli.py", "files.py")
 
 
 def _tree_digest(source: str) -> str:
@@ -273,8 +273,11 @@ def code_fingerprint() -> str:
     module of rover_gym but its figures, renderer and command-line helpers), this module,
     agents.evaluation and train.py, each by :func:`_tree_digest`. ``train.py`` records it in
     a run's ``versions.json``; ``benchmarks.tune`` reuses a run only when it matches."""
+    package = _ROOT / "rover_gym"
     files = sorted(
-        p for p in (_ROOT / "rover_gym").rglob("*.py") if p.name not in _NOT_FINGERPRINTED
+        p
+        for p in package.rglob("*.py")
+        if not p.relative_to(package).as_posix().startswith(_NOT_FINGERPRINTED)
     )
     files += [_ROOT / "agents" / "sb3_agents.py", _ROOT / "agents" / "evaluation.py"]
     files += [p for p in (_ROOT / "train.py",) if p.is_file()]
