@@ -40,6 +40,9 @@ Prints a table and writes JSON (``--json PATH``). ``--quick`` uses fewer repeats
 shorter runs. The last column says whether the performance targets are met (single step
 <= 1.5x Pendulum, >= 1e6 vector steps/s at N = 4096, PPO within 10% of Pendulum, one mppi
 step <= 25 ms).
+
+One module: the rows of one table, each a short measurement of the env against its peer
+in the same run.
 """
 
 from __future__ import annotations

@@ -17,6 +17,9 @@ The projection on the path and the curvature look-up are written once, as the co
 scalar functions :func:`closest_point` and :func:`curvature_at` that the env kernel calls;
 the batched functions map them. The reward terms are the env's
 (:mod:`rover_gym.envs.reward`).
+
+One module: the tasks' reference paths and the errors measured against them share the
+path arrays and the compiled projection that the env kernel inlines.
 """
 
 from __future__ import annotations

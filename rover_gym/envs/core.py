@@ -10,6 +10,9 @@ kernel's outputs into the info dicts.
 Integrated state per rover: ``[X, Y, psi, u, v, r, s_1..s_2n, E_drive, E_roll, E_slide]``
 with s the transient slip of each wheel and three energies integrated along with the motion
 (:func:`rover_gym.physics.dynamics.relaxed_rhs`).
+
+One module: one class, :class:`RoverCore`, whose methods share the rovers' arrays (state,
+paths, configuration) and the compiled calls that read and write them.
 """
 
 from __future__ import annotations

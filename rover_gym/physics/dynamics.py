@@ -21,6 +21,10 @@ and :func:`lagged_wheel` (with the tire lag), built from them, from the tire law
 :mod:`rover_gym.physics.tires` and from the drive limits of :mod:`rover_gym.physics.drives`.
 The env step kernel calls them rover by rover; the batched functions here map them over
 their arguments.
+
+One module: each equation of motion is written once, as a compiled scalar function, with
+the batched function that maps it beside it; apart, a formula and its batched form would
+sit in two files.
 """
 
 from __future__ import annotations
