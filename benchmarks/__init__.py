@@ -2,6 +2,6 @@
 
 from __future__ import annotations
 
-from .runs import ROOT, train_command
+from .runs import train_command
 
-__all__ = ["ROOT", "train_command"]
+__all__ = ["train_command"]

@@ -1,5 +1,5 @@
 """Plumbing shared by the commands that launch training runs (the tuner, the study, the seed
-grid): the ``train.py`` command, the seeds option, reading a run's evaluation, and tying a
+grid): the training command, the seeds option, reading a run's evaluation, and tying a
 training subprocess to its worker."""
 
 from __future__ import annotations
@@ -9,16 +9,20 @@ import signal
 import sys
 from pathlib import Path
 
-__all__ = ["ROOT", "agent_rows", "die_with_parent", "parse_seeds", "train_command"]
+__all__ = ["CODE_ROOT", "agent_rows", "die_with_parent", "parse_seeds", "train_command"]
 
-ROOT = Path(__file__).resolve().parents[1]  # the repository
+# the folder that holds the packages (a checkout, or site-packages of an install): the
+# training subprocesses run there, so that ``-m agents.training`` imports the same code
+CODE_ROOT = Path(__file__).resolve().parents[1]
 
 
 def train_command(env_id: str, algo: str, seed: int, *options) -> list[str]:
-    """The command that runs the repository's ``train.py`` on ``env_id`` with ``algo`` and
-    ``seed``, followed by ``options`` (flags and their values, as strings) in their order."""
+    """The command that trains on ``env_id`` with ``algo`` and ``seed`` (``train.py``'s, run
+    as ``python -m agents.training``, which an installed copy has too), followed by
+    ``options`` (flags and their values, as strings) in their order; run it with
+    ``cwd=CODE_ROOT`` and absolute paths in ``options``."""
     return [
-        sys.executable, str(ROOT / "train.py"), "--env", env_id, "--algo", algo,
+        sys.executable, "-m", "agents.training", "--env", env_id, "--algo", algo,
         "--seed", str(seed), *(str(o) for o in options),
     ]  # fmt: skip
 

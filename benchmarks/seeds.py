@@ -27,7 +27,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from benchmarks.runs import ROOT, die_with_parent, parse_seeds, train_command
+from benchmarks.runs import CODE_ROOT, die_with_parent, parse_seeds, train_command
 from rover_gym.commands.cli import ArgumentParser
 from rover_gym.files import write_text
 
@@ -83,7 +83,7 @@ def train_and_evaluate(job: dict) -> dict:
 
     with open(out / "grid.log", "w") as log:
         done = subprocess.run(
-            cmd, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT, env=env,
+            cmd, cwd=CODE_ROOT, stdout=log, stderr=subprocess.STDOUT, env=env,
             preexec_fn=die_with_parent if os.name == "posix" else None,
         )  # fmt: skip
     if done.returncode != 0:
@@ -219,7 +219,7 @@ def main(argv=None) -> int:
         parser.error("--serial runs without Ray: no --address")
     if not args.serial:
         check_ray(args.address, parser.error)
-    out = parser.make_output_folder("--out", args.out)
+    out = parser.make_output_folder("--out", args.out).resolve()
     jobs = jobs_of(env_ids, algos, seeds, out, args.n_timesteps, args.eval_episodes,
                    args.cpus_per_task)  # fmt: skip
     print(f"{len(jobs)} runs ({len(env_ids)} ids x {len(algos)} algorithms x {len(seeds)} seeds)"

@@ -37,7 +37,7 @@ from pathlib import Path
 
 import yaml
 
-from benchmarks.runs import ROOT, agent_rows, die_with_parent, train_command
+from benchmarks.runs import CODE_ROOT, agent_rows, die_with_parent, train_command
 from rover_gym.files import write_text
 
 STALE_AFTER = 3.0  # heartbeats without news after which a running trial counts as dead
@@ -389,7 +389,7 @@ def trial_runner(
             )  # fmt: skip
             with open(folder / f"seed_{seed}.log", "w") as logfile:
                 done = subprocess.run(
-                    cmd, cwd=ROOT, stdout=logfile, stderr=subprocess.STDOUT,
+                    cmd, cwd=CODE_ROOT, stdout=logfile, stderr=subprocess.STDOUT,
                     preexec_fn=die_with_parent if os.name == "posix" else None,
                 )  # fmt: skip
             if done.returncode != 0:

@@ -45,7 +45,7 @@ from pathlib import Path
 import yaml
 
 from agents.evaluation import write_csv
-from benchmarks.runs import ROOT, agent_rows, parse_seeds, train_command
+from benchmarks.runs import CODE_ROOT, agent_rows, parse_seeds, train_command
 from rover_gym.commands.cli import ArgumentParser
 from rover_gym.files import write_text
 
@@ -215,7 +215,7 @@ def _run(args, out: Path, name: str, params: dict, overrides: dict, seed: int) -
     cmd = train_command(args.env, args.algo, seed, "--hyperparams", hp_file, "--output", run_dir)
     print(f"[{name} seed {seed}] {' '.join(cmd)}", flush=True)
     start = time.perf_counter()
-    subprocess.run(cmd, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+    subprocess.run(cmd, check=True, cwd=CODE_ROOT, stdout=subprocess.DEVNULL)
     seconds = time.perf_counter() - start
     write_text(run_dir / "wall_seconds.txt", f"{seconds:.0f}\n")
     return {**_result(name, overrides, params, run_dir, seconds), "seeds": str(seed)}
@@ -261,8 +261,8 @@ def _optuna_main(args, parser) -> int:
     except ValueError as exc:
         parser.error(f"--env {args.env}: {exc}")
     out = parser.make_output_folder(
-        "--out", args.out or ROOT / "runs" / "tune" / f"{args.env}_{args.algo}"
-    )
+        "--out", args.out or Path("runs") / "tune" / f"{args.env}_{args.algo}"
+    ).resolve()
     storage_spec = args.storage or str(out / "study.log")
     try:
         storage = st.make_storage(storage_spec)
@@ -361,8 +361,8 @@ def main(argv=None) -> int:
     except ValueError as exc:  # no entry for this id
         parser.error(f"--env {args.env}: {exc}")
     out = parser.make_output_folder(
-        "--out", args.out or ROOT / "runs" / "tune" / f"{args.env}_{args.algo}"
-    )
+        "--out", args.out or Path("runs") / "tune" / f"{args.env}_{args.algo}"
+    ).resolve()
     results = []
     for name in names:
         params = candidate_params(base, table[name])
