@@ -47,9 +47,11 @@ class Controller:
         self.vehicle = cfg.vehicle
         self.mode = cfg.steering
         self.steer_mode = cfg.steer_mode
-        self.max_drive_force = base.max_drive_force
-        self.max_differential_force = base.max_differential_force
-        self.max_steer_angle = base.max_steer_angle
+        # the scales and periods the env derives from its configuration
+        self.params = base.params
+        self.max_drive_force = self.params.max_drive_force
+        self.max_differential_force = self.params.max_differential_force
+        self.max_steer_angle = self.params.max_steer_angle
         self.kp_speed, self.ki_speed = speed_gains
         # the observation decoded by name through the env's layout (units of each element)
         self._layout = base.observation_layout
@@ -133,9 +135,9 @@ class Controller:
         at that bound and while the relative speed error exceeds
         :attr:`speed_integral_band` (anti-windup: a start from rest).
         """
-        cfg, veh = self.cfg, self.vehicle
+        veh = self.vehicle
         error = (d["target_speed"] - d["speed"]) / d["target_speed"]
-        per_wheel = cfg.rolling_resistance * veh.weight / veh.n_wheels
+        per_wheel = self.params.rolling_resistance * veh.weight / veh.n_wheels
         per_wheel -= veh.mass * d["gravity_body"][0] / veh.n_wheels  # climb the slope's pull
         if self.mode == "slip":
             per_wheel -= veh.mass * d["v"] * d["r"] / veh.n_wheels  # eq. 48
@@ -143,7 +145,7 @@ class Controller:
         drive = ff + self.kp_speed * error + self.ki_speed * state[0]
         limit = max(headroom, 0.05)
         if (abs(drive) < limit or drive * error < 0) and abs(error) < self.speed_integral_band:
-            state[0] = float(np.clip(state[0] + error * cfg.control_dt, -5.0, 5.0))
+            state[0] = float(np.clip(state[0] + error * self.params.control_dt, -5.0, 5.0))
         return float(np.clip(drive, -limit, limit))
 
     def _slip_action(self, d: dict, state: np.ndarray, dfx: float, budget: float = 1.0):

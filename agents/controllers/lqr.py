@@ -126,7 +126,7 @@ class LQRController(SteadyStateFeedforward):
     def gain(self, speed: float, turn=None) -> np.ndarray:
         """K (5,) of the Riccati solution for :meth:`model` at ``speed`` (and ``turn``)."""
         a, b = self.model(speed, turn)
-        return discrete_lqr(a, b, self._q, self._r, self.cfg.control_dt)
+        return discrete_lqr(a, b, self._q, self._r, self.params.control_dt)
 
     def _gain_at(self, speed: float, curvature: float = 0.0) -> np.ndarray:
         """The scheduled gain, bilinear in speed and |curvature| over the table."""
@@ -147,9 +147,9 @@ class LQRController(SteadyStateFeedforward):
         loop x[k+1] = (A_d - B_d K) x[k] for a model (A, B) of the tracking states and the
         gain scheduled at ``speed`` and ``curvature``: all real parts negative when the loop
         is stable."""
-        ad, bd = zero_order_hold(a, b, self.cfg.control_dt)
+        ad, bd = zero_order_hold(a, b, self.params.control_dt)
         closed = ad - bd @ self._gain_at(speed, curvature)[None, :]
-        return np.log(np.linalg.eigvals(closed).astype(complex)) / self.cfg.control_dt
+        return np.log(np.linalg.eigvals(closed).astype(complex)) / self.params.control_dt
 
     def _grip(self, d, speed: float, kappa: float) -> float:
         """The share of mu_x F_z the drive and differential may take (see ``grip_budget``)."""
@@ -196,7 +196,7 @@ class LQRController(SteadyStateFeedforward):
         x = np.array([beta - beta_ss, d["r"] - speed * kappa, e, d["heading_error"] + beta_ss, z])
         x[2:] *= math.sqrt(ramp)
         command += self._yaw_governor(d, kappa, -float(self._gain_at(speed, kappa) @ x))
-        state[1] = float(np.clip(z + e * self.cfg.control_dt, -self.integral_limit,
+        state[1] = float(np.clip(z + e * self.params.control_dt, -self.integral_limit,
                                  self.integral_limit))  # fmt: skip
         if self.mode == "slip":
             return self._slip_action(d, state, command, self._grip(d, speed, kappa))

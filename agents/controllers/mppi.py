@@ -141,7 +141,7 @@ class MPPIController(Controller):
         w = self.cost_weights
         k = actions.shape[0]
         rate = np.diff(result.progress, axis=1, prepend=np.full((k, 1), progress))
-        rate /= self.cfg.control_dt
+        rate /= self.params.control_dt
         step = (
             w["cross_track"] * result.cross_track**2
             + w["heading"] * result.heading_error**2
@@ -155,7 +155,7 @@ class MPPIController(Controller):
         step = np.where(ended, np.where(failed, w["failure"], 0.0), step)
         total = step.sum(axis=1)
         h = actions.shape[1]
-        reach = self.lookahead - target * h * self.cfg.control_dt
+        reach = self.lookahead - target * h * self.params.control_dt
         if w["terminal"] > 0 and reach > 0 and h > 1:  # the horizon falls short of lookahead
             e = result.cross_track
             slope = (e[:, -1] - e[:, -2]) / np.maximum(

@@ -26,7 +26,7 @@ class PIDController(Controller):
 
     def _act(self, d, state):
         e = d["cross_track"]
-        state[1] = float(np.clip(state[1] + e * self.cfg.control_dt, -10.0, 10.0))
+        state[1] = float(np.clip(state[1] + e * self.params.control_dt, -10.0, 10.0))
         e_rate = d["speed"] * math.sin(d["course_error"])
         command = (
             -(self.kp * e + self.ki * state[1] + self.kd * e_rate) - self.kh * d["heading_error"]

@@ -11,7 +11,7 @@ from .. import tasks
 from ..physics.steering import STEER_MODES, STEERINGS
 from ..physics.vehicles import VehicleParams
 from ..physics.vehicles import get as get_vehicle
-from .layout import INTEGRATORS, LAG_STEP
+from .layout import INTEGRATORS
 
 __all__ = [
     "EnvConfig",
@@ -264,23 +264,6 @@ class EnvConfig:
     def noisy(self) -> bool:
         """Whether observation or actuator noise is on."""
         return bool(np.any(np.asarray(self.obs_noise)) or np.any(np.asarray(self.action_noise)))
-
-    @property
-    def substep(self) -> float:
-        return self.control_dt / self.substeps
-
-    @property
-    def max_substeps(self) -> int:
-        """The most substeps a control period takes: with RK4, those the tire lag's
-        stability bound (:data:`.layout.LAG_STEP`) asks for at wheel speeds of 20 x
-        ``max_wheel_speed`` (past 10 x it a rover is flagged ``sim_unstable``), at least
-        ``substeps``; the exponential integrator, which takes the lag exactly, always
-        ``substeps``."""
-        if self.integrator == "etdrk4":
-            return self.substeps
-        fastest = 20.0 * self.max_wheel_speed
-        needed = math.ceil(fastest * self.control_dt / (LAG_STEP * self.relaxation_length))
-        return max(self.substeps, needed)
 
     @property
     def slope(self) -> float:

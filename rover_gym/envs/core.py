@@ -49,6 +49,7 @@ from .layout import (
     ScalarOut,
     WheelOut,
 )
+from .params import EnvParams
 from .reward import REWARD_TERMS
 
 __all__ = ["RoverCore"]
@@ -182,15 +183,11 @@ class RoverCore:
         self.target_speed[:] = cfg.target_speed
         self.steps = np.zeros(num_envs, dtype=np.int64)
         self.rngs = [seeding.np_random(None)[0] for _ in range(num_envs)]
-        self.action_layout = ActionLayout.of(cfg)
+        self.params = EnvParams.of(cfg)
+        self.action_layout = ActionLayout.of(cfg, self.params)
         self.obs_layout = ObservationLayout.of(cfg, self.action_layout)
         self.action_dim = self.action_layout.size
         self.obs_dim = self.obs_layout.size
-        self.max_drive_power = (
-            cfg.max_drive_power
-            if cfg.max_drive_power is not None
-            else float(veh.mu_x_max * veh.wheel_loads().max() * 0.5 * cfg.max_wheel_speed)
-        )
         self.prev_action = np.zeros((num_envs, self.action_dim))
         # noise and delay (off by default): standard deviations per element (None: off),
         # each rover's noise generator (seeded from its RNG at every reset) and the actions
@@ -246,19 +243,23 @@ class RoverCore:
 
     @property
     def max_drive_force(self) -> float:
-        """Drive force per wheel (N) at a drive action of 1: mu_x F_z of the least loaded
-        wheel on flat ground (so that every wheel can deliver it)."""
-        return self.action_layout.scale("drive")
+        """Drive force per wheel (N) at a drive action of 1 (:class:`EnvParams`)."""
+        return self.params.max_drive_force
 
     @property
     def max_differential_force(self) -> float:
-        """dF_x per wheel (N) at a differential action of 1: the same friction limit."""
-        return self.max_drive_force
+        """dF_x per wheel (N) at a differential action of 1 (:class:`EnvParams`)."""
+        return self.params.max_differential_force
 
     @property
     def max_steer_angle(self) -> float:
-        """Control angle delta (rad) at a steering action of 1."""
-        return float(self.cfg.max_steer_angle)
+        """Control angle delta (rad) at a steering action of 1 (:class:`EnvParams`)."""
+        return self.params.max_steer_angle
+
+    @property
+    def max_drive_power(self) -> float:
+        """The motor power limit per wheel (W, :class:`EnvParams`)."""
+        return self.params.max_drive_power
 
     # ------------------------------------------------------------------ configuration
 
@@ -293,14 +294,13 @@ class RoverCore:
         f[Cfg.MAX_DRIVE] = self.max_drive_force
         f[Cfg.MAX_DIFF] = self.max_differential_force
         f[Cfg.MAX_STEER] = self.max_steer_angle
-        f[Cfg.STEER_RATE_LIMIT] = (
-            -1.0 if cfg.max_steer_rate is None else cfg.max_steer_rate * cfg.control_dt
-        )
+        p = self.params
+        f[Cfg.STEER_RATE_LIMIT] = -1.0 if p.max_steer_step is None else p.max_steer_step
         f[Cfg.MAX_POWER] = self.max_drive_power
         f[Cfg.MAX_WHEEL_SPEED] = cfg.max_wheel_speed
         f[Cfg.ROLLING] = cfg.rolling_resistance
         f[Cfg.SIGMA] = cfg.relaxation_length
-        f[Cfg.SUBSTEP] = cfg.substep
+        f[Cfg.SUBSTEP] = p.substep
         f[Cfg.CONTROL_DT] = cfg.control_dt
         f[Cfg.MAX_CROSS_TRACK] = cfg.max_cross_track
         f[Cfg.SPACING] = self.paths.spacing
@@ -315,7 +315,7 @@ class RoverCore:
         i = np.zeros(len(ICfg), dtype=np.int64)
         i[ICfg.MODE] = Mode.SLIP if cfg.steering == "slip" else _STEER_MODES[cfg.steer_mode]
         i[ICfg.SUBSTEPS] = cfg.substeps
-        i[ICfg.MAX_SUBSTEPS] = cfg.max_substeps
+        i[ICfg.MAX_SUBSTEPS] = p.max_substeps
         i[ICfg.INTERACTION] = int(cfg.interaction)
         i[ICfg.MAX_STEPS] = -1 if cfg.max_episode_steps is None else cfg.max_episode_steps
         i[ICfg.BACK], i[ICfg.AHEAD] = tasks.PATH_SEARCH_BACK, tasks.PATH_SEARCH_AHEAD

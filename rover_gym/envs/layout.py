@@ -312,19 +312,22 @@ class ActionLayout(_Elements):
     elements: tuple[ActionElement, ...]
 
     @classmethod
-    def of(cls, cfg) -> ActionLayout:
-        """The action layout of an :class:`~rover_gym.envs.config.EnvConfig`."""
-        veh = cfg.vehicle
-        force = float(veh.mu_x_max * veh.wheel_loads().min())  # every wheel can deliver it
+    def of(cls, cfg, params) -> ActionLayout:
+        """The action layout of an :class:`~rover_gym.envs.config.EnvConfig`, scaled by its
+        :class:`~rover_gym.envs.params.EnvParams`."""
+        force = params.max_drive_force  # every wheel can deliver it
         drive = ActionElement(
             "drive", force, "N", "drive force of every wheel (mu_x F_z of the least loaded)"
         )
         if cfg.steering == "slip":
             diff = ActionElement(
-                "differential", force, "N", "dF_x: left wheels F_x - dF_x, right F_x + dF_x"
+                "differential",
+                params.max_differential_force,
+                "N",
+                "dF_x: left wheels F_x - dF_x, right F_x + dF_x",
             )
             return cls((drive, diff))
-        angle = float(cfg.max_steer_angle)
+        angle = params.max_steer_angle
         if cfg.steer_mode == "two_angle":
             return cls(
                 (

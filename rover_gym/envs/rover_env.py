@@ -176,6 +176,17 @@ _DOC_COMMON = """
     compares the two: about as accurate at the default substeps, where the exponential
     step costs a little more, and at a 10 m/s wheel-speed limit it needs no extra substeps.
 
+    ## Derived parameters
+
+    ``env.unwrapped.params`` (``rover_gym.envs.params.EnvParams``, frozen) holds what the
+    env derives from its arguments, each computed in one place: the action scales
+    (``max_drive_force``, ``max_differential_force``, ``max_steer_angle``), ``control_dt``,
+    ``substeps``, ``substep``, ``max_substeps`` (the most a period takes at fast wheels),
+    ``max_steer_step`` (``max_steer_rate`` control_dt), the motor power ``max_drive_power``
+    (its default filled in), ``max_wheel_speed``, ``rolling_resistance`` and
+    ``relaxation_length``. The reference controllers read their scales and period from it;
+    the vector env has the same attribute, the SB3 batch env ``get_attr("params")``.
+
     ## Version History
 
     - v0: initial release.
@@ -191,6 +202,13 @@ class ActionScales:
     def max_drive_force(self) -> float:
         """Drive force per wheel (N) at action[0] = 1: mu_x F_z on flat ground."""
         return self.core.max_drive_force
+
+    @property
+    def params(self):
+        """The numbers derived from the configuration: action scales, control period,
+        substeps, steer limit per period, motor power
+        (:class:`~rover_gym.envs.params.EnvParams`)."""
+        return self.core.params
 
     @property
     def max_differential_force(self) -> float:

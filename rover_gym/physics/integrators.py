@@ -34,6 +34,7 @@ __all__ = [
     "rk4_step",
     "rk4_stage",
     "rk4_update",
+    "lag_substeps",
     "kutta3_step",
     "heun3_step",
     "ros2_step",
@@ -62,6 +63,16 @@ __all__ = [
 def rk4_stage(x, weight, k):
     """The input of an RK4 stage, x + weight k (weight h/2, h/2, h after k1, k2, k3)."""
     return x + weight * k
+
+
+@njit(**JIT_OPTIONS, inline="always")
+def lag_substeps(speed, period, relaxation_length, bound):
+    """The substeps (a real number: round it up) that an explicit method needs over
+    ``period`` (s) to keep a first-order tire lag stable at contact speed ``speed`` (m/s):
+    the lag's rate is speed / relaxation_length, and a substep h is stable while
+    speed h / relaxation_length <= ``bound`` (the method's stability interval on the
+    negative real axis, as the env's ``LAG_STEP`` gives it for RK4)."""
+    return speed * period / (bound * relaxation_length)
 
 
 @njit(**JIT_OPTIONS, inline="always")

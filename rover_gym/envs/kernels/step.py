@@ -21,6 +21,7 @@ from ...physics.integrators import (
     etd_third_stage,
     etd_update,
     etd_weights,
+    lag_substeps,
     rk4_stage,
     rk4_update,
 )
@@ -62,7 +63,7 @@ def substeps_of(u, v, r, geom, cfg, icfg):
     for w in range(geom.shape[1]):
         speed = math.hypot(u - r * geom[Geom.WHEEL_Y, w], v + r * geom[Geom.WHEEL_X, w])
         fastest = max(fastest, speed)
-    needed = fastest * cfg[Cfg.CONTROL_DT] / (LAG_STEP * cfg[Cfg.SIGMA])
+    needed = lag_substeps(fastest, cfg[Cfg.CONTROL_DT], cfg[Cfg.SIGMA], LAG_STEP)
     base, most = icfg[ICfg.SUBSTEPS], icfg[ICfg.MAX_SUBSTEPS]
     if not needed <= base:  # NaN too
         return most if not needed < most else max(base, int(math.ceil(needed)))
