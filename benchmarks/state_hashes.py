@@ -51,37 +51,33 @@ def _action(space, rng, rows=()):
     return rng.uniform(-1.0, 1.0, rows + space.shape).astype(space.dtype)
 
 
-def _single(env_id: str, kwargs: dict, steps: int, rng) -> str:
-    env = gym.make(env_id, max_episode_steps=200, **kwargs)
+def _gym_digest(env, steps: int, rng, reset_at_end: bool) -> str:
+    """The digest of a Gymnasium env's (single or vector) steps; ``reset_at_end``: reset
+    where an episode ends (a vector env resets its rows itself)."""
     digest = hashlib.sha256()
     obs, info = env.reset(seed=SEED)
     _update(digest, obs, info["state"])
     for _ in range(steps):
         obs, reward, terminated, truncated, info = env.step(_action(env.action_space, rng))
         _update(digest, obs, reward, terminated, truncated, info["state"])
-        if terminated or truncated:
+        if reset_at_end and (terminated or truncated):
             obs, info = env.reset()
             _update(digest, obs, info["state"])
     env.close()
     return digest.hexdigest()
 
 
+def _single(env_id: str, kwargs: dict, steps: int, rng) -> str:
+    env = gym.make(env_id, max_episode_steps=200, **kwargs)
+    return _gym_digest(env, steps, rng, reset_at_end=True)
+
+
 def _vector(env_id: str, kwargs: dict, steps: int, rng) -> str:
     env = gym.make_vec(
-        env_id,
-        num_envs=NUM_ENVS,
-        vectorization_mode="vector_entry_point",
-        max_episode_steps=200,
-        **kwargs,
-    )
-    digest = hashlib.sha256()
-    obs, info = env.reset(seed=SEED)
-    _update(digest, obs, info["state"])
-    for _ in range(steps):
-        obs, reward, terminated, truncated, info = env.step(_action(env.action_space, rng))
-        _update(digest, obs, reward, terminated, truncated, info["state"])
-    env.close()
-    return digest.hexdigest()
+        env_id, num_envs=NUM_ENVS, vectorization_mode="vector_entry_point",
+        max_episode_steps=200, **kwargs,
+    )  # fmt: skip
+    return _gym_digest(env, steps, rng, reset_at_end=False)
 
 
 def _sb3(env_id: str, kwargs: dict, steps: int, rng) -> str:
