@@ -49,13 +49,17 @@ class _Alias(importlib.abc.MetaPathFinder, importlib.abc.Loader):
             return None
         return importlib.util.spec_from_loader(fullname, self)
 
+    def __init__(self):
+        self._specs = {}  # former name -> the moved module's own spec, while it loads
+
     def create_module(self, spec):
         module = resolve(spec.name)
-        self._current_spec = module.__spec__  # the import system sets the alias's in its place
+        self._specs[spec.name] = module.__spec__  # the import system sets the alias's spec
         return module
 
     def exec_module(self, module):
-        module.__spec__ = self._current_spec  # already executed under its current name
+        # already executed under its current name: give it its own spec back
+        module.__spec__ = self._specs.pop(module.__spec__.name)
 
 
 def install() -> None:

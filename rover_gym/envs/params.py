@@ -46,7 +46,7 @@ class EnvParams:
             limit), ``max_steer_rate`` control_dt.
         max_drive_power: the motor power limit per wheel (W): ``max_drive_power`` or, by
             default, mu_x F_z of the most loaded wheel times max_wheel_speed / 2.
-        max_wheel_speed: the wheel speed above which motors give no force (m/s, / 1.1).
+        max_wheel_speed: the motors' wheel-speed limit (m/s; no force above 1.1 times it).
         rolling_resistance: f_r, the rolling resistance force per unit load.
         relaxation_length: sigma, the tire lag's relaxation length (m).
     """
