@@ -87,12 +87,12 @@ def test_every_controller_takes_its_scales_and_period_from_params(name):
     # altered parameters (twice the scales, half the period) reach the controller
     p = core.params
     core.params = dataclasses.replace(
-        p, max_drive_force=2 * p.max_drive_force, max_differential_force=3 * p.max_drive_force,
+        p, max_drive_force=2 * p.max_drive_force,
         max_steer_angle=0.5 * p.max_steer_angle, control_dt=0.5 * p.control_dt,
     )  # fmt: skip
     kwargs = {"samples": 8, "horizon": 3} if name == "mppi" else {}
     controller = make_controller(name, env, **kwargs)
     assert controller.params is core.params
     assert controller.max_drive_force == 2 * p.max_drive_force
-    assert controller.max_differential_force == 3 * p.max_drive_force
+    assert controller.max_differential_force == 2 * p.max_drive_force  # the same limit
     assert controller.max_steer_angle == 0.5 * p.max_steer_angle

@@ -40,7 +40,7 @@ class EnvParams:
         max_drive_force: the drive force per wheel at a drive action of 1 (N): mu_x F_z of
             the least loaded wheel on flat ground, which every wheel can deliver.
         max_differential_force: dF_x per wheel at a differential action of 1 (N, slip
-            steering; the same friction limit).
+            steering): the same friction limit, derived from ``max_drive_force``.
         max_steer_angle: the control angle at a steering action of 1 (rad).
         max_steer_step: the most a control angle moves in one period (rad; None: no rate
             limit), ``max_steer_rate`` control_dt.
@@ -55,7 +55,6 @@ class EnvParams:
     substeps: int
     max_substeps: int
     max_drive_force: float
-    max_differential_force: float
     max_steer_angle: float
     max_steer_step: float | None
     max_drive_power: float
@@ -66,6 +65,10 @@ class EnvParams:
     @property
     def substep(self) -> float:
         return self.control_dt / self.substeps
+
+    @property
+    def max_differential_force(self) -> float:
+        return self.max_drive_force
 
     @classmethod
     def of(cls, cfg: EnvConfig) -> EnvParams:
@@ -89,7 +92,6 @@ class EnvParams:
             substeps=cfg.substeps,
             max_substeps=most,
             max_drive_force=force,
-            max_differential_force=force,
             max_steer_angle=float(cfg.max_steer_angle),
             max_steer_step=(
                 None if cfg.max_steer_rate is None else cfg.max_steer_rate * cfg.control_dt
