@@ -12,15 +12,18 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _tracked() -> set[str]:
+    """The checkout's tracked files (paths relative to it)."""
+    out = subprocess.run(["git", "ls-files"], cwd=ROOT, check=True, capture_output=True, text=True)
+    return set(out.stdout.split())
+
+
 def _wheel(tmp_path: Path) -> Path:
     """The wheel built from the checkout's tracked files, copied first: a build in the
     checkout itself would reuse its build/ folder, where modules since moved or deleted
     linger and would ship."""
-    files = subprocess.run(
-        ["git", "ls-files"], cwd=ROOT, check=True, capture_output=True, text=True
-    ).stdout.split()
     source = tmp_path / "source"
-    for name in files:
+    for name in _tracked():
         if (ROOT / name).is_file():
             (source / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(ROOT / name, source / name)
@@ -40,11 +43,8 @@ def test_the_wheel_carries_the_hyperparameter_files_and_the_commands(tmp_path):
     for algo in ("ppo", "sac", "td3"):  # rover-train reads them (agents.sb3_agents)
         assert f"agents/hyperparams/{algo}.yml" in names
     assert "rover_gym/envs/kernels/step.py" in names and "agents/training.py" in names
-    tracked = set(
-        subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True).stdout.split()
-    )
     shipped = {n for n in names if n.endswith(".py") and ".dist-info" not in n}
-    assert shipped <= tracked, sorted(shipped - tracked)
+    assert shipped <= _tracked(), sorted(shipped - _tracked())
     (entry_points,) = [n for n in names if n.endswith("entry_points.txt")]
     scripts = zipfile.ZipFile(wheel).read(entry_points).decode()
     for line in (
