@@ -36,8 +36,11 @@ CONFIGURATIONS = (
     ("vector", "ConventionalSteerRoverSlope-v0", {"vehicle": "lrv"}),
     ("sb3", "SlipSteerRover-v0", {}),
     ("sb3", "ConventionalSteerRover-v0", {"integrator": "etdrk4"}),
+    # batches that step on several threads, with a last block shorter than the others
+    ("vector", "ConventionalSteerRover-v0", {"num_envs": 130}),
+    ("sb3", "SlipSteerRover-v0", {"num_envs": 130, "integrator": "etdrk4"}),
 )
-NUM_ENVS = 4  # rows of the vector and SB3 fronts
+NUM_ENVS = 4  # rows of the vector and SB3 fronts unless a configuration says num_envs
 SEED = 7
 
 
@@ -73,19 +76,22 @@ def _single(env_id: str, kwargs: dict, steps: int, rng) -> str:
 
 
 def _vector(env_id: str, kwargs: dict, steps: int, rng) -> str:
+    kwargs = dict(kwargs)
     env = gym.make_vec(
-        env_id, num_envs=NUM_ENVS, vectorization_mode="vector_entry_point",
-        max_episode_steps=200, **kwargs,
+        env_id, num_envs=kwargs.pop("num_envs", NUM_ENVS),
+        vectorization_mode="vector_entry_point", max_episode_steps=200, **kwargs,
     )  # fmt: skip
     return _gym_digest(env, steps, rng, reset_at_end=False)
 
 
 def _sb3(env_id: str, kwargs: dict, steps: int, rng) -> str:
-    env = make_sb3_vec_env(env_id, NUM_ENVS, seed=SEED, max_episode_steps=200, **kwargs)
+    kwargs = dict(kwargs)
+    n = kwargs.pop("num_envs", NUM_ENVS)
+    env = make_sb3_vec_env(env_id, n, seed=SEED, max_episode_steps=200, **kwargs)
     digest = hashlib.sha256()
     _update(digest, env.reset())
     for _ in range(steps):
-        obs, reward, dones, infos = env.step(_action(env.action_space, rng, (NUM_ENVS,)))
+        obs, reward, dones, infos = env.step(_action(env.action_space, rng, (n,)))
         _update(digest, obs, reward, dones, [info["state"] for info in infos])
     env.close()
     return digest.hexdigest()

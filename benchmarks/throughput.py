@@ -66,7 +66,6 @@ from agents import make_controller
 from agents.sb3_agents import available_cores
 from benchmarks.physics import solve_time_median
 from rover_gym.commands.cli import ArgumentParser, table_to
-from rover_gym.envs import kernels
 from rover_gym.envs.sb3 import make_sb3_vec_env
 from rover_gym.files import write_json
 
@@ -270,7 +269,7 @@ def vector_breakdown(repeats: int, n: int = 4096, counts=(3, 4, 6, 8)) -> dict:
     threaded kernel at the default 4 substeps, and the resets (the vector env's autoreset of
     the rovers whose episodes ended, under the random actions of (b))."""
 
-    def kernel_time(step, substeps):
+    def kernel_time(substeps, threaded=False):
         vec = gym.make_vec(
             "SlipSteerRover-v0", num_envs=n, vectorization_mode="vector_entry_point",
             substeps=substeps,
@@ -282,18 +281,22 @@ def vector_breakdown(repeats: int, n: int = 4096, counts=(3, 4, 6, 8)) -> dict:
         state = core.kernel_state()
         saved = [a.copy() for a in state]
         args = (action, state, core.kernel_model(), core.kernel_paths(), core.new_outputs())
+        if threaded:  # the vector env's step: the blocks of rovers split over the threads
+            args, step = (*args, core.kernel_resets()), core.batch_kernel
+        else:
+            step = core.step_kernel  # one thread
 
         def run(k):
             for _ in range(k):
                 _restore(state, saved)  # every repeat steps the same states
-                step(*args)
+                step(args)
 
         run(1)
         return _median(run, 3, repeats) / n
 
-    serial = {s: kernel_time(kernels.step_serial, s) for s in counts}
+    serial = {s: kernel_time(s) for s in counts}
     slope, fixed = np.polyfit(list(serial), list(serial.values()), 1)
-    parallel = kernel_time(kernels.step_parallel, 4)
+    parallel = kernel_time(4, threaded=True)
     vec = gym.make_vec("SlipSteerRover-v0", num_envs=n, vectorization_mode="vector_entry_point")
     vec.reset(seed=0)
     vec.action_space.seed(0)

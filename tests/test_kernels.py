@@ -336,6 +336,43 @@ def test_a_large_batch_spread_over_threads_equals_single_envs(env_id, kwargs):
             np.testing.assert_array_equal(env.core.y[0], core.y[i])
 
 
+def test_shares_cover_the_range_once_in_order():
+    # an independent count: every index in exactly one share, the shares contiguous and
+    # their sizes within one of each other
+    for count in (1, 5, 64, 130):
+        for parts in (1, 2, 3, 7):
+            ranges = _compiled.shares(count, parts)
+            assert [i for lo, hi in ranges for i in range(lo, hi)] == list(range(count))
+            sizes = [hi - lo for lo, hi in ranges]
+            assert max(sizes) - min(sizes) <= 1
+
+
+@pytest.mark.parametrize("threads", [1, 3, 7])
+def test_a_batch_steps_to_the_same_bits_on_any_number_of_threads(monkeypatch, threads):
+    # the blocks of a batch are split over the threads (more shares than this machine's
+    # cores with 3 and 7, blocks of several sizes); the reference is the same batch on the
+    # calling thread alone, stepped with same-step resets (SB3's) so that resets run inside
+    # the threads' shares too; the resets draw the same episodes, so the states agree bit
+    # for bit
+    n = 4 * L.BLOCK + 5
+    assert n >= _compiled.PARALLEL_MIN_ENVS
+
+    def run(count):
+        monkeypatch.setattr(_compiled, "thread_count", lambda: count)
+        core = RoverCore(build_config("slip", {"max_episode_steps": 40}), n, autoreset=True)
+        for i in range(n):
+            core.seed(i, i)
+        core.reset_rows(np.arange(n))
+        states = []
+        for act in _actions((n, 2), 60, seed=5):
+            *_, last_state = core.step_autoreset(act, at_end=True)
+            states.append(np.concatenate([core.y.ravel(), last_state.ravel()]))
+        return np.array(states)
+
+    alone = run(1)
+    np.testing.assert_array_equal(run(threads), alone)
+
+
 def test_a_coasting_rover_leaves_no_subnormal_floats():
     # coasting to rest, speeds decay exponentially towards 0; the kernel flushes values
     # below FLUSH_BELOW to exactly 0 instead of running into subnormal (slow) floats

@@ -3,6 +3,10 @@
 - the kernel's entry point for the core's argument types, called without numba's per-call
   dispatch (resolving the types of the 22 arrays on every call is a large part of a single
   env's step: ``python -m benchmarks.throughput`` breaks the step down);
+- a large batch split over threads: each runs the compiled step (or the resets) of a
+  share of the rovers with the GIL released, so that the step needs no second, threaded
+  compilation of the kernel (numba's ``parallel=True`` compiles its own copy, seconds more
+  at the first vector step);
 - compilation with Ctrl-C held back (numba's compiler is not safe against an interrupt);
 - a Ctrl-C that lands while numba unboxes a typed list raised as the KeyboardInterrupt it is
   (numba replaces it with a TypeError);
@@ -12,36 +16,92 @@
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import threading
+from concurrent.futures import ThreadPoolExecutor
 
 import numba
+import numpy as np
 from numba import typed
 
 from . import kernels
+from .layout import BLOCK
 
 __all__ = [
     "PARALLEL_MIN_ENVS",
     "StepKernel",
     "interrupts_kept",
     "raise_lost_interrupt",
+    "reset_rows",
+    "run_split",
+    "shares",
     "sigint_deferred",
+    "thread_count",
 ]
 
-PARALLEL_MIN_ENVS = 64  # batches from this size step on all of numba's threads (measured)
+PARALLEL_MIN_ENVS = 64  # batches from this size step on all the threads (measured)
+
+
+def thread_count() -> int:
+    """The threads a large batch steps on: numba's thread count (``NUMBA_NUM_THREADS``,
+    by default the machine's cores)."""
+    return max(1, int(numba.config.NUMBA_NUM_THREADS))
+
+
+_pool: ThreadPoolExecutor | None = None
+_pool_key: tuple | None = None
+
+
+def _executor(workers: int) -> ThreadPoolExecutor:
+    """This process's pool of ``workers`` threads (a forked child makes its own: threads do
+    not survive a fork)."""
+    global _pool, _pool_key
+    key = (os.getpid(), workers)
+    if _pool_key != key:
+        _pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="rover_gym")
+        _pool_key = key
+    return _pool
+
+
+def shares(count: int, parts: int) -> list[tuple[int, int]]:
+    """``count`` items as ``parts`` contiguous ranges (lo, hi) of sizes that differ by at
+    most one, the larger first."""
+    base, extra = divmod(count, parts)
+    out, lo = [], 0
+    for k in range(parts):
+        hi = lo + base + (k < extra)
+        out.append((lo, hi))
+        lo = hi
+    return out
+
+
+def run_split(call, count: int) -> list:
+    """``call(lo, hi)`` for shares of ``range(count)`` on :func:`thread_count` threads (the
+    calling thread takes the first share), with Ctrl-C held back until every share is done
+    (an interrupt between them would leave the batch half stepped); the results in order.
+    ``call`` must release the GIL (a ``nogil`` compiled function) to run in parallel."""
+    parts = min(thread_count(), count)
+    if parts <= 1:
+        return [call(0, count)]
+    ranges = shares(count, parts)
+    with sigint_deferred():
+        futures = [_executor(parts - 1).submit(call, lo, hi) for lo, hi in ranges[1:]]
+        try:
+            first = call(*ranges[0])
+        finally:
+            rest = [f.result() for f in futures]
+    return [first, *rest]
 
 
 def _entry(n: int, args: tuple):
-    """The compiled step for these argument types (with the resets: a sixth argument),
-    looked up (compiled, or loaded from numba's cache, if needed) once. Safe to call
-    directly because the core always passes arrays of the same dtypes, dimensions and C
-    layout (actions are made C-contiguous float64 first). With ``NUMBA_DISABLE_JIT=1`` it
-    is the Python function itself."""
-    parallel = n >= PARALLEL_MIN_ENVS
-    if len(args) == 6:
-        step = kernels.step_reset_parallel if parallel else kernels.step_reset_serial
-    else:
-        step = kernels.step_parallel if parallel else kernels.step_serial
+    """The compiled step for these argument types (:func:`kernels.step_serial`, or with the
+    resets and a range of blocks, eight arguments, :func:`kernels.step_blocks`), looked up
+    (compiled, or loaded from numba's cache, if needed) once. Safe to call directly because
+    the core always passes arrays of the same dtypes, dimensions and C layout (actions are
+    made C-contiguous float64 first). With ``NUMBA_DISABLE_JIT=1`` it is the Python
+    function itself."""
+    step = kernels.step_blocks if len(args) == 8 else kernels.step_serial
     if numba.config.DISABLE_JIT:
         return step
     signature = tuple(step.typeof_pyval(a) for a in args)
@@ -110,28 +170,40 @@ def interrupts_kept():
 
 
 class StepKernel:
-    """The compiled step of a core of ``n`` rovers (:func:`kernels.step_serial` or
-    ``step_parallel``; with the resets in the same call, :func:`kernels.step_reset_serial`
-    or ``step_reset_parallel``, when the arguments hold the resets' tuple):
-    ``kernel(args)`` runs it; ``prepare`` compiles it now, with Ctrl-C held back, and runs
-    ``warmup`` (which calls the core's other compiled functions once, so that they compile
-    here too)."""
+    """The compiled step of a core of ``n`` rovers: ``kernel(args)`` runs it on
+    ``(action, state, model, paths, out)`` (:func:`kernels.step_serial`, on the calling
+    thread), or with the resets' tuple as a sixth argument (:func:`kernels.step_blocks`;
+    none to make: ``before`` all False, ``at_end`` False), which a batch of
+    ``PARALLEL_MIN_ENVS`` rovers or more splits over :func:`thread_count` threads by blocks
+    of BLOCK rovers (the same bits: each rover's step is its own). Returns -1, or the
+    first non-finite action, in which case nothing was changed. ``prepare`` compiles it
+    now, with Ctrl-C held back, and runs ``warmup`` (which calls the core's other compiled
+    functions once, so that they compile here too)."""
 
     def __init__(self, n: int):
         self.n = n
+        self.blocks = (n + BLOCK - 1) // BLOCK
         self._entry = None
+
+    def _full(self, args: tuple) -> tuple:
+        return (*args, 0, self.blocks) if len(args) == 6 else args
 
     def prepare(self, args: tuple, warmup) -> None:
         with sigint_deferred():
-            self._entry = _entry(self.n, args)
+            self._entry = _entry(self.n, self._full(args))
             warmup()
 
     def __call__(self, args: tuple) -> int:
         if self._entry is None:  # not prepared: compiled (or loaded) at the first call
             with sigint_deferred():
-                self._entry = _entry(self.n, args)
+                self._entry = _entry(self.n, self._full(args))
+        entry = self._entry
         try:
-            return self._entry(*args)
+            if len(args) == 5:
+                return entry(*args)
+            if self.n < PARALLEL_MIN_ENVS:
+                return entry(*args, 0, self.blocks)
+            return max(run_split(lambda lo, hi: entry(*args, lo, hi), self.blocks))
         except TypeError as exc:  # the resets' typed list (no cost unless raised)
             raise_lost_interrupt(exc)
             raise
@@ -140,5 +212,13 @@ class StepKernel:
         return {"n": self.n}  # the entry point is looked up again after unpickling
 
     def __setstate__(self, state):
-        self.n = state["n"]
-        self._entry = None
+        self.__init__(state["n"])
+
+
+def reset_rows(rows: np.ndarray, *args) -> None:
+    """:func:`kernels.reset_rows` for ``rows`` and the rest of its arguments, a large set of
+    distinct rows split over :func:`thread_count` threads."""
+    if rows.shape[0] < PARALLEL_MIN_ENVS or np.unique(rows).shape[0] < rows.shape[0]:
+        kernels.reset_rows(rows, *args)
+        return
+    run_split(lambda lo, hi: kernels.reset_rows(rows[lo:hi], *args), rows.shape[0])

@@ -28,7 +28,8 @@ from ..physics import dynamics
 from ..physics.drives import DriveLimits
 from ..physics.vehicles import VehicleParams
 from . import kernels
-from ._compiled import StepKernel, interrupts_kept
+from ._compiled import PARALLEL_MIN_ENVS, StepKernel, interrupts_kept
+from ._compiled import reset_rows as _threaded_reset_rows
 from .config import EnvConfig
 from .layout import (
     INTEGRATORS,
@@ -232,11 +233,13 @@ class RoverCore:
             key in cfg.randomize for key in self._VEHICLE_DRAWS
         )
         self._typed_rngs = _TypedGenerators()  # see _rng_list
-        # the step, and the step with the resets (step_autoreset): the one this core is
-        # built for (``autoreset``: a vector env's) compiled now, the other at its first use
+        # the step (step_kernel) and the step with the resets (batch_kernel: step_autoreset,
+        # and step_batch of a batch large enough to be split over threads): the one this core
+        # uses (``autoreset``: a vector env's) compiled now, the other at its first use
         self.step_kernel = StepKernel(num_envs)
-        self._reset_kernel = StepKernel(num_envs)
+        self.batch_kernel = StepKernel(num_envs)
         self._autoreset = bool(autoreset)
+        self._threaded = num_envs >= PARALLEL_MIN_ENVS
         self._compile()
 
     # ------------------------------------------------------------------ action scales
@@ -345,13 +348,14 @@ class RoverCore:
                              self.paths.spacing, drawn)  # fmt: skip
             kernels.start_episode(0, drawn, _NO_INITIAL, state, np.copy(self.pending), model,
                                   paths)  # fmt: skip
-            kernels.reset_rows(rows, typed.List([spare]), self._draw, state, np.copy(self.pending),
-                               model, paths)  # fmt: skip
+            if self._autoreset or self._threaded:  # a vector env's reset of its rows
+                kernels.reset_rows(rows, typed.List([spare]), self._draw, state,
+                                   np.copy(self.pending), model, paths)  # fmt: skip
 
         action = np.zeros((self.n, self.action_dim))
         args = (action, self.kernel_state(), self.kernel_model(), self.kernel_paths(), out)
-        if self._autoreset:
-            self._reset_kernel.prepare((*args, self._resets(np.zeros(self.n, bool), False)),
+        if self._autoreset or self._threaded:
+            self.batch_kernel.prepare((*args, self.kernel_resets()),
                                        warmup)  # fmt: skip
         else:
             self.step_kernel.prepare(args, warmup)
@@ -497,8 +501,9 @@ class RoverCore:
 
     def reset_rows(self, rows) -> None:
         """New episodes (no options) for ``rows``, the draws of :meth:`reset_row` for each:
-        in one compiled call (:func:`kernels.reset_rows`) unless the vehicle is randomised
-        or noise is on (their draws are made in Python), then row by row."""
+        in one compiled call (:func:`kernels.reset_rows`; many rows split over threads)
+        unless the vehicle is randomised or noise is on (their draws are made in Python),
+        then row by row."""
         rows = np.asarray(rows, dtype=np.int64).reshape(-1)
         if rows.size == 0:
             return
@@ -509,8 +514,10 @@ class RoverCore:
         for i in rows[self._own_path[rows]]:
             self._restore_task_path(int(i))
         with interrupts_kept():
-            kernels.reset_rows(rows, self._rng_list(rows), self._draw, self.kernel_state(),
-                               self.pending, self.kernel_model(), self.kernel_paths())  # fmt: skip
+            _threaded_reset_rows(
+                rows, self._rng_list(rows), self._draw, self.kernel_state(), self.pending,
+                self.kernel_model(), self.kernel_paths(),
+            )  # fmt: skip
 
     def _rng_list(self, rows) -> typed.List:
         """The rovers' Generators as a numba typed list (the same objects: a draw in
@@ -591,9 +598,11 @@ class RoverCore:
         ``self._out`` for :meth:`batch_info` / :meth:`row_infos`."""
         action = self._actuate(self._shaped_action(action, (self.n, self.action_dim)), False)
         obs, flags, wheel, scalar = out = self.new_outputs()
-        bad = self.step_kernel(
-            (action, self.kernel_state(), self.kernel_model(), self.kernel_paths(), out)
-        )
+        args = (action, self.kernel_state(), self.kernel_model(), self.kernel_paths(), out)
+        if self._threaded:  # the step of step_autoreset, with no resets to make
+            bad = self.batch_kernel((*args, self.kernel_resets()))
+        else:
+            bad = self.step_kernel(args)
         if bad >= 0:
             raise self._bad_action(action, bad, single=False)
         self._out = (wheel, scalar, flags)
@@ -610,7 +619,7 @@ class RoverCore:
         in the rows reset at their end, the episode's last observation and [X, Y, psi, u,
         v, r]. The draws are :meth:`reset_rows`' for those rows.
 
-        The resets run inside the compiled step (:func:`kernels.step_reset_parallel`)
+        The resets run inside the compiled step (:func:`kernels.step_blocks`)
         unless :meth:`reset_rows` would make them row by row in Python (a randomised
         vehicle, noise) or a row holds a path of the reset options: then after it."""
         n = self.n
@@ -634,8 +643,8 @@ class RoverCore:
             return obs, reward, terminated, truncated, terminal_obs, terminal_state
         action = self._actuate(self._shaped_action(action, (n, self.action_dim)), False)
         obs, flags, wheel, scalar = out = self.new_outputs()
-        resets = self._resets(before, at_end)
-        bad = self._reset_kernel((action, self.kernel_state(), self.kernel_model(),
+        resets = self.kernel_resets(before, at_end)
+        bad = self.batch_kernel((action, self.kernel_state(), self.kernel_model(),
                                   self.kernel_paths(), out, resets))  # fmt: skip
         if bad >= 0:
             raise self._bad_action(action, bad, single=False)
@@ -645,9 +654,12 @@ class RoverCore:
         )  # fmt: skip
         return obs, reward, terminated, truncated, resets[5], resets[6]
 
-    def _resets(self, before: np.ndarray, at_end: bool) -> tuple:
-        """The resets' argument of :func:`kernels.step_reset_serial`, with fresh arrays for
-        the terminal observations and states."""
+    def kernel_resets(self, before=None, at_end: bool = False) -> tuple:
+        """The resets' argument of :func:`kernels.step_blocks` (:attr:`batch_kernel`'s sixth):
+        ``before`` (N,) bool (default: none) and ``at_end`` as :meth:`step_autoreset` takes
+        them, the rovers' Generators, the draw configuration, the pending actions, and fresh
+        zero arrays for the terminal observations and states."""
+        before = np.zeros(self.n, dtype=bool) if before is None else before
         return (before, bool(at_end), self._rng_list(()), self._draw, self.pending,
                 *self._terminal())  # fmt: skip
 

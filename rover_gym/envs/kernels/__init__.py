@@ -33,11 +33,10 @@ from .resets import (
     reset_rows,
     reset_slips,
     start_episode,
-    step_reset_parallel,
-    step_reset_serial,
+    step_blocks,
 )
 from .rollouts import rollout
-from .step import first_nonfinite, step_parallel, step_serial, substeps_of
+from .step import first_nonfinite, step_serial, substeps_of
 
 __all__ = [
     "draw_episode",
@@ -48,9 +47,7 @@ __all__ = [
     "reset_slips",
     "rollout",
     "start_episode",
-    "step_parallel",
-    "step_reset_parallel",
-    "step_reset_serial",
+    "step_blocks",
     "step_serial",
     "substeps_of",
 ]

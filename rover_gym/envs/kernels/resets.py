@@ -1,12 +1,12 @@
 """Resets in compiled code: episodes drawn from the rovers' Generators, started, observed,
-and the step that resets finished rovers in the same call."""
+and the batch step that resets finished rovers in the same call."""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from ... import _jit
 from ..._jit import JIT_OPTIONS
@@ -36,7 +36,7 @@ from .step import first_nonfinite, step_block
 @njit(**JIT_OPTIONS)
 def _reset_block(i0, state, model, paths, out, resets):
     """After the step of rovers i0 .. i0 + BLOCK - 1: new episodes for those ``resets``
-    names (see :func:`step_reset_serial`), each drawn from its own Generator and started
+    names (see :func:`step_blocks`), each drawn from its own Generator and started
     by :func:`draw_episode` and :func:`start_episode` (the functions of
     :func:`reset_rows`), and their first observation written over the step's."""
     before, at_end, rngs, draw, pending, terminal_obs, terminal_state = resets
@@ -65,10 +65,12 @@ def _reset_block(i0, state, model, paths, out, resets):
                 flags[f, i] = False
 
 
-@njit(**JIT_OPTIONS)
-def step_reset_serial(action, state, model, paths, out, resets):
-    """:func:`step_serial` with the resets in the same call, rovers one block after the
-    other. ``resets`` = (before (N,) bool, at_end (bool), rngs (typed list of the rovers'
+@njit(**JIT_OPTIONS, nogil=True)
+def step_blocks(action, state, model, paths, out, resets, lo, hi):
+    """:func:`~.step.step_serial` for the rovers of blocks ``lo .. hi - 1`` (BLOCK rovers a
+    block) with their resets in the same call; the threads of a large batch each run a
+    range of the blocks (:class:`rover_gym.envs._compiled.StepKernel`; the GIL is released).
+    ``resets`` = (before (N,) bool, at_end (bool), rngs (typed list of the rovers'
     Generators), the draw configuration (:data:`.layout.Draw`), the pending actions
     (N, D, A), terminal_obs (N, obs_dim), terminal_state (N, 6)):
 
@@ -83,23 +85,12 @@ def step_reset_serial(action, state, model, paths, out, resets):
 
     A reset row's step is computed and then overwritten (the reset sets every state the
     step changes), so the rovers in a block stay together in SIMD lanes. The draws are
-    those of :func:`reset_rows` for the same rows, in the same order."""
+    those of :func:`reset_rows` for the same rows, in the same order. Returns -1, or the
+    flat index of the first non-finite action, in which case nothing was changed."""
     bad = first_nonfinite(action)
     if bad >= 0:
         return bad
-    for blk in range((state[0].shape[0] + BLOCK - 1) // BLOCK):
-        step_block(blk * BLOCK, action, state, model, paths, out, True)
-        _reset_block(blk * BLOCK, state, model, paths, out, resets)
-    return -1
-
-
-@njit(**JIT_OPTIONS, parallel=True)
-def step_reset_parallel(action, state, model, paths, out, resets):
-    """:func:`step_reset_serial` with the blocks spread over numba's threads."""
-    bad = first_nonfinite(action)
-    if bad >= 0:
-        return bad
-    for blk in prange((state[0].shape[0] + BLOCK - 1) // BLOCK):
+    for blk in range(lo, hi):
         step_block(blk * BLOCK, action, state, model, paths, out, True)
         _reset_block(blk * BLOCK, state, model, paths, out, resets)
     return -1
@@ -240,15 +231,15 @@ def start_episode(i, drawn, initial, state, pending, model, paths):
     path_index[i], progress[i] = seg, prog
 
 
-@njit(**JIT_OPTIONS, parallel=True)
+@njit(**JIT_OPTIONS, nogil=True)
 def reset_rows(rows, rngs, draw, state, pending, model, paths):
     """New episodes for the given rows, each from its own Generator ``rngs[i]`` (a typed
     list): :func:`draw_episode` then :func:`start_episode`, the same functions the Python
     reset of one rover calls, so a vector env and N single envs draw the same episodes.
-    The rows run in parallel threads: each touches only its own rows of the arrays and its
-    own Generator."""
+    Each row touches only its own rows of the arrays and its own Generator: the threads of
+    a large reset each take a share of distinct rows (the GIL is released)."""
     table, cfg = model[0], model[3]
-    for k in prange(rows.shape[0]):
+    for k in range(rows.shape[0]):
         i = rows[k]
         drawn = np.empty(N_DRAWN)
         draw_episode(rngs[i], i, draw, table, paths, cfg[Cfg.SPACING], drawn)

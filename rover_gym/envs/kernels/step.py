@@ -8,7 +8,7 @@ import os
 
 import numba
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from ... import _jit
 from ..._jit import JIT_OPTIONS
@@ -272,19 +272,6 @@ def step_serial(action, state, model, paths, out):
     if bad >= 0:
         return bad
     for blk in range((state[0].shape[0] + BLOCK - 1) // BLOCK):
-        step_block(blk * BLOCK, action, state, model, paths, out, True)
-    return -1
-
-
-@njit(**JIT_OPTIONS, parallel=True)
-def step_parallel(action, state, model, paths, out):
-    """:func:`step_serial` with the rovers spread over numba's threads (batches of
-    ``PARALLEL_MIN_ENVS`` rovers or more: a parallel launch has a fixed cost that smaller
-    batches do not repay)."""
-    bad = first_nonfinite(action)
-    if bad >= 0:
-        return bad
-    for blk in prange((state[0].shape[0] + BLOCK - 1) // BLOCK):
         step_block(blk * BLOCK, action, state, model, paths, out, True)
     return -1
 
