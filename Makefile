@@ -21,6 +21,8 @@ $(STAMP): pyproject.toml
 		|| { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1 \
 		&& (apt-get update -qq && apt-get install -y -qq chromium postgresql) >/dev/null 2>&1; } \
 		|| echo "setup: Chromium or PostgreSQL not installed (apt-get install chromium postgresql); their tests will be skipped"
+	@# compile every kernel now (numba caches them), so that train and test start warm
+	$(PY) -m rover_gym.warmup
 	touch $(STAMP)
 
 test: $(STAMP)

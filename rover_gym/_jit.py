@@ -7,6 +7,8 @@ function has the scalar physics of other files inlined into it: a change to ``ti
 leaves the cached env kernel stale. Every module with cached functions therefore compiles in
 :data:`FINGERPRINT`, a digest of every compiled source file, and calls :func:`check_cache`
 when it is imported: a mismatch flushes that module's cache so everything recompiles.
+Importing this module (which every module with compiled functions does) installs the
+compile notice (:func:`rover_gym.compiling.install_notice`).
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ import zlib
 from pathlib import Path
 
 import numpy as np
+
+from .compiling import install_notice
 
 __all__ = ["COMPILED_SOURCES", "FINGERPRINT", "JIT_OPTIONS", "check_cache", "python_function"]
 
@@ -53,6 +57,7 @@ def _fingerprint() -> int:
 
 
 FINGERPRINT = _fingerprint()
+install_notice()
 
 
 def check_cache(namespace: dict, compiled_fingerprint) -> None:
