@@ -26,9 +26,11 @@ the machine's speed affects every env alike):
     runs inside its call; one rover's reset_row beside it), beside the budget that 1e6
     steps/s leaves (``benchmarks.integrators`` says why the substeps cannot be fewer);
 (h) compile time from a cold cache: in a fresh process with numba's cache pointed at an empty
-    folder (``NUMBA_CACHE_DIR``, the package's own cache untouched), the import and first
-    step of ``gym.make("SlipSteerRover-v0")`` and then the first step of a vector env of 128
-    (the threaded kernel), median over repeats;
+    folder (``NUMBA_CACHE_DIR``, the package's own cache untouched), the import and then each
+    part of ``python -m rover_gym.warmup`` in turn (the first single-env step, the first
+    step of a vector env on threads, the rollouts, the steady-state solvers, the physics
+    library), medians over repeats, and the package's functions that take the most compile
+    time of their own (numba's compile events, without what they compile in turn);
 (i) one control step of the ``mppi`` controller (K = 512 rollouts of H = 30 steps through
     :class:`rover_gym.envs.rollout.Rollouts`) on SlipSteerRover-v0, the rollouts'
     rover-steps per second, and the rollouts alone (one compiled call of the whole horizon)
@@ -38,8 +40,9 @@ the machine's speed affects every env alike):
 
 Prints a table and writes JSON (``--json PATH``). ``--quick`` uses fewer repeats and
 shorter runs. The last column says whether the performance targets are met (single step
-<= 1.5x Pendulum, >= 1e6 vector steps/s at N = 4096, PPO within 10% of Pendulum, one mppi
-step <= 25 ms).
+<= 1.5x Pendulum, >= 1e6 vector steps/s at N = 4096, PPO within 10% of Pendulum, the first
+single-env step from a cold cache <= 10 s and the first vector step <= 5 s after it, one
+mppi step <= 25 ms).
 
 One module: the rows of one table, each a short measurement of the env against its peer
 in the same run.
@@ -47,6 +50,7 @@ in the same run.
 
 from __future__ import annotations
 
+import json
 import os
 import platform
 import statistics
@@ -348,28 +352,35 @@ def adapter_vs_dummy(n: int = 16, steps: int = 100) -> dict:
 
 
 _COMPILE_SCRIPT = """
-import time
+import json, time
 t0 = time.perf_counter()
-import numpy as np, gymnasium as gym, rover_gym
-env = gym.make("SlipSteerRover-v0")
-env.reset(seed=0)
-env.step(np.zeros(2, np.float32))
-t1 = time.perf_counter()
-vec = gym.make_vec("SlipSteerRover-v0", num_envs=128, vectorization_mode="vector_entry_point")
-vec.reset(seed=0)
-vec.step(np.zeros((128, 2), np.float32))
-print(t1 - t0, time.perf_counter() - t1)
+import rover_gym
+from rover_gym import compiling, warmup
+imported = time.perf_counter() - t0
+with compiling.CompileRecord() as record:
+    parts = warmup.warm_up()
+functions = {}
+for e in record.ours():
+    functions[e.name] = functions.get(e.name, 0.0) + e.exclusive
+helpers = sum(e.exclusive for e in record.entries) - sum(functions.values())
+print(json.dumps({"import_s": imported, "parts": parts, "functions": functions,
+                  "numba_helpers_s": helpers}))
 """
 
 
 def compile_times(repeats: int) -> dict:
-    """(h): seconds to the first single-env step and then to the first vector step, each
-    process compiling into an empty cache folder; medians over ``repeats`` processes."""
+    """(h): in fresh processes compiling into an empty cache folder, the seconds of the
+    import and of each part of ``python -m rover_gym.warmup`` in its order (the first
+    single-env step, then the first vector step on threads, the rollouts, the steady-state
+    solvers, the physics library: each part compiles what the earlier ones left), medians
+    over ``repeats`` processes; and from the last one, each of the package's compiled
+    functions' own compile time (numba's compile events, without the functions it compiled
+    in turn) and that of numba's helpers (its typed list, array and builtin functions)."""
 
-    single, vector = [], []
+    runs = []
     for _ in range(repeats):
         with tempfile.TemporaryDirectory() as cache:
-            env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+            env = dict(os.environ, NUMBA_CACHE_DIR=cache, ROVER_GYM_COMPILE_NOTICE="0")
             out = subprocess.run(
                 [sys.executable, "-c", _COMPILE_SCRIPT],
                 env=env,
@@ -377,10 +388,17 @@ def compile_times(repeats: int) -> dict:
                 text=True,
                 check=True,
             )
-        first, second = (float(x) for x in out.stdout.split())
-        single.append(first)
-        vector.append(second)
-    return {"single_env_s": statistics.median(single), "vector_env_s": statistics.median(vector)}
+        runs.append(json.loads(out.stdout.splitlines()[-1]))
+    parts = {
+        label: statistics.median(r["parts"][label] for r in runs) for label in runs[0]["parts"]
+    }
+    return {
+        "import_s": statistics.median(r["import_s"] for r in runs),
+        "parts_s": parts,
+        "functions_s": runs[-1]["functions"],
+        "numba_helpers_s": runs[-1]["numba_helpers_s"],
+        "repeats": repeats,
+    }
 
 
 def mppi_step_time(repeats: int, samples: int = 512, horizon: int = 30) -> dict:
@@ -429,6 +447,29 @@ def mppi_step_time(repeats: int, samples: int = 512, horizon: int = 30) -> dict:
 
 def _verdict(ok: bool, target: str) -> str:
     return f"{'met' if ok else 'NOT met'} ({target})"
+
+
+# (h)'s targets: the first single-env step, and the first vector step after it (seconds)
+_COMPILE_TARGETS = {"single env step": 10.0, "vector env step on threads": 5.0}
+
+
+def _print_compile(compiled: dict, top: int = 8) -> None:
+    """(h)'s rows: the import, each warm-up part with its target, the functions that take
+    the most compile time of their own."""
+    print(f"{'(h) cold cache: import rover_gym':<46} {compiled['import_s']:>12.1f} s")
+    for k, (label, seconds) in enumerate(compiled["parts_s"].items()):
+        name = ("then the " if k else "the first ") + label
+        target = _COMPILE_TARGETS.get(label)
+        verdict = "" if target is None else _verdict(seconds <= target, f"<= {target:g} s")
+        print(f"{'    ' + name:<46} {seconds:>12.1f} s {'':>10}  {verdict}".rstrip())
+    functions = sorted(compiled["functions_s"].items(), key=lambda kv: -kv[1])
+    print(f"    own compile time of the package's functions ({len(functions)}), the largest:")
+    for name, seconds in functions[:top]:
+        print(f"{'      ' + name:<46} {seconds:>12.1f} s")
+    rest = sum(s for _, s in functions[top:])
+    print(f"{'      the other ' + str(max(len(functions) - top, 0)):<46} {rest:>12.1f} s")
+    helpers = compiled["numba_helpers_s"]
+    print(f"{'      numba helpers (typed list, arrays, ...)':<46} {helpers:>12.1f} s")
 
 
 def solve_times() -> float:
@@ -535,8 +576,7 @@ def _run(args) -> int:
         f"4 substeps alone take {4 * parts['substep_s_per_rover'] * us:.2f},\n"
         f"    the work besides the substeps (fixed work and resets) {besides * us:.2f}"
     )
-    print(f"{'(h) cold compile: first single-env step':<46} {compiled['single_env_s']:>12.1f} s")
-    print(f"{'    then the first vector step (N=128)':<46} {compiled['vector_env_s']:>12.1f} s")
+    _print_compile(compiled)
     print(
         f"{'(i) one mppi step, K=512, H=30':<46} {mppi['step_s'] * 1e3:>11.1f} ms "
         f"{'':>10}  {_verdict(mppi['step_s'] <= 0.025, '<= 25 ms')}"

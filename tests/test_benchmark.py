@@ -363,11 +363,19 @@ def test_the_cold_compile_time_is_measured_with_an_empty_cache():
     # (h) compiles into an empty cache folder: the first step then takes seconds (loading a
     # warm cache takes well under one), and the package's own cache is not touched
     from benchmarks import throughput
+    from rover_gym import warmup
 
-    cache = sorted((ROOT / "rover_gym" / "envs" / "__pycache__").glob("kernels.*.nbi"))
+    cache = sorted((ROOT / "rover_gym").rglob("__pycache__/*.nbi"))
+    assert len(cache) > 10  # the package's cache, warm (make setup's warm-up)
     stamps = [p.stat().st_mtime_ns for p in cache]
     out = throughput.compile_times(1)
-    assert out["single_env_s"] > 2.0 and out["vector_env_s"] > 0.5
+    parts = out["parts_s"]
+    assert list(parts) == [label for label, _ in warmup.PARTS]
+    assert parts["single env step"] > 2.0 and parts["vector env step on threads"] > 0.5
+    # the functions' own times are parts of the parts' total (nested compiles not counted
+    # twice), and the kernel's step is among them
+    assert 0 < sum(out["functions_s"].values()) <= sum(parts.values())
+    assert "step_block" in out["functions_s"]
     assert [p.stat().st_mtime_ns for p in cache] == stamps
 
 
