@@ -70,6 +70,7 @@ from agents import make_controller
 from agents.sb3_agents import available_cores
 from benchmarks.physics import solve_time_median
 from rover_gym.commands.cli import ArgumentParser, table_to
+from rover_gym.envs import kernels
 from rover_gym.envs.sb3 import make_sb3_vec_env
 from rover_gym.files import write_json
 
@@ -273,7 +274,7 @@ def vector_breakdown(repeats: int, n: int = 4096, counts=(3, 4, 6, 8)) -> dict:
     threaded kernel at the default 4 substeps, and the resets (the vector env's autoreset of
     the rovers whose episodes ended, under the random actions of (b))."""
 
-    def kernel_time(substeps, threaded=False):
+    def kernel_time(substeps, threaded):
         vec = gym.make_vec(
             "SlipSteerRover-v0", num_envs=n, vectorization_mode="vector_entry_point",
             substeps=substeps,
@@ -285,20 +286,20 @@ def vector_breakdown(repeats: int, n: int = 4096, counts=(3, 4, 6, 8)) -> dict:
         state = core.kernel_state()
         saved = [a.copy() for a in state]
         args = (action, state, core.kernel_model(), core.kernel_paths(), core.new_outputs())
-        if threaded:  # the vector env's step: the blocks of rovers split over the threads
-            args, step = (*args, core.kernel_resets()), core.batch_kernel
-        else:
-            step = core.step_kernel  # one thread
+        blocks = core.step_kernel.blocks
 
         def run(k):
             for _ in range(k):
                 _restore(state, saved)  # every repeat steps the same states
-                step(args)
+                if threaded:  # the vector env's step: the blocks split over the threads
+                    core.step_kernel(args)
+                else:
+                    kernels.step_serial(*args, 0, blocks, True)
 
         run(1)
         return _median(run, 3, repeats) / n
 
-    serial = {s: kernel_time(s) for s in counts}
+    serial = {s: kernel_time(s, threaded=False) for s in counts}
     slope, fixed = np.polyfit(list(serial), list(serial.values()), 1)
     parallel = kernel_time(4, threaded=True)
     vec = gym.make_vec("SlipSteerRover-v0", num_envs=n, vectorization_mode="vector_entry_point")

@@ -436,9 +436,11 @@ def outcome(call):
     try:
         call()
     except KeyboardInterrupt as exc:
-        return "KeyboardInterrupt" if isinstance(exc.__cause__, TypeError) else "other cause"
+        return "KeyboardInterrupt" if isinstance(exc.__cause__, TypeError) else "held back"
     except TypeError as exc:
         return "TypeError, noted" if getattr(exc, "__notes__", None) else "TypeError"
+    except RuntimeError:
+        return "own handler's exception"
     return "no exception" if armed else "returned"
 
 
@@ -446,13 +448,13 @@ env = RoverSB3VecEnv(2)
 env.reset()
 action = np.zeros((2, env.action_space.shape[0]))
 env.step(action)
-y = env.core.y.copy()
 signal.signal(signal.SIGINT, signal.default_int_handler)
 for name, call in [
     ("step", lambda: env.step(action)),
     ("reset_row", lambda: env.core.reset_row(0)),
     ("reset_rows", lambda: env.core.reset_rows([0, 1])),
 ]:
+    y = env.core.y.copy()
     print(name, outcome(call), np.array_equal(env.core.y, y))
 
 
@@ -461,6 +463,7 @@ def own_handler(signum, frame):
 
 
 signal.signal(signal.SIGINT, own_handler)
+y = env.core.y.copy()
 print("own handler", outcome(lambda: env.step(action)), np.array_equal(env.core.y, y))
 """
 
@@ -469,8 +472,10 @@ def test_ctrl_c_while_numba_unboxes_the_resets_list_raises_keyboard_interrupt():
     # numba replaces an exception raised while it unboxes a typed list (the rovers'
     # Generators, passed to the compiled resets) with "TypeError: can't unbox ... as a
     # <NULL>"; the core raises the KeyboardInterrupt it was, the compiled call not having run
-    # (the state is unchanged). A fresh interpreter: numba caches the function it calls
-    # into at its first use
+    # (the state is unchanged). A batch's step (the step, then the resets: two compiled
+    # calls) holds Ctrl-C back until both are done, so there the interrupt (or the program's
+    # own handler's exception) comes after a whole step and its resets, the state stepped.
+    # A fresh interpreter: numba caches the function it calls into at its first use
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     proc = subprocess.run(
         [sys.executable, "-c", _UNBOXING_INTERRUPTED],
@@ -481,11 +486,10 @@ def test_ctrl_c_while_numba_unboxes_the_resets_list_raises_keyboard_interrupt():
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert proc.stdout.splitlines() == [
-        "step KeyboardInterrupt True",
+        "step held back False",
         "reset_row KeyboardInterrupt True",
         "reset_rows KeyboardInterrupt True",
-        # another handler's exception cannot be recovered: the TypeError says what happened
-        "own handler TypeError, noted True",
+        "own handler own handler's exception False",
     ]
 
 

@@ -3,10 +3,10 @@
 - the kernel's entry point for the core's argument types, called without numba's per-call
   dispatch (resolving the types of the 22 arrays on every call is a large part of a single
   env's step: ``python -m benchmarks.throughput`` breaks the step down);
-- a large batch split over threads: each runs the compiled step (or the resets) of a
-  share of the rovers with the GIL released, so that the step needs no second, threaded
-  compilation of the kernel (numba's ``parallel=True`` compiles its own copy, seconds more
-  at the first vector step);
+- a large batch split over threads: each runs the compiled step and then the resets of a
+  share of the rovers with the GIL released, so that one compilation of the step serves
+  the single env, the vector env and every batch (numba's ``parallel=True`` compiles a
+  threaded copy of its own, seconds more at the first vector step);
 - compilation with Ctrl-C held back (numba's compiler is not safe against an interrupt);
 - a Ctrl-C that lands while numba unboxes a typed list raised as the KeyboardInterrupt it is
   (numba replaces it with a TypeError);
@@ -94,20 +94,18 @@ def run_split(call, count: int) -> list:
     return [first, *rest]
 
 
-def _entry(n: int, args: tuple):
-    """The compiled step for these argument types (:func:`kernels.step_serial`, or with the
-    resets and a range of blocks, eight arguments, :func:`kernels.step_blocks`), looked up
-    (compiled, or loaded from numba's cache, if needed) once. Safe to call directly because
-    the core always passes arrays of the same dtypes, dimensions and C layout (actions are
-    made C-contiguous float64 first). With ``NUMBA_DISABLE_JIT=1`` it is the Python
-    function itself."""
-    step = kernels.step_blocks if len(args) == 8 else kernels.step_serial
+def _entry(function, args: tuple):
+    """The compiled ``function`` (:func:`kernels.step_serial` or
+    :func:`kernels.reset_blocks`) for these argument types, looked up (compiled, or loaded
+    from numba's cache, if needed) once. Safe to call directly because the core always
+    passes arrays of the same dtypes, dimensions and C layout (actions are made C-contiguous
+    float64 first). With ``NUMBA_DISABLE_JIT=1`` it is the Python function itself."""
     if numba.config.DISABLE_JIT:
-        return step
-    signature = tuple(step.typeof_pyval(a) for a in args)
-    if signature not in step.overloads:
-        step.compile(signature)
-    return step.overloads[signature].entry_point
+        return function
+    signature = tuple(function.typeof_pyval(a) for a in args)
+    if signature not in function.overloads:
+        function.compile(signature)
+    return function.overloads[signature].entry_point
 
 
 @contextlib.contextmanager
@@ -170,46 +168,58 @@ def interrupts_kept():
 
 
 class StepKernel:
-    """The compiled step of a core of ``n`` rovers: ``kernel(args)`` runs it on
-    ``(action, state, model, paths, out)`` (:func:`kernels.step_serial`, on the calling
-    thread), or with the resets' tuple as a sixth argument (:func:`kernels.step_blocks`;
-    none to make: ``before`` all False, ``at_end`` False), which a batch of
-    ``PARALLEL_MIN_ENVS`` rovers or more splits over :func:`thread_count` threads by blocks
-    of BLOCK rovers (the same bits: each rover's step is its own). Returns -1, or the
-    first non-finite action, in which case nothing was changed. ``prepare`` compiles it
-    now, with Ctrl-C held back, and runs ``warmup`` (which calls the core's other compiled
-    functions once, so that they compile here too)."""
+    """The compiled step of a core of ``n`` rovers: ``kernel(args)`` runs
+    :func:`kernels.step_serial` on ``(action, state, model, paths, out)``, and with the
+    resets' tuple as a sixth argument :func:`kernels.reset_blocks` after it. A batch of
+    ``PARALLEL_MIN_ENVS`` rovers or more splits its blocks of BLOCK rovers over
+    :func:`thread_count` threads, each stepping and then resetting its own (the same bits:
+    each rover's step and reset are its own). Ctrl-C during a batch's call is held back
+    until it is done (:func:`sigint_deferred`). Returns -1, or the flat index of the first
+    non-finite action, in which case nothing was changed. ``prepare`` compiles it now, with
+    Ctrl-C held back, and runs ``warmup`` (which calls the core's other compiled functions
+    once, so that they compile here too)."""
 
     def __init__(self, n: int):
         self.n = n
         self.blocks = (n + BLOCK - 1) // BLOCK
-        self._entry = None
+        self._step = self._reset = None
 
-    def _full(self, args: tuple) -> tuple:
-        return (*args, 0, self.blocks) if len(args) == 6 else args
+    def _look_up(self, args: tuple) -> None:
+        self._step = _entry(kernels.step_serial, (*args[:5], 0, self.blocks, True))
+        if len(args) == 6:
+            self._reset = _entry(kernels.reset_blocks, (*args[1:], 0, self.blocks))
 
     def prepare(self, args: tuple, warmup) -> None:
         with sigint_deferred():
-            self._entry = _entry(self.n, self._full(args))
+            self._look_up(args)
             warmup()
 
     def __call__(self, args: tuple) -> int:
-        if self._entry is None:  # not prepared: compiled (or loaded) at the first call
-            with sigint_deferred():
-                self._entry = _entry(self.n, self._full(args))
-        entry = self._entry
-        try:
-            if len(args) == 5:
-                return entry(*args)
+        if self._step is None or (len(args) == 6 and self._reset is None):
+            with sigint_deferred():  # not prepared: compiled (or loaded) at the first call
+                self._look_up(args)
+        step = self._step
+        if len(args) == 5 and self.n < PARALLEL_MIN_ENVS:  # a single env's step
+            return step(*args, 0, self.blocks, True)
+        reset, action, rest = self._reset, args[0], args[1:5]
+        resets = args[5] if len(args) == 6 else None
+
+        def share(lo, hi):
+            bad = step(action, *rest, lo, hi, True)
+            if bad < 0 and resets is not None:
+                reset(*rest, resets, lo, hi)
+            return bad
+
+        # two compiled calls (and more shares on threads): Ctrl-C held back until all are
+        # done, so that a batch is never left stepped but not reset (a signal landing while
+        # numba unboxes the resets' typed list then cannot turn into a TypeError either)
+        with sigint_deferred():
             if self.n < PARALLEL_MIN_ENVS:
-                return entry(*args, 0, self.blocks)
-            return max(run_split(lambda lo, hi: entry(*args, lo, hi), self.blocks))
-        except TypeError as exc:  # the resets' typed list (no cost unless raised)
-            raise_lost_interrupt(exc)
-            raise
+                return share(0, self.blocks)
+            return max(run_split(share, self.blocks))
 
     def __getstate__(self):
-        return {"n": self.n}  # the entry point is looked up again after unpickling
+        return {"n": self.n}  # the entry points are looked up again after unpickling
 
     def __setstate__(self, state):
         self.__init__(state["n"])

@@ -233,13 +233,10 @@ class RoverCore:
             key in cfg.randomize for key in self._VEHICLE_DRAWS
         )
         self._typed_rngs = _TypedGenerators()  # see _rng_list
-        # the step (step_kernel) and the step with the resets (batch_kernel: step_autoreset,
-        # and step_batch of a batch large enough to be split over threads): the one this core
-        # uses (``autoreset``: a vector env's) compiled now, the other at its first use
+        # the compiled step, with the resets after it (step_autoreset) where this core needs
+        # them (``autoreset``: a vector env's) compiled now, else at their first use
         self.step_kernel = StepKernel(num_envs)
-        self.batch_kernel = StepKernel(num_envs)
         self._autoreset = bool(autoreset)
-        self._threaded = num_envs >= PARALLEL_MIN_ENVS
         self._compile()
 
     # ------------------------------------------------------------------ action scales
@@ -348,14 +345,14 @@ class RoverCore:
                              self.paths.spacing, drawn)  # fmt: skip
             kernels.start_episode(0, drawn, _NO_INITIAL, state, np.copy(self.pending), model,
                                   paths)  # fmt: skip
-            if self._autoreset or self._threaded:  # a vector env's reset of its rows
+            if self._autoreset or self.n >= PARALLEL_MIN_ENVS:  # a batch's reset of its rows
                 kernels.reset_rows(rows, typed.List([spare]), self._draw, state,
                                    np.copy(self.pending), model, paths)  # fmt: skip
 
         action = np.zeros((self.n, self.action_dim))
         args = (action, self.kernel_state(), self.kernel_model(), self.kernel_paths(), out)
-        if self._autoreset or self._threaded:
-            self.batch_kernel.prepare((*args, self.kernel_resets()),
+        if self._autoreset:
+            self.step_kernel.prepare((*args, self.kernel_resets()),
                                        warmup)  # fmt: skip
         else:
             self.step_kernel.prepare(args, warmup)
@@ -598,11 +595,9 @@ class RoverCore:
         ``self._out`` for :meth:`batch_info` / :meth:`row_infos`."""
         action = self._actuate(self._shaped_action(action, (self.n, self.action_dim)), False)
         obs, flags, wheel, scalar = out = self.new_outputs()
-        args = (action, self.kernel_state(), self.kernel_model(), self.kernel_paths(), out)
-        if self._threaded:  # the step of step_autoreset, with no resets to make
-            bad = self.batch_kernel((*args, self.kernel_resets()))
-        else:
-            bad = self.step_kernel(args)
+        bad = self.step_kernel(
+            (action, self.kernel_state(), self.kernel_model(), self.kernel_paths(), out)
+        )
         if bad >= 0:
             raise self._bad_action(action, bad, single=False)
         self._out = (wheel, scalar, flags)
@@ -619,7 +614,7 @@ class RoverCore:
         in the rows reset at their end, the episode's last observation and [X, Y, psi, u,
         v, r]. The draws are :meth:`reset_rows`' for those rows.
 
-        The resets run inside the compiled step (:func:`kernels.step_blocks`)
+        The resets run inside the compiled step (:func:`kernels.reset_blocks`, after the step)
         unless :meth:`reset_rows` would make them row by row in Python (a randomised
         vehicle, noise) or a row holds a path of the reset options: then after it."""
         n = self.n
@@ -644,7 +639,7 @@ class RoverCore:
         action = self._actuate(self._shaped_action(action, (n, self.action_dim)), False)
         obs, flags, wheel, scalar = out = self.new_outputs()
         resets = self.kernel_resets(before, at_end)
-        bad = self.batch_kernel((action, self.kernel_state(), self.kernel_model(),
+        bad = self.step_kernel((action, self.kernel_state(), self.kernel_model(),
                                   self.kernel_paths(), out, resets))  # fmt: skip
         if bad >= 0:
             raise self._bad_action(action, bad, single=False)
@@ -655,7 +650,7 @@ class RoverCore:
         return obs, reward, terminated, truncated, resets[5], resets[6]
 
     def kernel_resets(self, before=None, at_end: bool = False) -> tuple:
-        """The resets' argument of :func:`kernels.step_blocks` (:attr:`batch_kernel`'s sixth):
+        """The resets' argument of :func:`kernels.reset_blocks` (:attr:`step_kernel`'s sixth):
         ``before`` (N,) bool (default: none) and ``at_end`` as :meth:`step_autoreset` takes
         them, the rovers' Generators, the draw configuration, the pending actions, and fresh
         zero arrays for the terminal observations and states."""

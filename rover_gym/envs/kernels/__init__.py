@@ -30,10 +30,10 @@ from .resets import (
     draw_episode,
     draw_row,
     observe_rows,
+    reset_blocks,
     reset_rows,
     reset_slips,
     start_episode,
-    step_blocks,
 )
 from .rollouts import rollout
 from .step import first_nonfinite, step_serial, substeps_of
@@ -43,11 +43,11 @@ __all__ = [
     "draw_row",
     "first_nonfinite",
     "observe_rows",
+    "reset_blocks",
     "reset_rows",
     "reset_slips",
     "rollout",
     "start_episode",
-    "step_blocks",
     "step_serial",
     "substeps_of",
 ]

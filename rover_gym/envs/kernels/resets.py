@@ -30,13 +30,12 @@ from ..layout import (
     ScalarOut,
 )
 from .rover import observe_one, rover_path_errors
-from .step import first_nonfinite, step_block
 
 
 @njit(**JIT_OPTIONS)
 def _reset_block(i0, state, model, paths, out, resets):
     """After the step of rovers i0 .. i0 + BLOCK - 1: new episodes for those ``resets``
-    names (see :func:`step_blocks`), each drawn from its own Generator and started
+    names (see :func:`reset_blocks`), each drawn from its own Generator and started
     by :func:`draw_episode` and :func:`start_episode` (the functions of
     :func:`reset_rows`), and their first observation written over the step's."""
     before, at_end, rngs, draw, pending, terminal_obs, terminal_state = resets
@@ -66,13 +65,12 @@ def _reset_block(i0, state, model, paths, out, resets):
 
 
 @njit(**JIT_OPTIONS, nogil=True)
-def step_blocks(action, state, model, paths, out, resets, lo, hi):
-    """:func:`~.step.step_serial` for the rovers of blocks ``lo .. hi - 1`` (BLOCK rovers a
-    block) with their resets in the same call; the threads of a large batch each run a
-    range of the blocks (:class:`rover_gym.envs._compiled.StepKernel`; the GIL is released).
-    ``resets`` = (before (N,) bool, at_end (bool), rngs (typed list of the rovers'
-    Generators), the draw configuration (:data:`.layout.Draw`), the pending actions
-    (N, D, A), terminal_obs (N, obs_dim), terminal_state (N, 6)):
+def reset_blocks(state, model, paths, out, resets, lo, hi):
+    """The resets after :func:`~.step.step_serial` of blocks ``lo .. hi - 1`` (the same
+    range, in the same thread), by :func:`_reset_block` (the GIL is released). ``resets`` =
+    (before (N,) bool, at_end (bool), rngs (typed list of the rovers' Generators), the draw
+    configuration (:data:`.layout.Draw`), the pending actions (N, D, A), terminal_obs
+    (N, obs_dim), terminal_state (N, 6)):
 
     - a row with ``before`` set (an episode that ended at the last step: the next-step
       autoreset of Gymnasium's vector envs) gets a new episode instead of its step: its
@@ -85,15 +83,9 @@ def step_blocks(action, state, model, paths, out, resets, lo, hi):
 
     A reset row's step is computed and then overwritten (the reset sets every state the
     step changes), so the rovers in a block stay together in SIMD lanes. The draws are
-    those of :func:`reset_rows` for the same rows, in the same order. Returns -1, or the
-    flat index of the first non-finite action, in which case nothing was changed."""
-    bad = first_nonfinite(action)
-    if bad >= 0:
-        return bad
+    those of :func:`reset_rows` for the same rows, in the same order."""
     for blk in range(lo, hi):
-        step_block(blk * BLOCK, action, state, model, paths, out, True)
         _reset_block(blk * BLOCK, state, model, paths, out, resets)
-    return -1
 
 
 @njit(**JIT_OPTIONS)

@@ -258,10 +258,16 @@ def first_nonfinite(action):
     return -1
 
 
-@njit(**JIT_OPTIONS)
-def step_serial(action, state, model, paths, out):
-    """Step N rovers one after the other (see the module docstring). Returns -1, or the
+@njit(**JIT_OPTIONS, nogil=True)
+def step_serial(action, state, model, paths, out, lo, hi, env_outputs):
+    """Step the rovers of blocks ``lo .. hi - 1`` (BLOCK rovers a block) one after the
+    other (see the module docstring): the whole batch with ``lo, hi = 0, ceil(N / BLOCK)``;
+    the threads of a large batch each take a range of its blocks
+    (:class:`rover_gym.envs._compiled.StepKernel`; the GIL is released). Returns -1, or the
     flat index of the first non-finite action, in which case nothing was changed.
+    ``env_outputs`` is True, passed from Python rather than written here: numba compiles a
+    function once per constant value of an argument, and a constant would give the env and
+    the rollouts (which pass False) two compilations of :func:`step_block`.
 
     ``state`` = (y, prev_action, control_angles, steps, path_index, progress), updated in
     place; ``model`` = (rover table, flat loads, geometry, cfg floats, cfg ints, look-ahead
@@ -271,8 +277,8 @@ def step_serial(action, state, model, paths, out):
     bad = first_nonfinite(action)
     if bad >= 0:
         return bad
-    for blk in range((state[0].shape[0] + BLOCK - 1) // BLOCK):
-        step_block(blk * BLOCK, action, state, model, paths, out, True)
+    for blk in range(lo, hi):
+        step_block(blk * BLOCK, action, state, model, paths, out, env_outputs)
     return -1
 
 
