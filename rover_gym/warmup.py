@@ -7,11 +7,13 @@ cores, :mod:`rover_gym.compiling` says so on stderr). This command does that onc
 ``make setup`` runs it, so that ``make train`` and ``make test`` start warm. A second run
 loads everything from the cache in seconds. Each part prints its seconds as it ends:
 
-- the single env's step and reset (``gym.make``; every registered id, both vehicles and
-  both integrators share this one kernel: its arrays have the same types);
-- a vector env large enough to step on threads (``gym.make_vec``; its batch step with the
-  resets inside, and the reset of its rows), which the SB3 batch env shares;
+- the single env's step and reset (``gym.make``; every registered id and both vehicles
+  share this one kernel: its arrays have the same types);
+- a vector env large enough to step on threads (``gym.make_vec``; the same step, the resets
+  after it, and the reset of its rows), which the SB3 batch env shares;
 - the rollouts of a model-predictive controller (``rover_gym.envs.rollout.Rollouts``);
+- the step and the rollouts with ``integrator="etdrk4"`` (the exponential integrator's
+  code is compiled apart, only for the envs that use it);
 - the steady-state solvers of both steering modes;
 - the physics library's batched functions (equations of motion with and without the tire
   lag, tire law, drive limits, steering laws, path errors).
@@ -36,8 +38,8 @@ from .physics.vehicles import MER
 __all__ = ["PARTS", "main", "warm_up"]
 
 
-def _single_env() -> None:
-    env = gym.make("SlipSteerRover-v0")
+def _single_env(**kwargs) -> None:
+    env = gym.make("SlipSteerRover-v0", **kwargs)
     env.reset(seed=0)
     env.step(np.zeros(env.action_space.shape, np.float32))
     env.close()
@@ -52,13 +54,18 @@ def _vector_env() -> None:
     vec.close()
 
 
-def _rollouts() -> None:
-    env = gym.make("SlipSteerRover-v0")
+def _rollouts(**kwargs) -> None:
+    env = gym.make("SlipSteerRover-v0", **kwargs)
     env.reset(seed=0)
     rollouts = Rollouts(env, 4)
     rollouts.load(env.unwrapped.core)
     rollouts.run(np.zeros((4, 3, env.action_space.shape[0])))
     env.close()
+
+
+def _exponential() -> None:
+    _single_env(integrator="etdrk4")
+    _rollouts(integrator="etdrk4")
 
 
 def _steady_state() -> None:
@@ -89,6 +96,7 @@ PARTS = (
     ("single env step", _single_env),
     ("vector env step on threads", _vector_env),
     ("rollouts (model-predictive control)", _rollouts),
+    ("single env and rollouts, integrator='etdrk4'", _exponential),
     ("steady-state solvers", _steady_state),
     ("physics library", _physics),
 )

@@ -169,7 +169,8 @@ def interrupts_kept():
 
 class StepKernel:
     """The compiled step of a core of ``n`` rovers: ``kernel(args)`` runs
-    :func:`kernels.step_serial` on ``(action, state, model, paths, out)``, and with the
+    :func:`kernels.step_serial` on ``(action, state, model, paths, out)`` (compiled for
+    ``exponential``, the exponential RK4 of ``integrator="etdrk4"``, or not), and with the
     resets' tuple as a sixth argument :func:`kernels.reset_blocks` after it. A batch of
     ``PARALLEL_MIN_ENVS`` rovers or more splits its blocks of BLOCK rovers over
     :func:`thread_count` threads, each stepping and then resetting its own (the same bits:
@@ -179,13 +180,16 @@ class StepKernel:
     Ctrl-C held back, and runs ``warmup`` (which calls the core's other compiled functions
     once, so that they compile here too)."""
 
-    def __init__(self, n: int):
+    def __init__(self, n: int, exponential: bool = False):
         self.n = n
+        # the kernels' argument: True, or None for RK4 (numba prunes the exponential code)
+        self.exponential = True if exponential else None
         self.blocks = (n + BLOCK - 1) // BLOCK
         self._step = self._reset = None
 
     def _look_up(self, args: tuple) -> None:
-        self._step = _entry(kernels.step_serial, (*args[:5], 0, self.blocks, True))
+        full = (*args[:5], 0, self.blocks, True, self.exponential)
+        self._step = _entry(kernels.step_serial, full)
         if len(args) == 6:
             self._reset = _entry(kernels.reset_blocks, (*args[1:], 0, self.blocks))
 
@@ -200,12 +204,12 @@ class StepKernel:
                 self._look_up(args)
         step = self._step
         if len(args) == 5 and self.n < PARALLEL_MIN_ENVS:  # a single env's step
-            return step(*args, 0, self.blocks, True)
+            return step(*args, 0, self.blocks, True, self.exponential)
         reset, action, rest = self._reset, args[0], args[1:5]
         resets = args[5] if len(args) == 6 else None
 
         def share(lo, hi):
-            bad = step(action, *rest, lo, hi, True)
+            bad = step(action, *rest, lo, hi, True, self.exponential)
             if bad < 0 and resets is not None:
                 reset(*rest, resets, lo, hi)
             return bad
@@ -218,11 +222,11 @@ class StepKernel:
                 return share(0, self.blocks)
             return max(run_split(share, self.blocks))
 
-    def __getstate__(self):
-        return {"n": self.n}  # the entry points are looked up again after unpickling
+    def __getstate__(self):  # the entry points are looked up again after unpickling
+        return {"n": self.n, "exponential": self.exponential}
 
     def __setstate__(self, state):
-        self.__init__(state["n"])
+        self.__init__(state["n"], state["exponential"] is not None)
 
 
 def reset_rows(rows: np.ndarray, *args) -> None:

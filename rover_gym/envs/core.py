@@ -235,7 +235,7 @@ class RoverCore:
         self._typed_rngs = _TypedGenerators()  # see _rng_list
         # the compiled step, with the resets after it (step_autoreset) where this core needs
         # them (``autoreset``: a vector env's) compiled now, else at their first use
-        self.step_kernel = StepKernel(num_envs)
+        self.step_kernel = StepKernel(num_envs, exponential=cfg.integrator == "etdrk4")
         self._autoreset = bool(autoreset)
         self._compile()
 

@@ -135,6 +135,6 @@ class Rollouts:
         kernels.rollout(
             np.ascontiguousarray(actions), gains, errors, core.pending, core.kernel_state(),
             core.kernel_model(), core.kernel_paths(), self._out, out.actions, out._values,
-            out._ends, recorded, False,
+            out._ends, recorded, False, core.step_kernel.exponential,
         )  # fmt: skip
         return out

@@ -39,7 +39,6 @@ from ..layout import (
     Etd,
     Geom,
     ICfg,
-    Integrator,
     Mode,
     Work,
 )
@@ -155,12 +154,14 @@ def _end_of_period(nb, i0, y, cur, y0, unstable, cfg, dim):
 
 
 @njit(**JIT_OPTIONS)
-def step_block(i0, action, state, model, paths, out, env_outputs):
+def step_block(i0, action, state, model, paths, out, env_outputs, exponential):
     """Advance rovers i0 .. i0 + BLOCK - 1 (those that exist) one control period. The RK4
     substeps run on all the block's rovers at once (SIMD lanes from SIMD_MIN rovers on).
     ``env_outputs``: also evaluate the forces at the period's end, write the per-wheel
     outputs and the observations (the rollouts, which return none of them, skip all
-    three)."""
+    three). ``exponential``: True, the slips by the exponential RK4 (``integrator=
+    "etdrk4"``), or None: RK4 alone, whose compilation then leaves the exponential RK4's
+    code out (numba prunes a branch on an argument that is None)."""
     y = state[0]
     rover, flat_loads, geom, cfg, icfg, lookahead, codes, scales = model
     nw = flat_loads.shape[1]
@@ -200,7 +201,9 @@ def step_block(i0, action, state, model, paths, out, env_outputs):
     # the exponential RK4 (integrators.etdrk4_step) on the slips, rows 6 .. 6 + ne - 1 (none
     # with RK4): their linear part and weights per substep, and its first stage; the stage
     # derivatives k of those rows hold N = k - lam y from their evaluation on
-    ne = nw if icfg[ICfg.INTEGRATOR] == Integrator.ETDRK4 else 0
+    ne = 0
+    if exponential is not None:  # pruned from RK4's compilation
+        ne = nw
     etd = np.empty((N_ETD, ne, BLOCK))
     first = np.empty((ne, BLOCK))
     unstable = np.zeros(BLOCK, dtype=np.bool_)
@@ -210,15 +213,16 @@ def step_block(i0, action, state, model, paths, out, env_outputs):
             _end_of_period(nb, i0, y, cur, y0, unstable, cfg, dim)
             if not env_outputs:
                 break
-        if ne and stage == 0 and e < n_stages:
-            _lag_weights(nb, cur, wheel, etd, geom, cfg, icfg, weights[1])
+        if exponential is not None:
+            if stage == 0 and e < n_stages:
+                _lag_weights(nb, cur, wheel, etd, geom, cfg, icfg, weights[1])
         k = ks[stage]
         block_rhs(
             nb, cur if stage == 0 else tmp, k, wheel, lane, spread, geom, cfg, icfg, e == n_stages
         )
         if e == n_stages:
             break
-        if ne:  # the slips' N = k - lam y (at stage 3 also their step, into tmp)
+        if exponential is not None:  # the slips' N = k - lam y (at stage 3 also their step)
             _etd_stage(stage, False, nb, cur, tmp, ks, etd, first, counts, e // 4)
         if stage < 3:
             weight = weights[1] if stage == 2 else weights[0]
@@ -233,7 +237,7 @@ def step_block(i0, action, state, model, paths, out, env_outputs):
                     new = rk4_update(cur[j, b], sixth[b], ks[0, j, b], ks[1, j, b],
                                      ks[2, j, b], ks[3, j, b])  # fmt: skip
                     cur[j, b] = new if substep < counts[b] else cur[j, b]
-        if ne:  # the slips' next stage input in place of RK4's (at stage 3 their step)
+        if exponential is not None:  # the slips' next stage input (at stage 3 their step)
             _etd_stage(stage, True, nb, cur, tmp, ks, etd, first, counts, e // 4)
     for b in range(nb):
         i = i0 + b
@@ -259,7 +263,7 @@ def first_nonfinite(action):
 
 
 @njit(**JIT_OPTIONS, nogil=True)
-def step_serial(action, state, model, paths, out, lo, hi, env_outputs):
+def step_serial(action, state, model, paths, out, lo, hi, env_outputs, exponential):
     """Step the rovers of blocks ``lo .. hi - 1`` (BLOCK rovers a block) one after the
     other (see the module docstring): the whole batch with ``lo, hi = 0, ceil(N / BLOCK)``;
     the threads of a large batch each take a range of its blocks
@@ -267,7 +271,8 @@ def step_serial(action, state, model, paths, out, lo, hi, env_outputs):
     flat index of the first non-finite action, in which case nothing was changed.
     ``env_outputs`` is True, passed from Python rather than written here: numba compiles a
     function once per constant value of an argument, and a constant would give the env and
-    the rollouts (which pass False) two compilations of :func:`step_block`.
+    the rollouts (which pass False) two compilations of :func:`step_block`. ``exponential``
+    is True (``integrator="etdrk4"``) or None (RK4; see :func:`step_block`).
 
     ``state`` = (y, prev_action, control_angles, steps, path_index, progress), updated in
     place; ``model`` = (rover table, flat loads, geometry, cfg floats, cfg ints, look-ahead
@@ -278,7 +283,7 @@ def step_serial(action, state, model, paths, out, lo, hi, env_outputs):
     if bad >= 0:
         return bad
     for blk in range(lo, hi):
-        step_block(blk * BLOCK, action, state, model, paths, out, env_outputs)
+        step_block(blk * BLOCK, action, state, model, paths, out, env_outputs, exponential)
     return -1
 
 
