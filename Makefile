@@ -25,8 +25,10 @@ $(STAMP): pyproject.toml
 	$(PY) -m rover_gym.warmup
 	touch $(STAMP)
 
+# two worker processes (pytest-xdist): the tests are independent, and the machine's two
+# cores then both run them
 test: $(STAMP)
-	$(PY) -m pytest -q --durations=15
+	$(PY) -m pytest -q -n 2 --durations=15
 
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow
