@@ -96,7 +96,7 @@ PARTS = (
     ("single env step", _single_env),
     ("vector env step on threads", _vector_env),
     ("rollouts (model-predictive control)", _rollouts),
-    ("single env and rollouts, integrator='etdrk4'", _exponential),
+    ("etdrk4 single env and rollouts", _exponential),
     ("steady-state solvers", _steady_state),
     ("physics library", _physics),
 )
