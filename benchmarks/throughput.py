@@ -360,12 +360,13 @@ from rover_gym import compiling, warmup
 imported = time.perf_counter() - t0
 with compiling.CompileRecord() as record:
     parts = warmup.warm_up()
-functions = {}
+functions, counts = {}, {}
 for e in record.ours():
     functions[e.name] = functions.get(e.name, 0.0) + e.exclusive
+    counts[e.name] = counts.get(e.name, 0) + 1
 helpers = sum(e.exclusive for e in record.entries) - sum(functions.values())
 print(json.dumps({"import_s": imported, "parts": parts, "functions": functions,
-                  "numba_helpers_s": helpers}))
+                  "compilations": counts, "numba_helpers_s": helpers}))
 """
 
 
@@ -376,7 +377,8 @@ def compile_times(repeats: int) -> dict:
     solvers, the physics library: each part compiles what the earlier ones left), medians
     over ``repeats`` processes; and from the last one, each of the package's compiled
     functions' own compile time (numba's compile events, without the functions it compiled
-    in turn) and that of numba's helpers (its typed list, array and builtin functions)."""
+    in turn; summed over its compilations for several argument types, counted) and that of
+    numba's helpers (its typed list, array and builtin functions)."""
 
     runs = []
     for _ in range(repeats):
@@ -397,6 +399,7 @@ def compile_times(repeats: int) -> dict:
         "import_s": statistics.median(r["import_s"] for r in runs),
         "parts_s": parts,
         "functions_s": runs[-1]["functions"],
+        "compilations": runs[-1]["compilations"],
         "numba_helpers_s": runs[-1]["numba_helpers_s"],
         "repeats": repeats,
     }
@@ -466,7 +469,9 @@ def _print_compile(compiled: dict, top: int = 8) -> None:
     functions = sorted(compiled["functions_s"].items(), key=lambda kv: -kv[1])
     print(f"    own compile time of the package's functions ({len(functions)}), the largest:")
     for name, seconds in functions[:top]:
-        print(f"{'      ' + name:<46} {seconds:>12.1f} s")
+        times = compiled.get("compilations", {}).get(name, 1)
+        label = name if times == 1 else f"{name} ({times} compilations)"
+        print(f"{'      ' + label:<46} {seconds:>12.1f} s")
     rest = sum(s for _, s in functions[top:])
     print(f"{'      the other ' + str(max(len(functions) - top, 0)):<46} {rest:>12.1f} s")
     helpers = compiled["numba_helpers_s"]
