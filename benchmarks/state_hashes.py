@@ -75,18 +75,24 @@ def _single(env_id: str, kwargs: dict, steps: int, rng) -> str:
     return _gym_digest(env, steps, rng, reset_at_end=True)
 
 
+def _rows(kwargs: dict) -> tuple[int, dict]:
+    """A batch front's number of rows (``num_envs`` of the configuration, else NUM_ENVS)
+    and the env's keyword arguments without it."""
+    rest = {k: v for k, v in kwargs.items() if k != "num_envs"}
+    return kwargs.get("num_envs", NUM_ENVS), rest
+
+
 def _vector(env_id: str, kwargs: dict, steps: int, rng) -> str:
-    kwargs = dict(kwargs)
+    n, kwargs = _rows(kwargs)
     env = gym.make_vec(
-        env_id, num_envs=kwargs.pop("num_envs", NUM_ENVS),
-        vectorization_mode="vector_entry_point", max_episode_steps=200, **kwargs,
+        env_id, num_envs=n, vectorization_mode="vector_entry_point", max_episode_steps=200,
+        **kwargs,
     )  # fmt: skip
     return _gym_digest(env, steps, rng, reset_at_end=False)
 
 
 def _sb3(env_id: str, kwargs: dict, steps: int, rng) -> str:
-    kwargs = dict(kwargs)
-    n = kwargs.pop("num_envs", NUM_ENVS)
+    n, kwargs = _rows(kwargs)
     env = make_sb3_vec_env(env_id, n, seed=SEED, max_episode_steps=200, **kwargs)
     digest = hashlib.sha256()
     _update(digest, env.reset())

@@ -65,16 +65,16 @@ class CompileNotice(event.Listener):
         self.stream = stream
         self.make_timer = timer
         self.shown = False
-        self._stack: list[bool] = []  # per open event: is it ours
-        self._depth = 0  # open events of ours
+        self._stack: list[bool] = []  # per open event: does it count (ours, notice due)
+        self._depth = 0  # open events that count
         self._timer: threading.Timer | None = None
         self._lock = threading.Lock()
 
     def on_start(self, ev) -> None:
         module, _ = _function_of(ev)
-        ours = _ours(module)
-        self._stack.append(ours)
-        if not ours or self.shown:
+        counts = _ours(module) and not self.shown
+        self._stack.append(counts)
+        if not counts:
             return
         self._depth += 1
         if self._depth == 1:
@@ -84,8 +84,7 @@ class CompileNotice(event.Listener):
             self._timer.start()
 
     def on_end(self, ev) -> None:
-        ours = self._stack.pop() if self._stack else False
-        if not ours or self._depth == 0:
+        if not (self._stack and self._stack.pop()):
             return
         self._depth -= 1
         if self._depth == 0 and self._timer is not None:

@@ -82,10 +82,10 @@ def run_split(call, count: int) -> list:
     (an interrupt between them would leave the batch half stepped); the results in order.
     ``call`` must release the GIL (a ``nogil`` compiled function) to run in parallel."""
     parts = min(thread_count(), count)
-    if parts <= 1:
-        return [call(0, count)]
-    ranges = shares(count, parts)
     with sigint_deferred():
+        if parts <= 1:
+            return [call(0, count)]
+        ranges = shares(count, parts)
         futures = [_executor(parts - 1).submit(call, lo, hi) for lo, hi in ranges[1:]]
         try:
             first = call(*ranges[0])
@@ -214,13 +214,14 @@ class StepKernel:
                 reset(*rest, resets, lo, hi)
             return bad
 
-        # two compiled calls (and more shares on threads): Ctrl-C held back until all are
-        # done, so that a batch is never left stepped but not reset (a signal landing while
-        # numba unboxes the resets' typed list then cannot turn into a TypeError either)
-        with sigint_deferred():
-            if self.n < PARALLEL_MIN_ENVS:
-                return share(0, self.blocks)
+        # two compiled calls (and more shares on threads, which run_split holds Ctrl-C back
+        # for): Ctrl-C held back until all are done, so that a batch is never left stepped
+        # but not reset (a signal landing while numba unboxes the resets' typed list then
+        # cannot turn into a TypeError either)
+        if self.n >= PARALLEL_MIN_ENVS:
             return max(run_split(share, self.blocks))
+        with sigint_deferred():
+            return share(0, self.blocks)
 
     def __getstate__(self):  # the entry points are looked up again after unpickling
         return {"n": self.n, "exponential": self.exponential}

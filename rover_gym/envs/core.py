@@ -44,6 +44,7 @@ from .layout import (
     Flag,
     Geom,
     ICfg,
+    Integrator,
     Mode,
     ObservationLayout,
     Rover,
@@ -235,7 +236,8 @@ class RoverCore:
         self._typed_rngs = _TypedGenerators()  # see _rng_list
         # the compiled step, with the resets after it (step_autoreset) where this core needs
         # them (``autoreset``: a vector env's) compiled now, else at their first use
-        self.step_kernel = StepKernel(num_envs, exponential=cfg.integrator == "etdrk4")
+        exponential = cfg.integrator == INTEGRATORS[Integrator.ETDRK4]
+        self.step_kernel = StepKernel(num_envs, exponential=exponential)
         self._autoreset = bool(autoreset)
         self._compile()
 
@@ -320,7 +322,6 @@ class RoverCore:
         i[ICfg.MAX_STEPS] = -1 if cfg.max_episode_steps is None else cfg.max_episode_steps
         i[ICfg.BACK], i[ICfg.AHEAD] = tasks.PATH_SEARCH_BACK, tasks.PATH_SEARCH_AHEAD
         i[ICfg.POINT_TURN] = int(turn)
-        i[ICfg.INTEGRATOR] = INTEGRATORS.index(cfg.integrator)
         return geom, f, i
 
     def _compile(self) -> None:
@@ -352,8 +353,7 @@ class RoverCore:
         action = np.zeros((self.n, self.action_dim))
         args = (action, self.kernel_state(), self.kernel_model(), self.kernel_paths(), out)
         if self._autoreset:
-            self.step_kernel.prepare((*args, self.kernel_resets()),
-                                       warmup)  # fmt: skip
+            self.step_kernel.prepare((*args, self.kernel_resets()), warmup)
         else:
             self.step_kernel.prepare(args, warmup)
 

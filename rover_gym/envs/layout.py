@@ -115,9 +115,7 @@ Draw = _layout(
 # lateral offset (m), heading offset (rad), initial speed share, target speed (m/s)
 Drawn = _layout("Drawn", "SLOPE TURN_ANGLE OFFSET DPSI SPEED_SHARE TARGET")
 # configuration integers (len(ICfg),)
-ICfg = _layout(
-    "ICfg", "MODE SUBSTEPS MAX_SUBSTEPS INTERACTION MAX_STEPS BACK AHEAD POINT_TURN INTEGRATOR"
-)
+ICfg = _layout("ICfg", "MODE SUBSTEPS MAX_SUBSTEPS INTERACTION MAX_STEPS BACK AHEAD POINT_TURN")
 Mode = _layout("Mode", "SLIP ACKERMANN TWO_ANGLE FRONT")
 # the substep's method (the env's ``integrator``): classical RK4, or the exponential RK4
 # that takes the tire lag's relaxation of the slips exactly (rover_gym.physics.integrators)
