@@ -287,3 +287,35 @@ def test_no_straight_traverse_where_no_wheel_state_holds_the_slope():
                 MER, mode, tasks.straight(20.0), 1.0, deg * DEG, terrain="lunar_nominal"
             )
             assert cert.feasible == exists, (deg, mode, cert.worst)
+
+
+@pytest.mark.parametrize("steer_mode", ["ackermann", "two_angle", "front"])
+def test_the_conventional_curve_returns_its_control_angle(steer_mode):
+    # the wheels' angles are the steering law's at the returned control angle, and the
+    # steady state turns at r = V k there
+    res = feasibility.curve_steady_state(MER, "conventional", 0.1, 1.0, steer_mode=steer_mode)
+    assert res.converged and math.isfinite(res.control_angle)
+    expected = steering.control_steer(MER, res.control_angle, steer_mode)
+    np.testing.assert_allclose(res.steer, expected, rtol=0, atol=1e-15)
+    assert res.r == pytest.approx(1.0 * 0.1, abs=1e-9)
+    assert res.to_dict()["control_angle"] == res.control_angle
+    assert steady_state.dynamic_steady_state(MER, 10.0, 1.0).control_angle is None
+
+
+def test_the_root_search_steps_past_a_gap_in_the_branch():
+    # a function without values (NaN: no steady state) on part of the bracket: Brent's
+    # method alone stops at the first NaN it meets; the search resamples and finds the
+    # root of the valued stretch, and reports NaN where the root lies in the gap
+    def with_gap(x, gap=(0.45, 0.55), root=0.3):
+        return math.nan if gap[0] < x < gap[1] else math.tanh(5.0 * (x - root))
+
+    with pytest.raises(ValueError):  # its first secant step lands in the gap
+        feasibility.brentq(with_gap, 0.0, 1.0)
+    ends = with_gap(0.0), with_gap(1.0)
+    assert feasibility._root_on_branch(with_gap, 0.0, ends[0], 1.0, ends[1]) == pytest.approx(0.3)
+
+    def root_in_gap(x):
+        return with_gap(x, root=0.5)
+
+    ends = root_in_gap(0.0), root_in_gap(1.0)
+    assert math.isnan(feasibility._root_on_branch(root_in_gap, 0.0, ends[0], 1.0, ends[1]))

@@ -4,13 +4,11 @@ with feedback on the path errors."""
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
-from scipy.optimize import brentq
 
 from rover_gym.analysis import steady_state
-from rover_gym.analysis.feasibility import curve_steady_state, solve_at_course
+from rover_gym.analysis.feasibility import curve_steady_state
 from rover_gym.physics import linear, steering
 
 from .base import Controller, kinematic_steer_angle
@@ -22,26 +20,6 @@ def _steer_gains(vehicle, steer_mode: str) -> np.ndarray:
         gains[0] = 1.0
         return gains
     return steering.linear_steer_gains(vehicle)
-
-
-def _bracketed_root(fun, lo: float, hi: float, samples: int = 25) -> float:
-    """The root of ``fun`` nearest the middle of [lo, hi] between two neighbouring samples
-    where it is finite and changes sign (Brent's method between them); NaN when none does
-    or the function has no value on the way."""
-    grid = np.linspace(lo, hi, samples)
-    values = np.array([fun(x) for x in grid])
-    brackets = [
-        i for i in range(samples - 1)
-        if np.isfinite(values[i]) and np.isfinite(values[i + 1])
-        and values[i] * values[i + 1] <= 0.0
-    ]  # fmt: skip
-    if not brackets:
-        return math.nan
-    i = min(brackets, key=lambda k: abs(grid[k] + grid[k + 1]))
-    try:
-        return float(brentq(fun, grid[i], grid[i + 1], xtol=1e-8))
-    except ValueError:
-        return math.nan
 
 
 class LinearFeedforward(Controller):
@@ -213,50 +191,18 @@ class SteadyStateFeedforward(LinearFeedforward):
     def _slope_delta(self, slope: float) -> tuple[float, float]:
         """Control angle that gives r = 0 across ``slope`` at the target speed (the middle
         of ``target_speed_range`` when the env draws one per episode), and the sideslip
-        angle beta of that steady state (NaN, NaN where there is none): on firm ground with
-        the body along the contour line, on soil travelling along it (the yaw turned
-        up-slope by the sideslip, as in :meth:`_slip_straight`)."""
+        angle beta of that steady state (NaN, NaN where there is none): the conventional
+        straight line of :func:`~rover_gym.analysis.feasibility.curve_steady_state`, on
+        firm ground with the body along the contour line, on soil travelling along it (the
+        yaw turned up-slope by the sideslip, as in :meth:`_slip_straight`)."""
         if slope == 0.0:
             return 0.0, 0.0
-        if self.contact is None:
-            delta, res = self._slope_delta_at(slope, 0.0)
-            return delta, (res.beta if math.isfinite(delta) else math.nan)
-        found = {}
-
-        def at_yaw(yaw):  # the control angle of r = 0 at this yaw, and its steady state
-            delta, res = self._slope_delta_at(slope, yaw)
-            found["delta"] = delta
-            return res if math.isfinite(delta) else replace(res, converged=False)
-
-        res = solve_at_course(at_yaw, 0.0)  # on soil, travelling along the contour line
-        return (found["delta"], res.beta) if res.converged else (math.nan, math.nan)
-
-    def _slope_delta_at(self, slope: float, yaw: float):
-        """(delta_1, its steady state) of r = 0 across ``slope`` at the body yaw ``yaw``
-        (delta_1 NaN where there is none)."""
-        speed = self._middle_speed()
-
-        def solve(delta):
-            return steady_state.dynamic_steady_state(
-                self.vehicle, None, speed, slope=slope, heading=yaw,
-                steer=self._wheel_angles(delta), terrain=self.terrain,
-            )  # fmt: skip
-
-        def yaw_rate(delta):
-            res = solve(delta)
-            return res.r if res.converged else math.nan
-
-        lo, hi = -0.3, 0.3
-        f_lo, f_hi = yaw_rate(lo), yaw_rate(hi)
-        try:
-            if not (math.isfinite(f_lo) and math.isfinite(f_hi)) or f_lo * f_hi > 0:
-                raise ValueError("no bracket over the whole range")
-            delta = brentq(yaw_rate, lo, hi, xtol=1e-8)
-        except ValueError:  # a steady state missing on the way (soft soil): a finer bracket
-            delta = _bracketed_root(yaw_rate, lo, hi)
-        if not math.isfinite(delta):
-            return math.nan, solve(0.0)
-        return delta, solve(delta)
+        res = curve_steady_state(
+            self.vehicle, "conventional", 0.0, self._middle_speed(), slope, 0.0,
+            steer_mode=self.steer_mode, max_steer_angle=self.max_steer_angle,
+            terrain=self.terrain, course=self.contact is not None,
+        )  # fmt: skip
+        return (res.control_angle, res.beta) if res.converged else (math.nan, math.nan)
 
     def _lookup(self, curvature: float, speed: float, table=None) -> float:
         """The tabulated steady-state input (or ``table``'s quantity, odd in the curvature)

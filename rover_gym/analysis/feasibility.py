@@ -86,7 +86,8 @@ def curve_steady_state(
 
     Slip steering: :func:`~rover_gym.analysis.steady_state.slip_steady_state` with R = 1/k.
     Conventional: the control angle delta_1 within ``max_steer_angle`` whose steady state has
-    r = V k (returned in ``steer``; ``converged=False`` with the reason when none does).
+    r = V k (returned in ``control_angle``, the wheels' angles in ``steer``;
+    ``converged=False`` with the reason when none does).
     """
     vehicle, speed, slope = _check(vehicle, steering, speed, slope, steer_mode)
     k = float(curvature)
@@ -174,7 +175,7 @@ def _curve_at_yaw(
     here = solve(start)
     f_here = excess(here)
     if f_here == 0.0:
-        return here
+        return replace(here, control_angle=start)
     if not math.isfinite(f_here):  # walk from straight-ahead steering instead
         start = 0.0
         here = solve(start)
@@ -205,8 +206,36 @@ def _curve_at_yaw(
             break
         lo, f_lo, step = hi, f_hi, step * 1.6
 
-    delta = brentq(lambda d: excess(solve(d)), lo, hi, xtol=1e-12, rtol=1e-12)
-    return solve(delta)
+    delta = _root_on_branch(lambda d: excess(solve(d)), lo, f_lo, hi, f_hi)
+    if not math.isfinite(delta):
+        return replace(
+            res, converged=False, stable=None,
+            reason=f"no steady state on the way between delta_1 = {math.degrees(lo):.3g} and "
+            f"{math.degrees(hi):.3g} deg, where r = V k = {target:.4g} rad/s lies",
+        )  # fmt: skip
+    return replace(solve(delta), control_angle=delta)
+
+
+def _root_on_branch(fun, lo: float, f_lo: float, hi: float, f_hi: float, depth: int = 4):
+    """The root of ``fun`` between ``lo`` and ``hi`` (``f_lo``, ``f_hi`` its values there,
+    of opposite signs) by Brent's method. Where ``fun`` has no value on the way (NaN: a
+    steady state missing, as on soft soil), the bracket is sampled at 9 inner points and
+    the search goes on between the neighbours nearest ``lo`` that hold values of opposite
+    signs, up to ``depth`` times; NaN when no such pair is left."""
+    try:
+        return float(brentq(fun, lo, hi, xtol=1e-12, rtol=1e-12))
+    except ValueError:  # a NaN inside the bracket
+        if depth == 0:
+            return math.nan
+    grid = np.linspace(lo, hi, 11)
+    values = [f_lo, *(fun(x) for x in grid[1:-1]), f_hi]
+    for i in range(10):
+        a, b = values[i], values[i + 1]
+        if math.isfinite(a) and math.isfinite(b) and a * b <= 0.0:
+            if a == 0.0:
+                return float(grid[i])
+            return _root_on_branch(fun, grid[i], a, grid[i + 1], b, depth - 1)
+    return math.nan
 
 
 def _continue_in_curvature(solve_at, k: float, failed: SteadyState) -> SteadyState:

@@ -45,6 +45,9 @@ class SteadyState:
             ground, the drawbar pull on soil.
         slip_ratio: slip ratio of every wheel on soil (zeros on firm ground).
         sinkage: sinkage of every wheel on soil (m; zeros on firm ground).
+        control_angle: conventional steering's control angle delta_1 (rad) that
+            :func:`~rover_gym.analysis.feasibility.curve_steady_state` found for the
+            curve; None from the solvers that take the wheel angles as given.
     """
 
     mode: str
@@ -77,6 +80,7 @@ class SteadyState:
     net_force: np.ndarray = field(default_factory=lambda: np.zeros(0))
     slip_ratio: np.ndarray = field(default_factory=lambda: np.zeros(0))
     sinkage: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    control_angle: float | None = None
 
     @property
     def terrain_name(self) -> str:
@@ -131,6 +135,7 @@ class SteadyState:
             "net_force": [num(a) for a in self.net_force],
             "slip_ratio": [num(a) for a in self.slip_ratio],
             "sinkage": [num(a) for a in self.sinkage],
+            "control_angle": num(self.control_angle),
         }
         return out
 
