@@ -227,6 +227,40 @@ def test_lqr_gain_is_the_riccati_optimum():
             assert _lqr_cost(ad, bd, other, q, r, x0) > best
 
 
+def _filtered_lqr_cost(ad, bd, gain, q, r, share, x0, steps=4000):
+    # the plant takes f[k] = (1 - share) f[k-1] + share u[k]; the cost weighs x and u
+    x, f, cost = x0.copy(), 0.0, 0.0
+    for _ in range(steps):
+        u = -gain @ np.append(x, f)
+        cost += x @ (q * x) + r * u * u
+        f = (1.0 - share) * f + share * u
+        x = ad @ x + bd[:, 0] * f
+    return cost
+
+
+def test_lqr_gain_with_an_input_filter_is_the_optimum_of_the_filtered_loop():
+    # independent route: the loop simulated with the filter as a recursion (not the
+    # augmented matrices) costs least at the gain, and with the filter open (share 1) the
+    # gain is the unfiltered one
+    from agents.controllers import discrete_lqr, zero_order_hold
+    from rover_gym.physics import linear
+    from rover_gym.physics.vehicles import MER
+
+    a, b = linear.linear_model(MER, 1.0).tracking_matrices("conventional")
+    q, r, dt, share = np.array([400.0, 100.0, 400.0, 400.0, 400.0]), 1 / 0.15**2, 0.1, 0.5
+    gain = discrete_lqr(a, b, q, r, dt, input_filter=share)
+    assert gain.shape == (6,)
+    ad, bd = zero_order_hold(a, b, dt)
+    x0 = np.array([0.01, 0.02, 0.1, -0.05, 0.0])
+    best = _filtered_lqr_cost(ad, bd, gain, q, r, share, x0)
+    for i in range(6):
+        for scale in (0.9, 1.1):
+            other = gain.copy()
+            other[i] *= scale
+            assert _filtered_lqr_cost(ad, bd, other, q, r, share, x0) > best
+    np.testing.assert_array_equal(discrete_lqr(a, b, q, r, dt, 1.0), discrete_lqr(a, b, q, r, dt))
+
+
 def test_lqr_stabilises_the_lunar_buggys_open_loop_unstable_slip_turns():
     # the buggy's slip-steered steady turns of 8-15 m at 0.5-1.5 m/s are open-loop unstable
     # with dF_x held (at 10 m and 1 m/s an eigenvalue of about +0.46 /s); the scheduled gain

@@ -9,6 +9,7 @@ import pytest
 
 import rover_gym  # noqa: F401  (registers the ids)
 from agents import make_controller
+from agents.controllers.lqr import SOIL_STEER_FILTER
 from agents.evaluation import run_episode
 from rover_gym.analysis.steady_state.terrain import soil_contact
 from rover_gym.physics import terramechanics as tm
@@ -74,7 +75,8 @@ def test_the_steered_lqr_on_soil_keeps_out_of_a_period_two_cycle():
     ratio = soft.model_vehicle.cornering_stiffness / soft.vehicle.cornering_stiffness
     assert soft.weights[5] == pytest.approx(0.15 * np.sqrt(ratio))
     firm_weights = (*soft.weights[:5], 0.15)
-    for ctrl, cycling in ((soft, False), (make_controller("lqr", env, weights=firm_weights), True)):
+    firm = make_controller("lqr", env, weights=firm_weights, input_filter=1.0)
+    for ctrl, cycling in ((soft, False), (firm, True)):
         obs, _ = env.reset(seed=0)
         steer = []
         for _ in range(400):
@@ -85,3 +87,25 @@ def test_the_steered_lqr_on_soil_keeps_out_of_a_period_two_cycle():
         alternating = bool(np.all(flips[1:] * flips[:-1] < 0))
         assert alternating == cycling
         assert (info["speed"] > 0.95) == (not cycling)
+
+
+def test_the_steered_lqr_on_a_soil_slope_filters_its_steering_out_of_a_period_two_cycle():
+    # the Mars rover crossing 10 degrees of Mars soil at 2.5 m/s (certified feasible):
+    # with the steering unfiltered the loop falls into a period-2 cycle from about 1.3 m/s
+    # on, the alternating wheels drag the rover back to about 0.5 m/s and it slides 1.3 m
+    # below the path (RMS 1.0 m); with the filter in its design it follows
+    env = gym.make("ConventionalSteerRover-v0", vehicle="mer", terrain="mars_meridiani",
+                   task="straight", path_length=20.0, slope_deg=10.0, target_speed=2.5,
+                   max_episode_steps=320)  # fmt: skip
+    ctrl = make_controller("lqr", env)
+    assert ctrl.input_filter == SOIL_STEER_FILTER < 1.0
+    ep = run_episode(env, ctrl, seed=0)
+    assert ep["completed"] == 1.0 and ep["rms_cross_track"] <= 0.10
+    unfiltered = run_episode(env, make_controller("lqr", env, input_filter=1.0), seed=0)
+    assert unfiltered["rms_cross_track"] > 0.5
+    assert (
+        make_controller("lqr", _traverse("SlipSteerRover-v0", "mars_meridiani")).input_filter == 1.0
+    )
+    assert (
+        make_controller("lqr", _traverse("ConventionalSteerRover-v0", "firm")).input_filter == 1.0
+    )

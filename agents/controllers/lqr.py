@@ -11,6 +11,14 @@ from rover_gym.analysis import steady_state
 
 from .feedforward import SteadyStateFeedforward
 
+# conventional steering on soil: the share of each period's new steering command that the
+# wheels take (LQRController's input_filter). The soil's lateral force lags the steering
+# (the transient slip angle) more than the model the gains are designed on knows; without
+# the filter the Mars rover crossing 10 degrees of Mars soil at 2.5 m/s fell into a
+# period-2 cycle of the steering from 1.3 m/s on, which dragged it back to 0.5 m/s
+# (docs/controllers.md)
+SOIL_STEER_FILTER = 0.5
+
 
 def zero_order_hold(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """(A_d, B_d (n, 1)) of x[k+1] = A_d x[k] + B_d u[k] for dx/dt = A x + B u with u held
@@ -23,13 +31,31 @@ def zero_order_hold(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray
     return phi[:n, :n], phi[:n, n:]
 
 
-def discrete_lqr(a: np.ndarray, b: np.ndarray, q, r: float, dt: float) -> np.ndarray:
+def filtered_input(ad: np.ndarray, bd: np.ndarray, share: float) -> tuple[np.ndarray, np.ndarray]:
+    """The sampled model (A_d, B_d) with the input passed through the first-order filter
+    f[k] = (1 - share) f[k-1] + share u[k] that the plant then takes: the state grows by the
+    last filtered input f[k-1], the input is the filter's u[k]."""
+    n = ad.shape[0]
+    a_aug = np.zeros((n + 1, n + 1))
+    a_aug[:n, :n], a_aug[:n, n:], a_aug[n, n] = ad, (1.0 - share) * bd, 1.0 - share
+    b_aug = np.vstack([share * bd, [[share]]])
+    return a_aug, b_aug
+
+
+def discrete_lqr(
+    a: np.ndarray, b: np.ndarray, q, r: float, dt: float, input_filter: float = 1.0
+) -> np.ndarray:
     """The gain K of u[k] = -K x[k] minimising sum(x' Q x + r u^2) for dx/dt = A x + B u
     sampled with :func:`zero_order_hold` (the discrete Riccati equation of
-    :mod:`scipy.linalg`)."""
+    :mod:`scipy.linalg`). With ``input_filter`` below 1 the plant takes the input through
+    :func:`filtered_input`, and K has one more element, for the last filtered input
+    (unweighted in the cost)."""
 
     ad, bd = zero_order_hold(a, b, dt)
     q = np.diag(q) if np.ndim(q) == 1 else np.asarray(q)
+    if input_filter < 1.0:
+        ad, bd = filtered_input(ad, bd, input_filter)
+        q = np.pad(q, ((0, 1), (0, 1)))
     p = solve_discrete_are(ad, bd, q, np.array([[r]]))
     return np.linalg.solve(r + bd.T @ p @ bd, bd.T @ p @ ad)[0]
 
@@ -61,16 +87,27 @@ class LQRController(SteadyStateFeedforward):
             the crab angle by the speed ratio and the path feedback by its square root.
         max_yaw_slip: slip on a slope: fade out feedback whose yaw rate would give the
             farthest axle a slip angle l |r - u k| / u past this (rad; 0: no limit).
+        input_filter: the share in (0, 1] of each period's new input (delta_1 or dF_x) that
+            reaches the rover, f[k] = (1 - share) f[k-1] + share u[k], with the filter in
+            the Riccati design (:func:`filtered_input`); 1 passes the input unfiltered.
+            Default: :data:`SOIL_STEER_FILTER` for conventional steering on soil, else 1.
     """
 
     name = "lqr"
+    state_size = 3  # speed integral, cross-track integral, the last filtered input
 
     def __init__(
         self, env, weights=None, integral_limit: float = 1.0, grip_budget: bool = True,
-        low_speed: float = 0.8, max_yaw_slip: float = 0.1, **kwargs,
+        low_speed: float = 0.8, max_yaw_slip: float = 0.1, input_filter=None, **kwargs,
     ):  # fmt: skip
         kwargs.setdefault("feedback", False)
         super().__init__(env, **kwargs)
+        if input_filter is None:
+            soft = self.contact is not None and self.mode == "conventional"
+            input_filter = SOIL_STEER_FILTER if soft else 1.0
+        if not (isinstance(input_filter, (int, float)) and 0.0 < input_filter <= 1.0):
+            raise ValueError(f"input_filter must lie in (0, 1], got {input_filter!r}")
+        self.input_filter = float(input_filter)
         self.grip_budget = bool(grip_budget)
         if not (isinstance(max_yaw_slip, (int, float)) and math.isfinite(max_yaw_slip)
                 and max_yaw_slip >= 0):  # fmt: skip
@@ -103,10 +140,15 @@ class LQRController(SteadyStateFeedforward):
         self._q, self._r = inverse[:5], float(inverse[5])
         # (speeds, curvatures, 5): the gains are even in the curvature (mirror symmetry)
         n_k = len(self.curvatures) if self.mode == "slip" else 1
-        self.gain_table = np.empty((len(self.speeds), n_k, 5))
+        self.gain_table = np.empty((len(self.speeds), n_k, self._n_gain))
         for i, speed in enumerate(self.speeds):
             for j in range(n_k):
                 self.gain_table[i, j] = self.gain(speed, self._table_point(i, j))
+
+    @property
+    def _n_gain(self) -> int:
+        """The gain's length: the five tracking states, and the filtered input's."""
+        return 5 if self.input_filter == 1.0 else 6
 
     def _table_point(self, i: int, j: int):
         """The steady state of the table at speed i, curvature j (the nearest solved one
@@ -129,21 +171,23 @@ class LQRController(SteadyStateFeedforward):
         return a, b
 
     def gain(self, speed: float, turn=None) -> np.ndarray:
-        """K (5,) of the Riccati solution for :meth:`model` at ``speed`` (and ``turn``)."""
+        """K (5,) of the Riccati solution for :meth:`model` at ``speed`` (and ``turn``);
+        (6,) with the filtered input's element where ``input_filter`` is below 1."""
         a, b = self.model(speed, turn)
-        return discrete_lqr(a, b, self._q, self._r, self.params.control_dt)
+        return discrete_lqr(a, b, self._q, self._r, self.params.control_dt, self.input_filter)
 
     def _gain_at(self, speed: float, curvature: float = 0.0) -> np.ndarray:
         """The scheduled gain, bilinear in speed and |curvature| over the table."""
         v = float(np.clip(speed, self.speeds[0], self.speeds[-1]))
         table = self.gain_table
+        n = table.shape[2]
         if table.shape[1] > 1:
             k = min(abs(curvature), self.curvatures[-1])
             by_speed = np.array([[np.interp(k, self.curvatures, table[i, :, c]) for c in
-                                  range(5)] for i in range(len(self.speeds))])  # fmt: skip
+                                  range(n)] for i in range(len(self.speeds))])  # fmt: skip
         else:
             by_speed = table[:, 0]
-        return np.array([np.interp(v, self.speeds, by_speed[:, c]) for c in range(5)])
+        return np.array([np.interp(v, self.speeds, by_speed[:, c]) for c in range(n)])
 
     def closed_loop_eigenvalues(
         self, a: np.ndarray, b: np.ndarray, speed: float, curvature: float = 0.0
@@ -151,8 +195,10 @@ class LQRController(SteadyStateFeedforward):
         """Continuous-time equivalents log(z)/dt (1/s) of the eigenvalues z of the sampled
         loop x[k+1] = (A_d - B_d K) x[k] for a model (A, B) of the tracking states and the
         gain scheduled at ``speed`` and ``curvature``: all real parts negative when the loop
-        is stable."""
+        is stable (with the input filter's state where ``input_filter`` is below 1)."""
         ad, bd = zero_order_hold(a, b, self.params.control_dt)
+        if self.input_filter < 1.0:
+            ad, bd = filtered_input(ad, bd, self.input_filter)
         closed = ad - bd @ self._gain_at(speed, curvature)[None, :]
         return np.log(np.linalg.eigvals(closed).astype(complex)) / self.params.control_dt
 
@@ -200,7 +246,12 @@ class LQRController(SteadyStateFeedforward):
         z = state[1]
         x = np.array([beta - beta_ss, d["r"] - speed * kappa, e, d["heading_error"] + beta_ss, z])
         x[2:] *= math.sqrt(ramp)
+        if self.input_filter < 1.0:  # the last filtered input's departure from this one's
+            x = np.append(x, state[2] - command)
         command += self._yaw_governor(d, kappa, -float(self._gain_at(speed, kappa) @ x))
+        if self.input_filter < 1.0:
+            command = (1.0 - self.input_filter) * state[2] + self.input_filter * command
+            state[2] = command
         state[1] = float(np.clip(z + e * self.params.control_dt, -self.integral_limit,
                                  self.integral_limit))  # fmt: skip
         if self.mode == "slip":
