@@ -9,7 +9,7 @@ import pytest
 
 import rover_gym  # noqa: F401  (registers the ids)
 from agents import make_controller
-from agents.controllers.lqr import SOIL_STEER_FILTER
+from agents.controllers import SOIL_STEER_FILTER
 from agents.evaluation import run_episode
 from rover_gym.analysis.steady_state.terrain import soil_contact
 from rover_gym.physics import terramechanics as tm
