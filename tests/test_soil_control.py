@@ -109,3 +109,17 @@ def test_the_steered_lqr_on_a_soil_slope_filters_its_steering_out_of_a_period_tw
     assert (
         make_controller("lqr", _traverse("ConventionalSteerRover-v0", "firm")).input_filter == 1.0
     )
+
+
+def test_the_filtered_lqr_closes_a_stable_loop_and_refuses_a_bad_share():
+    # the sampled loop of the model it was designed on, the filter's state included: every
+    # eigenvalue inside the unit circle at each scheduled speed
+    env = _traverse("ConventionalSteerRover-v0", "mars_meridiani")
+    ctrl = make_controller("lqr", env)
+    assert ctrl.gain_table.shape[2] == 6
+    for speed in ctrl.speeds:
+        a, b = ctrl.model(speed)
+        assert np.all(ctrl.closed_loop_eigenvalues(a, b, speed).real < 0), speed
+    for bad in (0.0, 1.5, float("nan"), "half"):
+        with pytest.raises(ValueError, match="input_filter"):
+            make_controller("lqr", env, input_filter=bad)

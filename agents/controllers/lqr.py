@@ -138,7 +138,7 @@ class LQRController(SteadyStateFeedforward):
         self.integral_limit = float(integral_limit)
         inverse = 1.0 / np.square(weights)
         self._q, self._r = inverse[:5], float(inverse[5])
-        # (speeds, curvatures, 5): the gains are even in the curvature (mirror symmetry)
+        # (speeds, curvatures, 5 or 6): the gains are even in the curvature (mirror symmetry)
         n_k = len(self.curvatures) if self.mode == "slip" else 1
         self.gain_table = np.empty((len(self.speeds), n_k, self._n_gain))
         for i, speed in enumerate(self.speeds):
