@@ -46,6 +46,7 @@ def test_controllers_on_soil_take_the_soils_models_and_limits():
     share = contact.peak_pull_command * get_vehicle("mer").weight / 6 / ctrl.max_drive_force
     assert ctrl.drive_share == pytest.approx(share)
     assert ctrl.slip_states[0][1].terrain_name == "lunar_nominal"
+    assert ctrl.input_filter == 1.0  # slip steering keeps its differential unfiltered
     firm = make_controller("lqr", _traverse("SlipSteerRover-v0", "firm"))
     assert firm.drive_share == 1.0 and firm.model_vehicle is firm.vehicle
 
@@ -103,9 +104,6 @@ def test_the_steered_lqr_on_a_soil_slope_filters_its_steering_out_of_a_period_tw
     assert ep["completed"] == 1.0 and ep["rms_cross_track"] <= 0.10
     unfiltered = run_episode(env, make_controller("lqr", env, input_filter=1.0), seed=0)
     assert unfiltered["rms_cross_track"] > 0.5
-    assert (
-        make_controller("lqr", _traverse("SlipSteerRover-v0", "mars_meridiani")).input_filter == 1.0
-    )
     assert (
         make_controller("lqr", _traverse("ConventionalSteerRover-v0", "firm")).input_filter == 1.0
     )

@@ -100,13 +100,15 @@ class LQRController(SteadyStateFeedforward):
         self, env, weights=None, integral_limit: float = 1.0, grip_budget: bool = True,
         low_speed: float = 0.8, max_yaw_slip: float = 0.1, input_filter=None, **kwargs,
     ):  # fmt: skip
+        if input_filter is not None and not (
+            isinstance(input_filter, (int, float)) and 0.0 < input_filter <= 1.0
+        ):  # before the tables are built
+            raise ValueError(f"input_filter must lie in (0, 1], got {input_filter!r}")
         kwargs.setdefault("feedback", False)
         super().__init__(env, **kwargs)
         if input_filter is None:
             soft = self.contact is not None and self.mode == "conventional"
             input_filter = SOIL_STEER_FILTER if soft else 1.0
-        if not (isinstance(input_filter, (int, float)) and 0.0 < input_filter <= 1.0):
-            raise ValueError(f"input_filter must lie in (0, 1], got {input_filter!r}")
         self.input_filter = float(input_filter)
         self.grip_budget = bool(grip_budget)
         if not (isinstance(max_yaw_slip, (int, float)) and math.isfinite(max_yaw_slip)
