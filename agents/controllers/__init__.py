@@ -38,7 +38,14 @@ from .base import Controller
 from .breakaway import BreakawayTurn
 from .feedforward import LinearFeedforward, PureLinearFeedforward, SteadyStateFeedforward
 from .kinematic import KinematicAckermann
-from .lqr import SOIL_STEER_FILTER, LQRController, discrete_lqr, filtered_input, zero_order_hold
+from .lqr import (
+    SOIL_STEER_FILTER,
+    LQRController,
+    discrete_lqr,
+    filtered_input,
+    sampled_model,
+    zero_order_hold,
+)
 from .mppi import MPPIController
 from .pid import PIDController
 from .registry import CONTROLLERS, controllers_for, make_controller
@@ -59,5 +66,6 @@ __all__ = [
     "discrete_lqr",
     "zero_order_hold",
     "filtered_input",
+    "sampled_model",
     "SOIL_STEER_FILTER",
 ]

@@ -42,20 +42,27 @@ def filtered_input(ad: np.ndarray, bd: np.ndarray, share: float) -> tuple[np.nda
     return a_aug, b_aug
 
 
+def sampled_model(
+    a: np.ndarray, b: np.ndarray, dt: float, input_filter: float = 1.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """(A_d, B_d) of dx/dt = A x + B u sampled with :func:`zero_order_hold`, with the input
+    through :func:`filtered_input` where ``input_filter`` is below 1."""
+    ad, bd = zero_order_hold(a, b, dt)
+    return filtered_input(ad, bd, input_filter) if input_filter < 1.0 else (ad, bd)
+
+
 def discrete_lqr(
     a: np.ndarray, b: np.ndarray, q, r: float, dt: float, input_filter: float = 1.0
 ) -> np.ndarray:
     """The gain K of u[k] = -K x[k] minimising sum(x' Q x + r u^2) for dx/dt = A x + B u
-    sampled with :func:`zero_order_hold` (the discrete Riccati equation of
+    sampled by :func:`sampled_model` (the discrete Riccati equation of
     :mod:`scipy.linalg`). With ``input_filter`` below 1 the plant takes the input through
     :func:`filtered_input`, and K has one more element, for the last filtered input
     (unweighted in the cost)."""
 
-    ad, bd = zero_order_hold(a, b, dt)
+    ad, bd = sampled_model(a, b, dt, input_filter)
     q = np.diag(q) if np.ndim(q) == 1 else np.asarray(q)
-    if input_filter < 1.0:
-        ad, bd = filtered_input(ad, bd, input_filter)
-        q = np.pad(q, ((0, 1), (0, 1)))
+    q = np.pad(q, ((0, ad.shape[0] - q.shape[0]), (0, ad.shape[0] - q.shape[0])))
     p = solve_discrete_are(ad, bd, q, np.array([[r]]))
     return np.linalg.solve(r + bd.T @ p @ bd, bd.T @ p @ ad)[0]
 
@@ -142,15 +149,10 @@ class LQRController(SteadyStateFeedforward):
         self._q, self._r = inverse[:5], float(inverse[5])
         # (speeds, curvatures, 5 or 6): the gains are even in the curvature (mirror symmetry)
         n_k = len(self.curvatures) if self.mode == "slip" else 1
-        self.gain_table = np.empty((len(self.speeds), n_k, self._n_gain))
-        for i, speed in enumerate(self.speeds):
-            for j in range(n_k):
-                self.gain_table[i, j] = self.gain(speed, self._table_point(i, j))
-
-    @property
-    def _n_gain(self) -> int:
-        """The gain's length: the five tracking states, and the filtered input's."""
-        return 5 if self.input_filter == 1.0 else 6
+        self.gain_table = np.array([
+            [self.gain(speed, self._table_point(i, j)) for j in range(n_k)]
+            for i, speed in enumerate(self.speeds)
+        ])  # fmt: skip
 
     def _table_point(self, i: int, j: int):
         """The steady state of the table at speed i, curvature j (the nearest solved one
@@ -198,9 +200,7 @@ class LQRController(SteadyStateFeedforward):
         loop x[k+1] = (A_d - B_d K) x[k] for a model (A, B) of the tracking states and the
         gain scheduled at ``speed`` and ``curvature``: all real parts negative when the loop
         is stable (with the input filter's state where ``input_filter`` is below 1)."""
-        ad, bd = zero_order_hold(a, b, self.params.control_dt)
-        if self.input_filter < 1.0:
-            ad, bd = filtered_input(ad, bd, self.input_filter)
+        ad, bd = sampled_model(a, b, self.params.control_dt, self.input_filter)
         closed = ad - bd @ self._gain_at(speed, curvature)[None, :]
         return np.log(np.linalg.eigvals(closed).astype(complex)) / self.params.control_dt
 
