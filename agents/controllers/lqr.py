@@ -13,10 +13,8 @@ from .feedforward import SteadyStateFeedforward
 
 # conventional steering on soil: the share of each period's new steering command that the
 # wheels take (LQRController's input_filter). The soil's lateral force lags the steering
-# (the transient slip angle) more than the model the gains are designed on knows; without
-# the filter the Mars rover crossing 10 degrees of Mars soil at 2.5 m/s fell into a
-# period-2 cycle of the steering from 1.3 m/s on, which dragged it back to 0.5 m/s
-# (docs/controllers.md)
+# (the transient slip angle) more than the model the gains are designed on knows, and the
+# unfiltered loop on a soil slope can fall into a period-2 cycle (docs/controllers.md)
 SOIL_STEER_FILTER = 0.5
 
 
