@@ -261,6 +261,48 @@ def test_lqr_gain_with_an_input_filter_is_the_optimum_of_the_filtered_loop():
     np.testing.assert_array_equal(discrete_lqr(a, b, q, r, dt, 1.0), discrete_lqr(a, b, q, r, dt))
 
 
+def test_lqr_preview_gains_are_the_first_input_of_the_batch_optimum():
+    # independent route: the finite-horizon problem with the disturbance known over the
+    # whole horizon, stacked and solved as one least-squares problem in the inputs (the
+    # terminal cost x_T' P x_T with scipy's Riccati solution makes it the infinite-horizon
+    # problem, since w is zero after the horizon); its first input is -K x0 + sum G_j w_j
+    from scipy.linalg import solve_discrete_are
+
+    from agents.controllers import discrete_lqr, preview_gains, zero_order_hold
+    from rover_gym.physics import linear
+    from rover_gym.physics.vehicles import MER
+
+    a, b = linear.linear_model(MER, 1.0).tracking_matrices("slip")
+    q, r, dt, steps = np.array([4.0, 4.0, 400.0, 100.0, 25.0]), 1 / 6.7**2, 0.1, 40
+    ad, bd = zero_order_hold(a, b, dt)
+    ed = np.array([-0.3, -1.0, 0.0, 0.3, 0.0])
+    rng = np.random.default_rng(3)
+    x0, w = rng.normal(size=5) * 0.05, rng.normal(size=steps) * 0.1
+    n = 5
+    # X = S_x x0 + S_u u + S_w w for X = (x_0 .. x_T)
+    s_x = np.zeros(((steps + 1) * n, n))
+    s_u = np.zeros(((steps + 1) * n, steps))
+    s_w = np.zeros(((steps + 1) * n, steps))
+    s_x[:n] = np.eye(n)
+    for k in range(1, steps + 1):
+        rows, prev = slice(k * n, (k + 1) * n), slice((k - 1) * n, k * n)
+        s_x[rows] = ad @ s_x[prev]
+        s_u[rows] = ad @ s_u[prev]
+        s_w[rows] = ad @ s_w[prev]
+        s_u[rows, k - 1] += bd[:, 0]
+        s_w[rows, k - 1] += ed
+    weight = np.kron(np.eye(steps + 1), np.diag(q))
+    weight[-n:, -n:] = solve_discrete_are(ad, bd, np.diag(q), np.array([[r]]))
+    lhs = s_u.T @ weight @ s_u + r * np.eye(steps)
+    u = np.linalg.solve(lhs, -s_u.T @ weight @ (s_x @ x0 + s_w @ w))
+    gain = discrete_lqr(a, b, q, r, dt)
+    g = preview_gains(ad, bd, ed, q, r, steps)
+    assert u[0] == pytest.approx(-gain @ x0 + g @ w, rel=1e-8, abs=1e-12)
+    assert abs(g @ w) > 0.1 * abs(u[0])  # the preview's share is no rounding error
+    u_blind = np.linalg.solve(lhs, -s_u.T @ weight @ (s_x @ x0))  # nothing ahead: -K x0
+    assert u_blind[0] == pytest.approx(-gain @ x0, rel=1e-8)
+
+
 def test_lqr_stabilises_the_lunar_buggys_open_loop_unstable_slip_turns():
     # the buggy's slip-steered steady turns of 8-15 m at 0.5-1.5 m/s are open-loop unstable
     # with dF_x held (at 10 m and 1 m/s an eigenvalue of about +0.46 /s); the scheduled gain

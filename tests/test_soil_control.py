@@ -121,3 +121,41 @@ def test_the_filtered_lqr_closes_a_stable_loop_and_refuses_a_bad_share():
     for bad in (0.0, 1.5, float("nan"), "half"):
         with pytest.raises(ValueError, match="input_filter"):
             make_controller("lqr", env, input_filter=bad)
+
+
+def test_the_slip_lqr_on_soil_meets_a_curvature_reversal_with_its_preview():
+    # the buggy on the Martian preset's 10 m figure-eight at 1 m/s (certified feasible), to
+    # 20 s past its first reversal of curvature: blind to the curvature ahead, the loop holds
+    # its differential at the grip budget through the reversal, the drive keeps its 5% floor
+    # and the rover stalls (0.017 m/s measured) 0.3 m off the path; with the LQ-optimal
+    # preview (the default on soil) it starts the reversal early and stays near speed
+    env = gym.make("SlipSteerRover-v0", vehicle="lrv", terrain="mars_meridiani",
+                   task="figure_eight", radius=10.0, target_speed=1.0,
+                   max_episode_steps=900)  # fmt: skip
+    soft = make_controller("lqr", env)
+    assert soft.curvature_preview
+    assert not make_controller(
+        "lqr", gym.make("SlipSteerRover-v0", vehicle="lrv")
+    ).curvature_preview
+    for bad in (1, "yes", 0.5):
+        with pytest.raises(ValueError, match="curvature_preview"):
+            make_controller("lqr", env, curvature_preview=bad)
+    runs = {}
+    for preview, ctrl in (
+        (True, soft),
+        (False, make_controller("lqr", env, curvature_preview=False)),
+    ):
+        obs, _ = env.reset(seed=0)
+        errors, speeds = [], []
+        for _ in range(900):
+            action, _ = ctrl.predict(obs)
+            obs, _, term, trunc, info = env.step(action)
+            errors.append(info["cross_track"])
+            speeds.append(info["speed"])
+            if term or trunc:
+                break
+        runs[preview] = np.array(errors), np.array(speeds[300:])
+    errors, speeds = runs[True]
+    assert len(errors) == 900 and np.sqrt(np.mean(errors**2)) <= 0.10 and speeds.min() > 0.8
+    errors, speeds = runs[False]
+    assert np.abs(errors).max() > 0.2 and speeds.min() < 0.1

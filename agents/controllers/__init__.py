@@ -22,7 +22,8 @@ state directly:
   the slope compensation of eq. 52 (slip) or its steered-wheel analogue.
 - :class:`PIDController`: PID on cross-track error plus heading, no model.
 - :class:`LQRController`: a gain-scheduled linear-quadratic regulator on the linearized
-  lateral-yaw model with the path errors and an integral, plus the steady-state feedforward.
+  lateral-yaw model with the path errors and an integral, plus the steady-state feedforward
+  (and, slip steering on soil, the LQ-optimal preview of the curvature ahead).
 - :class:`MPPIController`: model predictive path integral control on the env's own compiled
   step from the simulator's full state: *privileged* (:attr:`Controller.privileged`), the
   model-predictive bound of the benchmark, not one of the fair competitors.
@@ -43,6 +44,8 @@ from .lqr import (
     LQRController,
     discrete_lqr,
     filtered_input,
+    preview_gains,
+    riccati,
     sampled_model,
     zero_order_hold,
 )
@@ -68,4 +71,6 @@ __all__ = [
     "filtered_input",
     "sampled_model",
     "SOIL_STEER_FILTER",
+    "preview_gains",
+    "riccati",
 ]

@@ -49,20 +49,45 @@ def sampled_model(
     return filtered_input(ad, bd, input_filter) if input_filter < 1.0 else (ad, bd)
 
 
+def riccati(ad: np.ndarray, bd: np.ndarray, q, r: float) -> tuple[np.ndarray, np.ndarray]:
+    """(P, K (n,)) of the sampled model (A_d, B_d (n, 1)) and the cost sum(x' Q x + r u^2):
+    P solves the discrete Riccati equation (:mod:`scipy.linalg`), K = (r + B_d' P B_d)^-1
+    B_d' P A_d; Q (a matrix or its diagonal) is padded with zeros to the model's size."""
+    q = np.diag(q) if np.ndim(q) == 1 else np.asarray(q)
+    q = np.pad(q, ((0, ad.shape[0] - q.shape[0]), (0, ad.shape[0] - q.shape[0])))
+    p = solve_discrete_are(ad, bd, q, np.array([[r]]))
+    return p, np.linalg.solve(r + bd.T @ p @ bd, bd.T @ p @ ad)[0]
+
+
+def preview_gains(
+    ad: np.ndarray, bd: np.ndarray, ed: np.ndarray, q, r: float, steps: int
+) -> np.ndarray:
+    """G (steps,) of the LQ-optimal input u[k] = -K x[k] + sum_j G[j] w[k+j] for the sampled
+    model x[k+1] = A_d x + B_d u + E_d w[k] with the disturbance w known ``steps`` periods
+    ahead and zero after, and the cost of :func:`riccati`. With P and K from
+    :func:`riccati` and the closed loop A_c = A_d - B_d K, the cost to go's linear term is
+    g[k] = A_c' (P E_d w[k] + g[k+1]), so G[j] = -(r + B_d' P B_d)^-1 B_d' (A_c')^j P E_d
+    (discrete optimal preview control)."""
+    p, k = riccati(ad, bd, q, r)
+    scale = r + float(bd[:, 0] @ p @ bd[:, 0])
+    closed_t = (ad - bd @ k[None, :]).T
+    out = np.empty(steps)
+    g = p @ np.asarray(ed, float).reshape(-1)
+    for j in range(steps):
+        out[j] = -float(bd[:, 0] @ g) / scale
+        g = closed_t @ g
+    return out
+
+
 def discrete_lqr(
     a: np.ndarray, b: np.ndarray, q, r: float, dt: float, input_filter: float = 1.0
 ) -> np.ndarray:
     """The gain K of u[k] = -K x[k] minimising sum(x' Q x + r u^2) for dx/dt = A x + B u
-    sampled by :func:`sampled_model` (the discrete Riccati equation of
-    :mod:`scipy.linalg`). With ``input_filter`` below 1 the plant takes the input through
-    :func:`filtered_input`, and K has one more element, for the last filtered input
-    (unweighted in the cost)."""
+    sampled by :func:`sampled_model` (:func:`riccati`). With ``input_filter`` below 1 the
+    plant takes the input through :func:`filtered_input`, and K has one more element, for
+    the last filtered input (unweighted in the cost)."""
 
-    ad, bd = sampled_model(a, b, dt, input_filter)
-    q = np.diag(q) if np.ndim(q) == 1 else np.asarray(q)
-    q = np.pad(q, ((0, ad.shape[0] - q.shape[0]), (0, ad.shape[0] - q.shape[0])))
-    p = solve_discrete_are(ad, bd, q, np.array([[r]]))
-    return np.linalg.solve(r + bd.T @ p @ bd, bd.T @ p @ ad)[0]
+    return riccati(*sampled_model(a, b, dt, input_filter), q, r)[1]
 
 
 class LQRController(SteadyStateFeedforward):
@@ -96,6 +121,10 @@ class LQRController(SteadyStateFeedforward):
             reaches the rover, f[k] = (1 - share) f[k-1] + share u[k], with the filter in
             the Riccati design (:func:`filtered_input`); 1 passes the input unfiltered.
             Default: :data:`SOIL_STEER_FILTER` for conventional steering on soil, else 1.
+        curvature_preview: add the LQ-optimal preview of the path's curvature ahead (the
+            observed look-ahead, :meth:`preview_weights`): the turn's change is then met
+            before the rover reaches it, as the Riccati design prices it. Default: on for
+            slip steering on soil, off otherwise.
     """
 
     name = "lqr"
@@ -103,18 +132,24 @@ class LQRController(SteadyStateFeedforward):
 
     def __init__(
         self, env, weights=None, integral_limit: float = 1.0, grip_budget: bool = True,
-        low_speed: float = 0.8, max_yaw_slip: float = 0.1, input_filter=None, **kwargs,
+        low_speed: float = 0.8, max_yaw_slip: float = 0.1, input_filter=None,
+        curvature_preview=None, **kwargs,
     ):  # fmt: skip
         if input_filter is not None and not (
             isinstance(input_filter, (int, float)) and 0.0 < input_filter <= 1.0
         ):  # before the tables are built
             raise ValueError(f"input_filter must lie in (0, 1], got {input_filter!r}")
+        if curvature_preview is not None and not isinstance(curvature_preview, (bool, np.bool_)):
+            raise ValueError(f"curvature_preview must be True or False, got {curvature_preview!r}")
         kwargs.setdefault("feedback", False)
         super().__init__(env, **kwargs)
         if input_filter is None:
             soft = self.contact is not None and self.mode == "conventional"
             input_filter = SOIL_STEER_FILTER if soft else 1.0
         self.input_filter = float(input_filter)
+        if curvature_preview is None:
+            curvature_preview = self.contact is not None and self.mode == "slip"
+        self.curvature_preview = bool(curvature_preview)
         self.grip_budget = bool(grip_budget)
         if not (isinstance(max_yaw_slip, (int, float)) and math.isfinite(max_yaw_slip)
                 and max_yaw_slip >= 0):  # fmt: skip
@@ -151,6 +186,14 @@ class LQRController(SteadyStateFeedforward):
             [self.gain(speed, self._table_point(i, j)) for j in range(n_k)]
             for i, speed in enumerate(self.speeds)
         ])  # fmt: skip
+        # (speeds, curvatures, look-ahead points): the preview's weights on the observed
+        # curvatures, even in the curvature like the gains
+        self.preview_table = None
+        if self.curvature_preview:
+            self.preview_table = np.array([
+                [self.preview_weights(speed, i, j) for j in range(n_k)]
+                for i, speed in enumerate(self.speeds)
+            ])  # fmt: skip
 
     def _table_point(self, i: int, j: int):
         """The steady state of the table at speed i, curvature j (the nearest solved one
@@ -178,10 +221,48 @@ class LQRController(SteadyStateFeedforward):
         a, b = self.model(speed, turn)
         return discrete_lqr(a, b, self._q, self._r, self.params.control_dt, self.input_filter)
 
-    def _gain_at(self, speed: float, curvature: float = 0.0) -> np.ndarray:
-        """The scheduled gain, bilinear in speed and |curvature| over the table."""
+    def curvature_disturbance(self, i: int, j: int) -> np.ndarray:
+        """E of the tracking states' response to the rate of change of the path's curvature
+        w = dk/dt at table speed i and curvature j: dx/dt = A x + B u + E w. The states are
+        departures from the steady state of the current curvature, so a changing k moves
+        them: r - V k by -V, beta - beta_ss and e_psi + beta_ss by -/+ dbeta_ss/dk; the
+        filtered input's departure (``input_filter`` below 1) moves by -du_ss/dk, per
+        period's change of k (:meth:`preview_weights` applies it so)."""
+        speed = self.speeds[i]
+        k = self.curvatures
+        dbeta = np.gradient(self.beta_table[i], k)[j]
+        e = np.array([-dbeta, -speed, 0.0, dbeta, 0.0])
+        if self.input_filter < 1.0:
+            e = np.append(e, -np.gradient(self.table[i], k)[j])
+        return e
+
+    def preview_weights(self, speed: float, i: int, j: int) -> np.ndarray:
+        """H (look-ahead points,) of the preview input H . k_obs at table speed i and
+        curvature j: :func:`preview_gains` of the sampled model with the curvature's change
+        per period as the disturbance (:meth:`curvature_disturbance`), taken over the
+        periods the rover needs at ``speed`` to reach the farthest look-ahead point, with the
+        curvature between the observed points interpolated linearly as the observation's
+        look-ahead gives it (and held beyond the last)."""
+        dt = self.params.control_dt
+        a, b = self.model(speed, self._table_point(i, j))
+        e = self.curvature_disturbance(i, j)
+        n = a.shape[0]
+        ad, bd = sampled_model(a, b, dt, self.input_filter)
+        ed = np.zeros(ad.shape[0])
+        ed[:n] = zero_order_hold(a, e[:n], dt)[1][:, 0] / dt  # k's change spread over dt
+        ed[n:] = e[n:]
+        ahead = np.asarray(self.cfg.lookahead, float)
+        steps = int(math.ceil(ahead[-1] / (speed * dt)))
+        g = preview_gains(ad, bd, ed, self._q, self._r, steps)
+        s = np.arange(steps + 1) * speed * dt
+        hats = np.array([np.interp(s, ahead, row) for row in np.eye(len(ahead))])
+        return np.diff(hats, axis=1) @ g
+
+    def _gain_at(self, speed: float, curvature: float = 0.0, table=None) -> np.ndarray:
+        """The scheduled gain (or ``table``'s row), bilinear in speed and |curvature| over
+        the table."""
         v = float(np.clip(speed, self.speeds[0], self.speeds[-1]))
-        table = self.gain_table
+        table = self.gain_table if table is None else table
         n = table.shape[2]
         if table.shape[1] > 1:
             k = min(abs(curvature), self.curvatures[-1])
@@ -249,6 +330,8 @@ class LQRController(SteadyStateFeedforward):
         if self.input_filter < 1.0:  # the last filtered input's departure from this one's
             x = np.append(x, state[2] - command)
         command += self._yaw_governor(d, kappa, -float(self._gain_at(speed, kappa) @ x))
+        if self.preview_table is not None:
+            command += float(self._gain_at(speed, kappa, self.preview_table) @ d["kappa"])
         if self.input_filter < 1.0:
             command = (1.0 - self.input_filter) * state[2] + self.input_filter * command
             state[2] = command
