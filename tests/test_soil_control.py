@@ -9,7 +9,7 @@ import pytest
 
 import rover_gym  # noqa: F401  (registers the ids)
 from agents import make_controller
-from agents.controllers import SOIL_STEER_FILTER
+from agents.controllers import SOIL_LOW_SPEED, SOIL_STEER_FILTER
 from agents.evaluation import run_episode
 from rover_gym.analysis.steady_state.terrain import soil_contact
 from rover_gym.physics import terramechanics as tm
@@ -92,9 +92,11 @@ def test_the_steered_lqr_on_soil_keeps_out_of_a_period_two_cycle():
 
 def test_the_steered_lqr_on_a_soil_slope_filters_its_steering_out_of_a_period_two_cycle():
     # the Mars rover crossing 10 degrees of Mars soil at 2.5 m/s (certified feasible):
-    # with the steering unfiltered the loop falls into a period-2 cycle from about 1.3 m/s
-    # on, the alternating wheels drag the rover back to about 0.5 m/s and it slides 1.3 m
-    # below the path (RMS 1.0 m); with the filter in its design it follows
+    # with the steering unfiltered and the gains held at 0.8 V_ref from rest, the loop
+    # falls into a period-2 cycle from about 1.3 m/s on, the alternating wheels drag the
+    # rover back to about 0.5 m/s and it slides 1.3 m below the path (RMS 1.0 m); with the
+    # soil's lower hold (SOIL_LOW_SPEED) and no filter it misses the path by 0.22 m RMS;
+    # with the filter in its design it follows
     env = gym.make("ConventionalSteerRover-v0", vehicle="mer", terrain="mars_meridiani",
                    task="straight", path_length=20.0, slope_deg=10.0, target_speed=2.5,
                    max_episode_steps=320)  # fmt: skip
@@ -102,8 +104,10 @@ def test_the_steered_lqr_on_a_soil_slope_filters_its_steering_out_of_a_period_tw
     assert ctrl.input_filter == SOIL_STEER_FILTER < 1.0
     ep = run_episode(env, ctrl, seed=0)
     assert ep["completed"] == 1.0 and ep["rms_cross_track"] <= 0.10
-    unfiltered = run_episode(env, make_controller("lqr", env, input_filter=1.0), seed=0)
-    assert unfiltered["rms_cross_track"] > 0.5
+    unfiltered = make_controller("lqr", env, input_filter=1.0)
+    assert run_episode(env, unfiltered, seed=0)["rms_cross_track"] > 0.10
+    unfiltered.low_speed = 0.8
+    assert run_episode(env, unfiltered, seed=0)["rms_cross_track"] > 0.5
     assert (
         make_controller("lqr", _traverse("ConventionalSteerRover-v0", "firm")).input_filter == 1.0
     )
@@ -133,7 +137,7 @@ def test_the_slip_lqr_on_soil_meets_a_curvature_reversal_with_its_preview():
                    task="figure_eight", radius=10.0, target_speed=1.0,
                    max_episode_steps=900)  # fmt: skip
     soft = make_controller("lqr", env)
-    assert soft.curvature_preview
+    assert soft.curvature_preview and soft.low_speed == 0.8  # slip keeps the firm hold
     assert not make_controller(
         "lqr", gym.make("SlipSteerRover-v0", vehicle="lrv")
     ).curvature_preview
@@ -159,3 +163,20 @@ def test_the_slip_lqr_on_soil_meets_a_curvature_reversal_with_its_preview():
     assert len(errors) == 900 and np.sqrt(np.mean(errors**2)) <= 0.10 and speeds.min() > 0.8
     errors, speeds = runs[False]
     assert np.abs(errors).max() > 0.2 and speeds.min() < 0.1
+
+
+def test_the_steered_lqr_on_soil_holds_its_gains_at_a_lower_speed_from_rest():
+    # the buggy crossing 15 degrees of the Martian preset at 2.5 m/s (certified feasible):
+    # it needs about 12 s of its 20 m path to reach 2.4 m/s, so with the gains held at
+    # 0.8 V_ref the slope's side pull goes uncorrected for most of the path and the rover
+    # swings 0.19 m below it (0.114 m RMS measured); held at SOIL_LOW_SPEED it follows
+    env = gym.make("ConventionalSteerRover-v0", vehicle="lrv", terrain="mars_meridiani",
+                   task="straight", path_length=20.0, slope_deg=15.0, target_speed=2.5,
+                   max_episode_steps=400)  # fmt: skip
+    ctrl = make_controller("lqr", env)
+    assert ctrl.low_speed == SOIL_LOW_SPEED < 0.8
+    ep = run_episode(env, ctrl, seed=0)
+    assert ep["completed"] == 1.0 and ep["rms_cross_track"] <= 0.10
+    ctrl.low_speed = 0.8  # the same tables and gains, held at the firm ground's speed
+    assert run_episode(env, ctrl, seed=0)["rms_cross_track"] > 0.10
+    assert make_controller("lqr", _traverse("ConventionalSteerRover-v0", "firm")).low_speed == 0.8

@@ -40,6 +40,7 @@ from .breakaway import BreakawayTurn
 from .feedforward import LinearFeedforward, PureLinearFeedforward, SteadyStateFeedforward
 from .kinematic import KinematicAckermann
 from .lqr import (
+    SOIL_LOW_SPEED,
     SOIL_STEER_FILTER,
     LQRController,
     discrete_lqr,
@@ -71,6 +72,7 @@ __all__ = [
     "filtered_input",
     "sampled_model",
     "SOIL_STEER_FILTER",
+    "SOIL_LOW_SPEED",
     "preview_gains",
     "riccati",
 ]

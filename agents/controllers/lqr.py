@@ -16,6 +16,11 @@ from .feedforward import SteadyStateFeedforward
 # (the transient slip angle) more than the model the gains are designed on knows, and the
 # unfiltered loop on a soil slope can fall into a period-2 cycle (docs/controllers.md)
 SOIL_STEER_FILTER = 0.5
+# conventional steering on soil: LQRController's low_speed. The drive's margin over the
+# soil's towing force is small, so a start from rest spends much of a short path below
+# 0.8 V_ref, where the gains held there leave a slope's side pull uncorrected
+# (docs/controllers.md)
+SOIL_LOW_SPEED = 0.3
 
 
 def zero_order_hold(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -115,6 +120,7 @@ class LQRController(SteadyStateFeedforward):
             sqrt(1 - u_y^2) of mu_x F_z with u_y = |a_y| / (mu_y g cos(slope)).
         low_speed: below ``low_speed`` V_ref hold the gains and steady states there, scale
             the crab angle by the speed ratio and the path feedback by its square root.
+            Default: :data:`SOIL_LOW_SPEED` for conventional steering on soil, else 0.8.
         max_yaw_slip: slip on a slope: fade out feedback whose yaw rate would give the
             farthest axle a slip angle l |r - u k| / u past this (rad; 0: no limit).
         input_filter: the share in (0, 1] of each period's new input (delta_1 or dF_x) that
@@ -132,7 +138,7 @@ class LQRController(SteadyStateFeedforward):
 
     def __init__(
         self, env, weights=None, integral_limit: float = 1.0, grip_budget: bool = True,
-        low_speed: float = 0.8, max_yaw_slip: float = 0.1, input_filter=None,
+        low_speed=None, max_yaw_slip: float = 0.1, input_filter=None,
         curvature_preview=None, **kwargs,
     ):  # fmt: skip
         if input_filter is not None and not (
@@ -158,6 +164,9 @@ class LQRController(SteadyStateFeedforward):
             )
         self.max_yaw_slip = float(max_yaw_slip)
         self._arm = float(np.max(np.abs(self.vehicle.axle_x)))  # the farthest axle (m)
+        if low_speed is None:
+            soft = self.contact is not None and self.mode == "conventional"
+            low_speed = SOIL_LOW_SPEED if soft else 0.8
         if not (isinstance(low_speed, (int, float)) and 0.0 < low_speed <= 1.0):
             raise ValueError(f"low_speed must lie in (0, 1], got {low_speed!r}")
         self.low_speed = float(low_speed)
