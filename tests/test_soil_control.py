@@ -180,3 +180,35 @@ def test_the_steered_lqr_on_soil_holds_its_gains_at_a_lower_speed_from_rest():
     ctrl.low_speed = 0.8  # the same tables and gains, held at the firm ground's speed
     assert run_episode(env, ctrl, seed=0)["rms_cross_track"] > 0.10
     assert make_controller("lqr", _traverse("ConventionalSteerRover-v0", "firm")).low_speed == 0.8
+
+
+def test_the_slip_lqr_on_soil_does_not_wind_its_integral_up_in_a_stall():
+    # the Mars rover on the lunar preset's random path at 0.2 m/s, its first 60 s: starting
+    # 0.15 m off the path, its feedback takes the differential to the grip budget, the
+    # rover stalls with its outer wheels at the peak pull, and an integral of e dt winds up
+    # in the stall and holds the differential there (93% of the time below 0.05 m/s, 1.4 m
+    # covered, measured); grown by the distance covered instead it gets going (6.9 m)
+    from benchmarks.steering.cases import SCENARIOS
+
+    scenario = next(s for s in SCENARIOS if s.name == "random")
+    env = gym.make("SlipSteerRover-v0", **scenario.env_kwargs, vehicle="mer", target_speed=0.2,
+                   terrain="lunar_nominal", max_episode_steps=600)  # fmt: skip
+    ctrl = make_controller("lqr", env)
+    assert ctrl.integral_by_distance
+    covered = {}
+    for by_distance in (True, False):
+        ctrl.integral_by_distance = by_distance
+        obs, _ = env.reset(seed=scenario.seeds[0])
+        ctrl.reset()
+        speeds = []
+        for _ in range(600):
+            action, _ = ctrl.predict(obs)
+            obs, _, term, trunc, info = env.step(action)
+            speeds.append(info["speed"])
+        covered[by_distance] = (info["progress"], np.mean(np.array(speeds) < 0.05))
+    assert covered[True][0] > 5.0 and covered[True][1] < 0.5
+    assert covered[False][0] < 2.0 and covered[False][1] > 0.9
+    firm = gym.make("SlipSteerRover-v0", vehicle="mer")
+    assert not make_controller("lqr", firm).integral_by_distance
+    with pytest.raises(ValueError, match="integral_by_distance"):
+        make_controller("lqr", firm, integral_by_distance="yes")

@@ -131,6 +131,10 @@ class LQRController(SteadyStateFeedforward):
             observed look-ahead, :meth:`preview_weights`): the turn's change is then met
             before the rover reaches it, as the Riccati design prices it. Default: on for
             slip steering on soil, off otherwise.
+        integral_by_distance: grow the cross-track integral by e dt times the share
+            min(V / (low_speed V_ref), 1) of the speed floor, the error over the distance
+            covered: a stalled rover does not wind it up. Default: on for slip steering on
+            soil, off otherwise (e dt).
     """
 
     name = "lqr"
@@ -139,14 +143,16 @@ class LQRController(SteadyStateFeedforward):
     def __init__(
         self, env, weights=None, integral_limit: float = 1.0, grip_budget: bool = True,
         low_speed=None, max_yaw_slip: float = 0.1, input_filter=None,
-        curvature_preview=None, **kwargs,
+        curvature_preview=None, integral_by_distance=None, **kwargs,
     ):  # fmt: skip
         if input_filter is not None and not (
             isinstance(input_filter, (int, float)) and 0.0 < input_filter <= 1.0
         ):  # before the tables are built
             raise ValueError(f"input_filter must lie in (0, 1], got {input_filter!r}")
-        if curvature_preview is not None and not isinstance(curvature_preview, (bool, np.bool_)):
-            raise ValueError(f"curvature_preview must be True or False, got {curvature_preview!r}")
+        for name, flag in (("curvature_preview", curvature_preview),
+                           ("integral_by_distance", integral_by_distance)):  # fmt: skip
+            if flag is not None and not isinstance(flag, (bool, np.bool_)):
+                raise ValueError(f"{name} must be True or False, got {flag!r}")
         kwargs.setdefault("feedback", False)
         super().__init__(env, **kwargs)
         if input_filter is None:
@@ -156,6 +162,9 @@ class LQRController(SteadyStateFeedforward):
         if curvature_preview is None:
             curvature_preview = self.contact is not None and self.mode == "slip"
         self.curvature_preview = bool(curvature_preview)
+        if integral_by_distance is None:
+            integral_by_distance = self.contact is not None and self.mode == "slip"
+        self.integral_by_distance = bool(integral_by_distance)
         self.grip_budget = bool(grip_budget)
         if not (isinstance(max_yaw_slip, (int, float)) and math.isfinite(max_yaw_slip)
                 and max_yaw_slip >= 0):  # fmt: skip
@@ -344,8 +353,8 @@ class LQRController(SteadyStateFeedforward):
         if self.input_filter < 1.0:
             command = (1.0 - self.input_filter) * state[2] + self.input_filter * command
             state[2] = command
-        state[1] = float(np.clip(z + e * self.params.control_dt, -self.integral_limit,
-                                 self.integral_limit))  # fmt: skip
+        grow = e * self.params.control_dt * (ramp if self.integral_by_distance else 1.0)
+        state[1] = float(np.clip(z + grow, -self.integral_limit, self.integral_limit))
         if self.mode == "slip":
             return self._slip_action(d, state, command, self._grip(d, speed, kappa))
         return np.concatenate([[self._drive(d, state)], self._steer_action(command)])
