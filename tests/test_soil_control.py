@@ -131,8 +131,10 @@ def test_the_slip_lqr_on_soil_meets_a_curvature_reversal_with_its_preview():
     # the buggy on the Martian preset's 10 m figure-eight at 1 m/s (certified feasible), to
     # 20 s past its first reversal of curvature: blind to the curvature ahead, the loop holds
     # its differential at the grip budget through the reversal, the drive keeps its 5% floor
-    # and the rover stalls (0.017 m/s measured) 0.3 m off the path; with the LQ-optimal
-    # preview (the default on soil) it starts the reversal early and stays near speed
+    # and the rover slows to under half its target speed 0.25 m off the path (0.16 m/s
+    # measured; 0.017 m/s, a stall, with the integral of e dt instead of the integral by
+    # distance); with the LQ-optimal preview (the default on soil) it starts the reversal
+    # early and stays near speed
     env = gym.make("SlipSteerRover-v0", vehicle="lrv", terrain="mars_meridiani",
                    task="figure_eight", radius=10.0, target_speed=1.0,
                    max_episode_steps=900)  # fmt: skip
@@ -162,7 +164,7 @@ def test_the_slip_lqr_on_soil_meets_a_curvature_reversal_with_its_preview():
     errors, speeds = runs[True]
     assert len(errors) == 900 and np.sqrt(np.mean(errors**2)) <= 0.10 and speeds.min() > 0.8
     errors, speeds = runs[False]
-    assert np.abs(errors).max() > 0.2 and speeds.min() < 0.1
+    assert np.abs(errors).max() > 0.2 and speeds.min() < 0.5
 
 
 def test_the_steered_lqr_on_soil_holds_its_gains_at_a_lower_speed_from_rest():
