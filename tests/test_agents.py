@@ -75,16 +75,31 @@ def test_controllers_drive_at_the_episode_target_speed_read_from_the_observation
 
 
 def test_controllers_work_with_sb3_evaluate_policy_on_a_vector_env():
+    """SB3's evaluate_policy on a DummyVecEnv of three envs gives the mean of the returns
+    of the same three episodes stepped by hand, one env at a time (env i seeded 11 + i, as
+    DummyVecEnv.seed seeds it), with a fresh controller each."""
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    env = DummyVecEnv(
-        [lambda: gym.make("ConventionalSteerRover-v0", task="circle", max_episode_steps=50)] * 3
-    )
-    ctrl = make_controller(
-        "linear_feedforward", gym.make("ConventionalSteerRover-v0", task="circle")
-    )
+    def make():
+        return gym.make("ConventionalSteerRover-v0", task="circle", max_episode_steps=50)
+
+    env = DummyVecEnv([make] * 3)
+    env.seed(11)
+    ctrl = make_controller("linear_feedforward", make())
     mean, std = evaluate_policy(ctrl, env, n_eval_episodes=3, warn=False)
-    assert np.isfinite(mean) and mean > 0
+    returns = []
+    for i in range(3):
+        single, total, done = make(), 0.0, False
+        one = make_controller("linear_feedforward", single)
+        obs, _ = single.reset(seed=11 + i)
+        while not done:
+            action, _ = one.predict(obs, deterministic=True)
+            obs, reward, term, trunc, _ = single.step(action)
+            total += reward
+            done = term or trunc
+        returns.append(total)
+    assert mean == pytest.approx(np.mean(returns), rel=1e-6)
+    assert std == pytest.approx(np.std(returns), rel=1e-6, abs=1e-9)
 
 
 def test_state_is_carried_and_episode_start_clears_it():
@@ -183,21 +198,6 @@ def test_pure_linear_feedforward_conventional_on_large_and_small_circles():
 # ---------------------------------------------------------------- lqr
 
 
-@pytest.mark.parametrize("vehicle", ["mer", "lrv"])
-@pytest.mark.parametrize("env_id", ["SlipSteerRover-v0", "ConventionalSteerRover-v0"])
-def test_lqr_closes_a_stable_loop_at_every_scheduled_speed(env_id, vehicle):
-    # the sampled loop of the model it was designed on: every eigenvalue inside the unit
-    # circle; and the Riccati gain is the optimum, so perturbing it raises the cost
-    env = gym.make(env_id, vehicle=vehicle)
-    ctrl = make_controller("lqr", env)
-    for speed in ctrl.speeds:
-        a, b = ctrl.model(speed)
-        assert np.all(ctrl.closed_loop_eigenvalues(a, b, speed).real < 0), speed
-    # the open loop (integral, heading) is not stable by itself: the feedback does it
-    a, b = ctrl.model(1.0)
-    assert np.max(np.linalg.eigvals(a).real) >= 0
-
-
 def _lqr_cost(ad, bd, gain, q, r, x0, steps=4000):
     x, cost = x0.copy(), 0.0
     for _ in range(steps):
@@ -205,6 +205,37 @@ def _lqr_cost(ad, bd, gain, q, r, x0, steps=4000):
         cost += x @ (q * x) + r * u * u
         x = ad @ x + bd[:, 0] * u
     return cost
+
+
+@pytest.mark.parametrize("vehicle", ["mer", "lrv"])
+@pytest.mark.parametrize("env_id", ["SlipSteerRover-v0", "ConventionalSteerRover-v0"])
+def test_lqr_schedules_the_optimal_gain_at_every_speed(env_id, vehicle):
+    """At every scheduled speed the table's gain is the optimum of the controller's own
+    weights on the sampled model at that speed: the cost of the loop simulated from a start
+    state is x0' P x0 of the Riccati solution (the closed form of the infinite-horizon
+    cost), and every gain element changed by +-10% costs more. A gain scheduled at another
+    speed than its model's fails both."""
+    from agents.controllers import riccati, sampled_model
+
+    env = gym.make(env_id, vehicle=vehicle)
+    ctrl = make_controller("lqr", env)
+    assert ctrl.input_filter == 1.0  # firm ground: the plain loop
+    x0 = np.array([0.01, 0.02, 0.1, -0.05, 0.0])
+    for speed in ctrl.speeds:
+        a, b = ctrl.model(speed)
+        ad, bd = sampled_model(a, b, ctrl.params.control_dt)
+        gain = ctrl._gain_at(speed)
+        best = _lqr_cost(ad, bd, gain, ctrl._q, ctrl._r, x0)
+        p, _ = riccati(ad, bd, ctrl._q, ctrl._r)
+        assert best == pytest.approx(x0 @ p @ x0, rel=1e-6), speed
+        for i in range(5):
+            for scale in (0.9, 1.1):
+                other = gain.copy()
+                other[i] *= scale
+                assert _lqr_cost(ad, bd, other, ctrl._q, ctrl._r, x0) > best, (speed, i)
+    # the open loop (integral, heading) is not stable by itself: the feedback does it
+    a, b = ctrl.model(1.0)
+    assert np.max(np.linalg.eigvals(a).real) >= 0
 
 
 def test_lqr_gain_is_the_riccati_optimum():

@@ -537,14 +537,20 @@ def test_verdict_file_and_kinematic_section_come_from_the_saved_csvs(tmp_path):
     text = page.read_text()
     assert "## The kinematic prediction" in text and "| mer | 0 | 2 | 0.02 |" in text
     assert f"--verdict {verdict}" in text
-    for bad in (["--verdict", str(verdict)],
-                ["--summary-from", str(tmp_path / "results.csv"), "--verdict",
-                 str(tmp_path / "missing" / "v.md")]):  # fmt: skip
+    missing = tmp_path / "missing" / "v.md"
+    for bad, message in (
+        (["--verdict", str(verdict)], "--verdict needs --summary-from CSV"),
+        (["--summary-from", str(tmp_path / "results.csv"), "--verdict", str(missing)],
+         f"--verdict {missing}: its folder does not exist"),
+    ):  # fmt: skip
         out = subprocess.run(
             [sys.executable, "-m", "benchmarks.steering", *bad],
             cwd=ROOT, capture_output=True, text=True,
         )  # fmt: skip
-        assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
+        # one line naming the argument and what is wrong with it, before any work
+        assert out.returncode == 2
+        assert out.stderr.strip().splitlines() == [f"rover-bench: error: {message}"]
+        assert not missing.parent.exists()
 
 
 @pytest.mark.slow  # over 30 s: make test-slow

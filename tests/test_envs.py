@@ -513,7 +513,11 @@ def test_env_settles_to_the_predicted_steady_state(env_id, vehicle, mode, radius
     assert env_beta == pytest.approx(ss.beta, rel=5e-3)
 
 
-def test_halving_the_default_substep_changes_a_20s_path_by_under_1cm():
+def test_the_default_substep_follows_solve_ivp_along_a_20s_path_within_1cm():
+    """A 20 s drive under wandering differential commands at the default substeps ends
+    within 1 cm of the library's model integrated by solve_ivp (DOP853, tolerance 1e-13)
+    through the same held commands, one control period at a time; at half the substep it
+    ends nearer still."""
     rng = np.random.default_rng(0)
     actions = np.clip(np.cumsum(rng.normal(scale=0.05, size=(200, 2)), 0), -1, 1).astype(np.float32)
     actions[:, 0] = 0.3
@@ -522,10 +526,15 @@ def test_halving_the_default_substep_changes_a_20s_path_by_under_1cm():
     for substeps in (default, 2 * default):
         env = _flat(substeps=substeps)
         env.reset(seed=0, options={"initial_state": [0, 0, 0, 0.5, 0, 0]})
+        y = env.core.y[0].copy()
         for act in actions:
             env.step(act)
         ends.append(env.core.y[0, :2].copy())
-    assert np.hypot(*(ends[0] - ends[1])) < 0.01
+    for act in actions:
+        y = _library_solution(env, y, act, env.cfg.control_dt, full=True)
+    errors = [np.hypot(*(end - y[:2])) for end in ends]
+    assert errors[0] < 0.01
+    assert errors[1] < errors[0]
 
 
 @pytest.mark.parametrize("integrator", INTEGRATORS)

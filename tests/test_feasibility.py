@@ -109,11 +109,22 @@ def test_certificate_of_a_circle_beyond_the_friction_limit_is_infeasible():
         assert cert.stable is None
 
 
-def test_certificate_of_a_slope_steeper_than_friction_is_infeasible():
-    # tan(slope) > mu_y: a straight traverse would need more side force than friction gives
-    slope = math.atan(1.02 * MER.mu_y_max)
+@pytest.mark.parametrize("vehicle", [MER, LRV], ids=["mer", "lrv"])
+def test_certificate_of_a_traverse_against_the_side_force_balance(vehicle):
+    """Straight across a slope the wheels must hold m g sin(slope) against a capacity of
+    mu_y m g cos(slope), so the mean friction use is tan(slope) / mu_y and the peak at
+    least that (a necessary condition, whatever the sharing between wheels); above
+    tan(slope) = mu_y no steady state exists."""
+    for share in (0.3, 0.5):
+        slope = math.atan(share * vehicle.mu_y_max)
+        for mode in ("slip", "conventional"):
+            cert = feasibility.certify(vehicle, mode, tasks.straight(10.0), 0.5, slope)
+            assert cert.feasible, (mode, cert)
+            assert cert.peak_friction >= share - 1e-9, (mode, cert.peak_friction)
+            assert cert.verdict == ("marginal" if cert.margin < feasibility.MARGIN else "feasible")
+    slope = math.atan(1.02 * vehicle.mu_y_max)
     for mode in ("slip", "conventional"):
-        cert = feasibility.certify(MER, mode, tasks.straight(10.0), 0.5, slope)
+        cert = feasibility.certify(vehicle, mode, tasks.straight(10.0), 0.5, slope)
         assert cert.verdict == "infeasible", (mode, cert)
 
 
@@ -144,11 +155,21 @@ def test_certificate_on_flat_ground_has_one_point_per_curvature():
 
 
 def test_certificate_marks_the_tight_slip_turns_of_the_lunar_buggy_marginal():
-    # the buggy's slip-steered steady turns below about 20 m put its wheels at 90% or more
-    cert = feasibility.certify(LRV, "slip", tasks.circle(10.0), 1.0)
-    assert cert.verdict == "marginal" and cert.peak_friction > 0.9
-    conv = feasibility.certify(LRV, "conventional", tasks.circle(10.0), 1.0)
-    assert conv.verdict == "feasible" and conv.peak_friction < 0.5
+    """The buggy's 10 m circle at 1 m/s: slip steering's certificate is the slip steady
+    state solved directly (steady_state.slip_steady_state, another solver) and, as the
+    paper finds, it uses far more friction than conventional steering, whose peak is at
+    least the lateral acceleration's share V^2 / (R mu_y g); each verdict follows the
+    documented margin."""
+    radius, speed = 10.0, 1.0
+    cert = feasibility.certify(LRV, "slip", tasks.circle(radius), speed)
+    direct = steady_state.slip_steady_state(LRV, radius, speed)
+    assert cert.peak_friction == pytest.approx(direct.peak_friction, rel=1e-9)
+    conv = feasibility.certify(LRV, "conventional", tasks.circle(radius), speed)
+    assert conv.peak_friction >= speed**2 / (radius * LRV.mu_y_max * LRV.gravity)
+    assert cert.peak_friction > 2.0 * conv.peak_friction
+    for c in (cert, conv):
+        assert c.verdict == ("marginal" if c.margin < feasibility.MARGIN else "feasible")
+    assert (cert.verdict, conv.verdict) == ("marginal", "feasible")
 
 
 def test_certify_task_builds_the_env_path():

@@ -115,17 +115,42 @@ def test_reset_option_path_on_the_random_task_keeps_its_draws():
     assert given["path_length"] == pytest.approx(40.0, abs=0.1)
 
 
-def test_mppi_and_the_rollouts_run_on_a_user_path():
+def test_rollouts_on_a_user_path_are_the_env_stepped_on_it():
+    """Rollouts loaded from an env on the user's path give, sequence by sequence, what a
+    twin env on that path holding the same state gives when stepped with the same actions
+    (cross-track error and progress measured on the user's path), and mppi, planning on
+    those rollouts, makes progress along it."""
     route = np.array([[0.0, 0.0], [10.0, 3.0], [20.0, 0.0]])
-    env = gym.make("SlipSteerRover-v0", path=route, max_episode_steps=30)
+    env = gym.make("SlipSteerRover-v0", path=route, max_episode_steps=400)
     env.reset(seed=0)
-    rollouts = Rollouts(env, 4)
-    rollouts.load(env.unwrapped.core)  # the configurations (paths included) compare equal
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        env.step(rng.uniform(-1, 1, 2).astype(np.float32))
+    rollouts = Rollouts(env, 3)
+    rollouts.load(env.unwrapped.core)
+    actions = rng.uniform(-1, 1, (3, 15, 2))
+    result = rollouts.run(actions, states=True)
+    for k in range(3):
+        twin = gym.make("SlipSteerRover-v0", path=route, max_episode_steps=400)
+        twin.reset(seed=0)
+        tc, sc = twin.unwrapped.core, env.unwrapped.core
+        for name in ("y", "prev_action", "control_angles", "table", "flat_loads", "steps",
+                     "path_index", "progress"):  # fmt: skip
+            getattr(tc, name)[:] = getattr(sc, name)
+        for t in range(actions.shape[1]):
+            _, reward, terminated, _, info = twin.step(actions[k, t])
+            np.testing.assert_array_equal(result.states[k, t], info["state"])
+            assert result.cross_track[k, t] == info["cross_track"]
+            assert result.progress[k, t] == info["progress"]
+            assert result.reward[k, t] == reward
+            if terminated:
+                break
     ctrl = make_controller("mppi", env, samples=16, horizon=5)
-    obs, _ = env.reset(seed=0)
-    for _ in range(5):
-        obs, *_ = env.step(ctrl.predict(obs)[0])
-    assert np.all(np.isfinite(obs))
+    obs, info = env.reset(seed=0)
+    start = info["progress"] if "progress" in info else 0.0
+    for _ in range(30):
+        obs, _, _, _, info = env.step(ctrl.predict(obs)[0])
+    assert info["progress"] > start + 0.5
 
 
 def test_the_vector_env_and_the_sb3_adapter_take_a_path():
