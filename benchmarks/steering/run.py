@@ -128,25 +128,81 @@ def make_agent(kind: str, key):
     return _LOADED[kind, key]
 
 
+KEY_COLUMNS = ("vehicle", "terrain", "scenario", "speed", "mode", "controller")
+
+
+def case_env(vehicle: str, scenario, speed: float, mode: str, terrain: str = "firm"):
+    """``(env id, env kwargs, episode steps, env)`` of one case in one steering mode: the
+    scenario's env at ``speed`` on ``terrain``, its episodes 1.5 times the path's length at
+    the target speed plus 200 steps long."""
+    import gymnasium as gym
+
+    import rover_gym  # noqa: F401
+
+    env_id = ENV_IDS[mode]
+    kwargs = dict(scenario.env_kwargs, vehicle=vehicle, target_speed=speed)
+    if terrain != "firm":
+        kwargs["terrain"] = terrain
+    env = gym.make(env_id, **kwargs)
+    env.reset(seed=scenario.seeds[0])
+    steps = int(1.5 * path_length(env) / (speed * env.unwrapped.cfg.control_dt)) + 200
+    return env_id, kwargs, steps, gym.make(env_id, max_episode_steps=steps, **kwargs)
+
+
+def case_row(key: dict, policy, env, seeds, certificate: dict, record: bool = False):
+    """``(row, episodes)``: ``policy`` run on ``env`` for one episode per seed, summarised
+    into a results row under ``key`` (:data:`KEY_COLUMNS`) with the case's certificate;
+    ``record`` keeps the first episode's trajectory."""
+    from agents.evaluation import run_episode, summarise
+
+    episodes = [
+        run_episode(env, policy, seed=s, record=record and i == 0) for i, s in enumerate(seeds)
+    ]
+    row = {
+        **key,
+        "privileged": bool(getattr(policy, "privileged", False)),
+        **certificate,
+        **summarise(episodes),
+    }
+    return row, episodes
+
+
+def rerun_row(saved: dict) -> dict:
+    """One row of a saved results CSV rerun with the current code: the same case, terrain
+    and controller (a reference controller of the benchmark, not ``mppi``, whose settings
+    the row does not hold, nor a learned agent), the same seeds; returns the new row."""
+    from agents import make_controller
+    from agents.controllers import CONTROLLERS
+
+    from .cases import SCENARIOS
+
+    name = saved["controller"]
+    if name not in CONTROLLERS or name == "mppi":
+        raise ValueError(f"only the reference controllers' rows can be rerun, not {name!r}")
+    scenario = next((sc for sc in SCENARIOS if sc.name == saved["scenario"]), None)
+    if scenario is None:
+        raise ValueError(f"unknown scenario {saved['scenario']!r}")
+    speed = float(saved["speed"])
+    _, _, _, env = case_env(saved["vehicle"], scenario, speed, saved["mode"], saved["terrain"])
+    key = dict(zip(KEY_COLUMNS, (saved["vehicle"], saved["terrain"], scenario.name, speed,
+                                 saved["mode"], name), strict=True))  # fmt: skip
+    row, _ = case_row(
+        key, make_controller(name, env), env, scenario.seeds, certify_case(env, scenario.seeds)
+    )
+    return row
+
+
 def run_case(job) -> tuple[list, list]:
     """The rows and traces of one (vehicle, scenario, speed) case, both steering modes."""
     import gymnasium as gym
 
-    import rover_gym  # noqa: F401
     from agents import controllers_for, make_controller
-    from agents.evaluation import run_episode, summarise
 
     (paths, record, mppi, mppi_min_speed, pretrained, terrain), (vehicle, scenario, speed) = job
     agents = {("slip" if agent_is_slip(p) else "conventional"): p for p in paths}
     rows, traces = [], []
-    for mode, env_id in ENV_IDS.items():
-        kwargs = dict(scenario.env_kwargs, vehicle=vehicle, target_speed=speed)
-        if terrain != "firm":
-            kwargs["terrain"] = terrain
-        env = gym.make(env_id, **kwargs)
-        env.reset(seed=scenario.seeds[0])
-        steps = int(1.5 * path_length(env) / (speed * env.unwrapped.cfg.control_dt)) + 200
-        env = gym.make(env_id, max_episode_steps=steps, **kwargs)
+    for mode in ENV_IDS:
+        env_id, kwargs, steps, env = case_env(vehicle, scenario, speed, mode, terrain)
         certificate = certify_case(env, scenario.seeds)
         names = controllers_for(mode, privileged=False)
         policies = [(name, make_controller(name, env), env) for name in names]
@@ -165,38 +221,16 @@ def run_case(job) -> tuple[list, list]:
                 )  # fmt: skip
             policies.append((name, agent, agent_env))
         for name, policy, run_env in policies:
-            episodes = [
-                run_episode(run_env, policy, seed=s, record=record and i == 0)
-                for i, s in enumerate(scenario.seeds)
-            ]
-            row = {
-                "vehicle": vehicle,
-                "terrain": terrain,
-                "scenario": scenario.name,
-                "speed": speed,
-                "mode": mode,
-                "controller": name,
-                "privileged": bool(getattr(policy, "privileged", False)),
-                **certificate,
-                **summarise(episodes),
-            }
+            key = dict(zip(KEY_COLUMNS, (vehicle, terrain, scenario.name, speed, mode, name),
+                           strict=True))  # fmt: skip
+            row, episodes = case_row(key, policy, run_env, scenario.seeds, certificate, record)
             rows.append(row)
             if record:
                 ep = episodes[0]
                 path = run_env.unwrapped.core.paths.path(0)
                 traces.append(
                     {
-                        **{
-                            k: row[k]
-                            for k in (
-                                "vehicle",
-                                "terrain",
-                                "scenario",
-                                "speed",
-                                "mode",
-                                "controller",
-                            )  # fmt: skip
-                        },
+                        **key,
                         "states": ep["states"],
                         "cross_track": ep["cross_track"],
                         "time": ep["time"],
