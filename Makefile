@@ -32,6 +32,7 @@ test: $(STAMP)
 
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m slow
+	HYPOTHESIS_PROFILE=slow $(PY) -m pytest -q -n 2 -m property
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check rover_gym agents tests benchmarks train.py

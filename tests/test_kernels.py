@@ -20,18 +20,17 @@ import env_reference as ref
 import gymnasium as gym
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
+from strategies import configurations
 
 import rover_gym
 from rover_gym.envs import _compiled
 from rover_gym.envs import layout as L
-from rover_gym.envs.config import DEFAULT_RANDOMIZE, STEER_MODES, build_config
+from rover_gym.envs.config import build_config
 from rover_gym.envs.core import RoverCore
-from rover_gym.envs.reward import REWARD_TERMS
 from rover_gym.physics import dynamics
-from rover_gym.physics.vehicles import MER, VehicleParams
-from rover_gym.tasks import POINT_TURN, TASKS
+from rover_gym.physics.vehicles import MER
 
 TOL = 1e-12
 
@@ -43,91 +42,6 @@ def _actions(shape, steps, seed):
     act = np.clip(walk, -1.0, 1.0)
     act[..., 0] = 0.2 + 0.6 * np.abs(np.tanh(act[..., 0]))
     return act.astype(np.float32)
-
-
-@st.composite
-def vehicles(draw):
-    """A preset, or a rover of 2 to 4 axles whose parameters all differ (mu_x from mu_y,
-    track from track), on equal or (two axles) static loads; the cornering stiffness per
-    unit of a wheel's mass as the presets' (30-37 N/rad/kg), so that the default substeps
-    stay stable for the tire's spring."""
-    if draw(st.booleans()):
-        return draw(st.sampled_from(["mer", "lrv"]))
-    n_axles = draw(st.integers(2, 4))
-    front = draw(st.floats(0.4, 1.5))
-    gaps = draw(st.lists(st.floats(0.3, 1.2), min_size=n_axles - 1, max_size=n_axles - 1))
-    axle_x = tuple(front - sum(gaps[:k]) for k in range(n_axles))
-    mass = draw(st.floats(50.0, 800.0))
-    static = n_axles == 2 and axle_x[1] < 0.0 and draw(st.booleans())
-    return VehicleParams(
-        mass=mass,
-        gravity=draw(st.floats(1.6, 9.81)),
-        axle_x=axle_x,
-        track=tuple(draw(st.lists(st.floats(1.0, 2.2), min_size=n_axles, max_size=n_axles))),
-        yaw_inertia=mass * draw(st.floats(0.2, 0.8)),
-        mu_y_max=draw(st.floats(0.3, 0.9)),
-        mu_x_max=draw(st.floats(0.3, 0.9)),
-        cornering_stiffness=draw(st.floats(15.0, 60.0)) * mass / (2 * n_axles),
-        aligning_m0=draw(st.floats(0.0, 3.0)),
-        aligning_c1=draw(st.floats(5.0, 30.0)),
-        load_distribution="static" if static else "equal",
-    )
-
-
-@st.composite
-def configurations(draw):
-    """(steering, kwargs) over the documented ranges; substeps at least what the tire lag's
-    stability needs at the drawn period, wheel speed and relaxation length."""
-    steering = draw(st.sampled_from(["slip", "conventional"]))
-    kw = {
-        "vehicle": draw(vehicles()),
-        "task": draw(st.sampled_from(TASKS + ((POINT_TURN,) if steering == "slip" else ()))),
-        "reward_weights": dict(
-            zip(
-                REWARD_TERMS,
-                draw(st.lists(st.floats(0.01, 5.0), min_size=6, max_size=6, unique=True)),
-                strict=True,
-            )
-        ),
-        "control_dt": draw(st.floats(0.02, 0.25)),
-        "max_wheel_speed": draw(st.floats(0.5, 4.0)),
-        "max_drive_power": draw(st.one_of(st.none(), st.floats(5.0, 200.0))),
-        "rolling_resistance": draw(st.sampled_from([0.0, 0.01, 0.02, 0.08])),  # < every mu_x
-        "interaction": draw(st.booleans()),
-        "relaxation_length": draw(st.floats(0.05, 0.3)),
-        "lag_damping_ratio": draw(st.floats(0.3, 2.0)),
-        "target_speed": draw(st.floats(0.2, 2.5)),
-        "max_cross_track": draw(st.floats(0.5, 5.0)),
-        "lookahead": tuple(draw(st.lists(st.floats(0.0, 10.0), min_size=1, max_size=6))),
-        "initial_offset": (draw(st.floats(0, 0.5)), draw(st.floats(0, 0.3)), draw(st.floats(0, 1))),
-        "max_episode_steps": draw(st.one_of(st.none(), st.integers(3, 40))),
-    }
-    if draw(st.booleans()):
-        kw["slope_deg"] = draw(st.floats(-20.0, 20.0))
-    else:
-        low = draw(st.floats(-20.0, 20.0))
-        kw["slope_deg_range"] = (low, low + draw(st.floats(0.0, 10.0)))
-    if draw(st.booleans()):
-        low = draw(st.floats(0.2, 2.0))
-        kw["target_speed_range"] = (low, low + draw(st.floats(0.0, 1.0)))
-    keys = draw(st.lists(st.sampled_from(sorted(DEFAULT_RANDOMIZE)), unique=True))
-    kw["randomize"] = {k: draw(st.floats(0.0, 0.3)) for k in keys}
-    if kw["task"] == POINT_TURN:
-        kw["turn_tolerance"] = draw(st.floats(0.005, 0.3))
-        if draw(st.booleans()):
-            kw["turn_angle"] = draw(st.floats(0.1, math.pi)) * draw(st.sampled_from([-1, 1]))
-    if steering == "conventional":
-        kw["steer_mode"] = draw(st.sampled_from(STEER_MODES))
-        kw["max_steer_angle"] = draw(st.floats(0.2, 0.9))
-        kw["max_steer_rate"] = draw(st.one_of(st.none(), st.floats(0.2, 3.0)))
-    # any substeps: the kernel adds those the tire lag's stability needs, per rover and
-    # period (the reference follows the documented rule); the exponential integrator takes
-    # the lag exactly and adds none, so it gets substeps no longer than the default's 25 ms,
-    # which the tire's spring needs (at these cornering stiffnesses) with either method
-    kw["integrator"] = draw(st.sampled_from(["rk4", "etdrk4"]))
-    fewest = 1 if kw["integrator"] == "rk4" else math.ceil(kw["control_dt"] / 0.025)
-    kw["substeps"] = draw(st.integers(fewest, max(fewest, 6)))
-    return steering, kw
 
 
 def _random_state(rng, core, i):
@@ -156,7 +70,7 @@ def _check_row(core, i, expected, obs, reward, terminated, truncated, info):
             np.testing.assert_allclose(got, value, rtol=TOL, atol=TOL * scale, err_msg=key)
 
 
-@settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@pytest.mark.property
 @given(configurations(), st.integers(0, 2**16), st.booleans())
 def test_the_kernel_equals_the_library_reference_over_random_configurations(
     configuration, seed, random_states
@@ -493,9 +407,18 @@ def test_ctrl_c_while_numba_unboxes_the_resets_list_raises_keyboard_interrupt():
     ]
 
 
-def test_every_registered_id_steps_through_the_kernel():
+def test_every_registered_id_steps_as_the_library_reference():
+    """Each registered id made by its id alone (its own defaults, the sloped ids' slope
+    range among them) steps as the reference assembled from the library does
+    (tests/env_reference.py), for 20 steps from its first reset."""
     for env_id in rover_gym.ENV_IDS:
         env = gym.make(env_id)
-        env.reset(seed=0)
-        obs, reward, *_ = env.step(env.action_space.sample())
-        assert obs.dtype == np.float32 and isinstance(reward, float)
+        obs, _ = env.reset(seed=0)
+        assert obs.dtype == np.float32
+        core = env.unwrapped.core
+        for action in _actions((1, core.action_dim), 20, 0):
+            expected = ref.step_row(core, 0, action[0])
+            obs, reward, terminated, truncated, info = core.step(action)
+            _check_row(core, 0, expected, obs, reward, terminated, truncated, info)
+            if terminated[0] or truncated[0]:
+                break
