@@ -150,6 +150,58 @@ MUTATIONS = (
         ("tests/test_tire_lag.py",),
         "spring and damping force not clipped at mu_y F_z",
     ),
+    # the second reference of the forces (tests/test_force_reference.py)
+    Mutation(
+        "lag-ellipse-on-motor-force",
+        "rover_gym/physics/dynamics.py",
+        "lat = lat * ellipse_factor(net, limit)",
+        "lat = lat * ellipse_factor(motor, limit)",
+        ("tests/test_force_reference.py",),
+        "the friction ellipse of the lagged wheel on the motor force, not the net force",
+    ),
+    Mutation(
+        "rolling-resistance-signed-wrong",
+        "rover_gym/physics/drives.py",
+        "clip(motor - rolling_force * tanh(x), -limit, limit)",
+        "clip(motor + rolling_force * tanh(x), -limit, limit)",
+        ("tests/test_force_reference.py",),
+        "rolling resistance pushing the wheel along instead of opposing it",
+    ),
+    # two routes of the env over drawn configurations (tests/test_equalities.py)
+    Mutation(
+        "vector-python-reset-keeps-old-observation",
+        "rover_gym/envs/core.py",
+        "                obs[rows] = self.observe(np.flatnonzero(rows))\n",
+        "",
+        ("tests/test_equalities.py",),
+        "a vector row reset in Python (noise, a randomised vehicle, a user path) shows its "
+        "old episode's last observation",
+    ),
+    Mutation(
+        "sb3-python-reset-loses-terminal-observation",
+        "rover_gym/envs/core.py",
+        "                terminal_obs[ended] = obs[ended]\n",
+        "",
+        ("tests/test_equalities.py",),
+        "the SB3 adapter's terminal observation of a row reset in Python left unset",
+    ),
+    Mutation(
+        "rollout-delay-queue-read-from-its-end",
+        "rover_gym/envs/kernels/rollouts.py",
+        "step_action[i, a] = pending[i, 0, a]",
+        "step_action[i, a] = pending[i, delay - 1, a]",
+        ("tests/test_equalities.py",),
+        "a rollout applying the newest queued action instead of the oldest (delay >= 2)",
+    ),
+    # the committed results tied to the code (tests/test_results_current.py)
+    Mutation(
+        "metric-rms-as-mean-absolute",
+        "agents/evaluation.py",
+        '"rms_cross_track": float(np.sqrt(np.mean(cross**2))),',
+        '"rms_cross_track": float(np.mean(np.abs(cross))),',
+        ("tests/test_results_current.py",),
+        "the benchmark's RMS cross-track error taken as the mean absolute error",
+    ),
 )
 
 
@@ -201,7 +253,7 @@ def run(mutation: Mutation, full: bool, jobs: int) -> tuple[str, str, float]:
     if proc.returncode == 0:
         return "SURVIVED", "", seconds
     failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", output, flags=re.MULTILINE)
-    if proc.returncode == 1 and failed:
+    if proc.returncode in (1, 2) and failed:  # 2: pytest-xdist's -x stops the session
         return "caught", failed[0], seconds
     last = output.strip().splitlines()[-1] if output.strip() else f"exit {proc.returncode}"
     return "error", last, seconds
