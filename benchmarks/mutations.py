@@ -125,6 +125,23 @@ MUTATIONS = (
         ("tests/test_params.py", "tests/test_kernels.py"),
         "ceil turned floor in the kernel's substep rule",
     ),
+    Mutation(
+        "certificate-points-at-bin-centres",
+        "rover_gym/analysis/feasibility.py",
+        "h_bin = np.floor(heading / heading_step).astype(np.int64)",
+        "h_bin = np.round(heading / heading_step).astype(np.int64)",
+        ("tests/test_certificate.py",),
+        "the certificate's heading bins centred on multiples of the step: halving the step "
+        "no longer splits every bin",
+    ),
+    Mutation(
+        "static-loads-front-and-rear-swapped",
+        "rover_gym/physics/vehicles.py",
+        "front = self.weight * self.b / self.wheelbase / 2.0",
+        "front = self.weight * self.a / self.wheelbase / 2.0",
+        ("tests/test_certificate.py",),
+        "two-axle statics giving the front axle the rear's share",
+    ),
     # the tire lag's transients (tests/test_tire_lag.py)
     Mutation(
         "lag-signed-wheel-speed",

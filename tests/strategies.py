@@ -4,6 +4,7 @@ envs, the SB3 adapter against DummyVecEnv, rollouts against env steps, compiled 
 interpreted). ``examples(n)``: n examples in ``make test`` (the ``ci`` profile), ten times
 as many in ``make test-slow``."""
 
+import dataclasses
 import math
 import os
 
@@ -109,8 +110,9 @@ def configurations(draw):
 @st.composite
 def env_configurations(draw, slip_only: bool = False):
     """(steering, kwargs) of :func:`configurations` with what only the env fronts take
-    (not the kernel's reference): observation and action noise and an action delay, and
-    now and then the user's own path (waypoints) instead of a task."""
+    (not the kernel's reference): observation and action noise and an action delay, now
+    and then a soft soil (``terrain``), and now and then the user's own path (waypoints)
+    instead of a task."""
     steering, kw = draw(configurations())
     if slip_only and steering != "slip":
         steering = "slip"
@@ -120,6 +122,13 @@ def env_configurations(draw, slip_only: bool = False):
         kw["obs_noise"] = draw(st.floats(0.0, 0.1))
         kw["action_noise"] = draw(st.floats(0.0, 0.2))
         kw["action_delay"] = draw(st.integers(0, 3))
+    if draw(st.integers(0, 3)) == 0:  # soft soil: the soil's wheels are compiled apart
+        kw["terrain"] = draw(st.sampled_from(["lunar_nominal", "mars_meridiani"]))
+        if isinstance(kw["vehicle"], VehicleParams):  # a drawn rover gets its wheels
+            kw["vehicle"] = dataclasses.replace(
+                kw["vehicle"], wheel_radius=draw(st.floats(0.1, 0.4)),
+                wheel_width=draw(st.floats(0.1, 0.3)),
+            )  # fmt: skip
     if kw["task"] != POINT_TURN and draw(st.integers(0, 3)) == 0:
         bend = draw(st.floats(-2.0, 2.0))
         kw["path"] = np.array([[0.0, 0.0], [6.0, 0.5 * bend], [12.0, bend], [18.0, 0.0]])

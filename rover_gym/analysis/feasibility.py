@@ -38,6 +38,7 @@ from ..physics.steering import STEER_MODES, STEERINGS, control_steer, kinematic_
 from ..physics.vehicles import VehicleParams
 from ..physics.vehicles import get as get_vehicle
 from .steady_state import SteadyState, dynamic_steady_state, slip_steady_state
+from .steady_state.course import solve_at_course
 from .steady_state.solver import check_angle, check_speed
 from .steady_state.terrain import equivalent_vehicle, soil_contact
 
@@ -106,29 +107,6 @@ def curve_steady_state(
     if not course or slope == 0.0:
         return at_yaw(heading)
     return solve_at_course(at_yaw, heading)
-
-
-def solve_at_course(at_yaw, course: float, tolerance: float = 1e-9, iterations: int = 20):
-    """The steady state whose direction of travel yaw + beta is ``course`` (rad), with
-    ``at_yaw(yaw)`` the steady state at a body yaw: the fixed point of
-    yaw = course - beta(yaw), from yaw = course. beta changes with the yaw only through the
-    slope's pull, so the iteration contracts fast (a few steps). A solve that fails is
-    returned as it is; an iteration that does not settle is returned unconverged with the
-    reason."""
-    yaw = course
-    for _ in range(iterations):
-        res = at_yaw(yaw)
-        if not res.converged:
-            return res
-        nxt = course - res.beta
-        if abs(nxt - yaw) <= tolerance:
-            return res
-        yaw = nxt
-    return replace(
-        res, converged=False, stable=None,
-        reason=f"the yaw that sets the course to {course:.4g} rad did not settle in "
-        f"{iterations} steps (last change {abs(nxt - res.heading):.3g} rad)",
-    )  # fmt: skip
 
 
 def _curve_at_yaw(
@@ -328,9 +306,12 @@ def _beyond_drive_limits(vehicle, res: SteadyState, limits: DriveLimits | None) 
 
 
 def _points(path: tasks.Path, slope: float, curvature_step: float, heading_step: float):
-    """The distinct (curvature, heading) points of ``path``: curvature in bins of
-    ``curvature_step`` keeping the sharpest sample of each bin, headings (only with a slope:
-    on flat ground the heading does not matter) in bins of ``heading_step``."""
+    """The distinct (curvature, heading) points of ``path``: its samples grouped in bins of
+    ``curvature_step`` and (only with a slope: on flat ground the heading does not matter)
+    of ``heading_step``, each bin giving its sharpest sample, at that sample's own
+    curvature and heading. The bins are [k step, (k + 1) step), so that a step divided by
+    an integer splits every bin: the finer points hold the coarser ones, and a finer step
+    never lowers the peak."""
     kappa = np.asarray(path.curvature, dtype=float)
     if slope == 0.0:
         heading = np.zeros_like(kappa)
@@ -338,13 +319,13 @@ def _points(path: tasks.Path, slope: float, curvature_step: float, heading_step:
     else:
         heading = np.asarray(tasks.wrap_angle(path.heading), dtype=float)
         kappa_key = kappa
-    k_bin = np.round(kappa_key / curvature_step).astype(np.int64)
-    h_bin = np.round(heading / heading_step).astype(np.int64)
+    k_bin = np.floor(kappa_key / curvature_step).astype(np.int64)
+    h_bin = np.floor(heading / heading_step).astype(np.int64)
     chosen: dict = {}
     for i, key in enumerate(zip(k_bin.tolist(), h_bin.tolist(), strict=True)):
         if key not in chosen or abs(kappa_key[i]) > abs(kappa_key[chosen[key]]):
             chosen[key] = i
-    return [(float(kappa_key[i]), key[1] * heading_step) for key, i in sorted(chosen.items())]
+    return [(float(kappa_key[i]), float(heading[i])) for _, i in sorted(chosen.items())]
 
 
 def certify(
