@@ -16,7 +16,7 @@ loads everything from the cache in seconds. Each part prints its seconds as it e
   code is compiled apart, only for the envs that use it);
 - the single env, the vector env and the rollouts on soft soil (``terrain=``, a soil: the
   soil's wheels are compiled apart too, for every soil alike);
-- the steady-state solvers of both steering modes;
+- the steady-state solvers of both steering modes, on firm ground and on soil;
 - the physics library's batched functions (equations of motion with and without the tire
   lag, tire law, drive limits, steering laws, path errors).
 """
@@ -82,6 +82,9 @@ def _soil() -> None:
 def _steady_state() -> None:
     steady_state.dynamic_steady_state("mer", 20.0, 0.5)
     steady_state.slip_steady_state("mer", 20.0, 0.5)
+    # the soil's wheels take their own signatures of the forces (the certificate and the
+    # controllers' tables on soil)
+    steady_state.slip_steady_state("mer", 20.0, 0.5, terrain="lunar_nominal")
 
 
 def _physics() -> None:
