@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from routes import assert_sb3_steps_equal, run_singles
 
 import rover_gym
 from rover_gym.analysis import steady_state
@@ -278,28 +279,6 @@ def test_render_rgb_array_and_video(tmp_path):
 # ---------------------------------------------------------------- vectorisation
 
 
-def _run_singles(env_id, n, seed, actions, **kw):
-    envs = [gym.make(env_id, **kw) for _ in range(n)]
-    obs = [e.reset(seed=seed + i)[0] for i, e in enumerate(envs)]
-    done = [False] * n
-    history = [np.array(obs)]
-    rewards = []
-    for act in actions:
-        step_obs, step_rew = [], []
-        for i, e in enumerate(envs):
-            if done[i]:  # next-step autoreset
-                o, _ = e.reset()
-                r, done[i] = 0.0, False
-            else:
-                o, r, term, trunc, _ = e.step(act[i])
-                done[i] = term or trunc
-            step_obs.append(o)
-            step_rew.append(r)
-        history.append(np.array(step_obs))
-        rewards.append(step_rew)
-    return np.array(history), np.array(rewards)
-
-
 NOISE = {"obs_noise": 0.05, "action_noise": 0.1, "action_delay": 2}
 
 
@@ -318,7 +297,7 @@ def test_vector_env_equals_single_envs(env_id, noise, randomize):
     kw.update(noise)
     rng = np.random.default_rng(1)
     actions = rng.uniform(-1, 1, (steps, n, 2)).astype(np.float32)
-    single_obs, single_rew = _run_singles(env_id, n, 10, actions, **kw)
+    single_obs, single_rew, _ = run_singles(env_id, n, 10, actions, **kw)
     vec = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kw)
     obs, _ = vec.reset(seed=10)
     vec_obs, vec_rew = [obs], []
@@ -345,7 +324,7 @@ def test_a_threaded_vector_env_with_resets_in_its_step_equals_single_envs(monkey
     kw = {"task": "random", "path_length": 5.0, "randomize": {"slope": 0.2}, "slope_deg": 5.0,
           "max_episode_steps": 25}  # fmt: skip
     actions = np.random.default_rng(3).uniform(-1, 1, (steps, n, 2)).astype(np.float32)
-    single_obs, single_rew = _run_singles("SlipSteerRover-v0", n, 20, actions, **kw)
+    single_obs, single_rew, _ = run_singles("SlipSteerRover-v0", n, 20, actions, **kw)
     vec = gym.make_vec("SlipSteerRover-v0", num_envs=n, vectorization_mode="vector_entry_point",
                        **kw)  # fmt: skip
     obs, _ = vec.reset(seed=20)
@@ -444,25 +423,9 @@ def test_sb3_adapter_matches_dummy_vec_env(noise):
     native = make_sb3_vec_env("SlipSteerRover-v0", n, **kw)
     dummy.seed(7)
     native.seed(7)
-    o1, o2 = dummy.reset(), native.reset()
-    np.testing.assert_array_equal(o1, o2)
     rng = np.random.default_rng(0)
-    ended = 0
-    for _ in range(100):
-        act = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
-        o1, r1, d1, i1 = dummy.step(act)
-        o2, r2, d2, i2 = native.step(act)
-        np.testing.assert_array_equal(o1, o2)
-        np.testing.assert_array_equal(r1, r2)
-        np.testing.assert_array_equal(d1, d2)
-        for a, b, done in zip(i1, i2, d1, strict=True):
-            # the info of an episode's last step is of that step, not of the new episode
-            np.testing.assert_array_equal(a["state"], b["state"])
-            assert a["reward_terms"] == b["reward_terms"]
-            if done:
-                ended += 1
-                np.testing.assert_array_equal(a["terminal_observation"], b["terminal_observation"])
-                assert a["TimeLimit.truncated"] == b["TimeLimit.truncated"]
+    actions = [rng.uniform(-1, 1, (n, 2)).astype(np.float32) for _ in range(100)]
+    ended = assert_sb3_steps_equal(dummy, native, actions)
     assert ended > 0
 
 

@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from routes import assert_sb3_steps_equal, hold_state, run_singles
 from strategies import configurations, env_configurations, env_id, examples
 
 import rover_gym  # noqa: F401  (registers the ids)
@@ -34,29 +35,6 @@ def _actions(space, rows, steps, seed):
     )
 
 
-def _singles(eid, kw, n, seed, actions):
-    """Observations and rewards of n single envs seeded seed + i, reset where an episode
-    ended at the next step (the vector env's next-step autoreset)."""
-    envs = [gym.make(eid, **kw) for _ in range(n)]
-    obs = [e.reset(seed=seed + i)[0] for i, e in enumerate(envs)]
-    done, history, rewards, ends = [False] * n, [np.array(obs)], [], []
-    for act in actions:
-        step_obs, step_rew, step_end = [], [], []
-        for i, e in enumerate(envs):
-            if done[i]:
-                o, r, term, trunc = e.reset()[0], 0.0, False, False
-            else:
-                o, r, term, trunc, _ = e.step(act[i])
-            done[i] = term or trunc
-            step_obs.append(o)
-            step_rew.append(r)
-            step_end.append((term, trunc))
-        history.append(np.array(step_obs))
-        rewards.append(step_rew)
-        ends.append(step_end)
-    return np.array(history), np.array(rewards), np.array(ends)
-
-
 @settings(max_examples=examples(100))
 @given(env_configurations(), st.integers(0, 2**16), st.integers(2, 4))
 def test_the_vector_env_equals_single_envs(configuration, seed, n):
@@ -64,7 +42,7 @@ def test_the_vector_env_equals_single_envs(configuration, seed, n):
     eid = env_id(steering)
     vec = gym.make_vec(eid, num_envs=n, vectorization_mode="vector_entry_point", **kw)
     actions = _actions(vec.single_action_space, n, STEPS, seed)
-    single_obs, single_rew, single_end = _singles(eid, kw, n, seed, actions)
+    single_obs, single_rew, single_end = run_singles(eid, n, seed, actions, **kw)
     obs, _ = vec.reset(seed=seed)
     history, rewards, ends = [obs], [], []
     for act in actions:
@@ -88,22 +66,7 @@ def test_the_sb3_adapter_equals_dummy_vec_env(configuration, seed, n):
     native = make_sb3_vec_env(eid, n, **kw)
     dummy.seed(seed)
     native.seed(seed)
-    np.testing.assert_array_equal(dummy.reset(), native.reset())
-    for act in _actions(native.action_space, n, STEPS, seed):
-        o1, r1, d1, i1 = dummy.step(act)
-        o2, r2, d2, i2 = native.step(act)
-        np.testing.assert_array_equal(o1, o2)
-        np.testing.assert_array_equal(r1, r2)
-        np.testing.assert_array_equal(d1, d2)
-        for a, b, done in zip(i1, i2, d1, strict=True):
-            np.testing.assert_array_equal(a["state"], b["state"])
-            if done:
-                np.testing.assert_array_equal(a["terminal_observation"], b["terminal_observation"])
-                assert a["TimeLimit.truncated"] == b["TimeLimit.truncated"]
-
-
-_CORE_FIELDS = ("y", "prev_action", "control_angles", "table", "flat_loads", "steps",
-                "path_index", "progress", "pending")  # fmt: skip
+    assert_sb3_steps_equal(dummy, native, _actions(native.action_space, n, STEPS, seed))
 
 
 @settings(max_examples=examples(60))
@@ -131,10 +94,7 @@ def test_rollouts_equal_the_env_stepped_with_the_same_actions(configuration, see
     for k in range(3):
         twin = gym.make(eid, **kw)
         twin.reset(seed=seed)
-        tc, sc = twin.unwrapped.core, env.unwrapped.core
-        for name in _CORE_FIELDS:
-            getattr(tc, name)[:] = getattr(sc, name)
-        tc.paths = sc.paths
+        hold_state(twin.unwrapped.core, env.unwrapped.core)
         for t in range(actions.shape[1]):
             _, reward, terminated, _, info = twin.step(actions[k, t])
             np.testing.assert_array_equal(result.states[k, t], info["state"])
@@ -147,24 +107,18 @@ def test_rollouts_equal_the_env_stepped_with_the_same_actions(configuration, see
 _INTERPRETED = """
 import pickle, sys
 import numba, numpy as np
-import gymnasium as gym
-import rover_gym
 assert numba.config.DISABLE_JIT
+sys.path.insert(0, sys.argv[3])
+from test_equalities import _compiled_states
 with open(sys.argv[1], "rb") as fh:
     eid, kw, seed, actions = pickle.load(fh)
-env = gym.make(eid, **kw)
-env.reset(seed=seed)
-states = []
-for act in actions:
-    *_, term, trunc, info = env.step(act)
-    states.append(info["state"])
-    if term or trunc:
-        env.reset()
-np.save(sys.argv[2], np.array(states))
+np.save(sys.argv[2], _compiled_states(eid, kw, seed, actions))
 """
 
 
 def _compiled_states(eid, kw, seed, actions):
+    """The states of an env under ``actions``, reset where an episode ends (compiled, or
+    interpreted in the subprocess of NUMBA_DISABLE_JIT=1)."""
     env = gym.make(eid, **kw)
     env.reset(seed=seed)
     states = []
@@ -192,6 +146,7 @@ def test_the_compiled_step_equals_the_interpreted_one(tmp_path_factory, configur
     with open(job, "wb") as fh:
         pickle.dump((eid, kw, seed, actions), fh)
     env = dict(os.environ, NUMBA_DISABLE_JIT="1")
-    subprocess.run([sys.executable, "-c", _INTERPRETED, str(job), str(out)], env=env,
+    here = os.path.dirname(__file__)
+    subprocess.run([sys.executable, "-c", _INTERPRETED, str(job), str(out), here], env=env,
                    check=True, timeout=600)  # fmt: skip
     np.testing.assert_array_equal(np.load(out), _compiled_states(eid, kw, seed, actions))

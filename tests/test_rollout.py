@@ -7,6 +7,7 @@ the same state gives the same trajectory, rewards and episode ends, bit for bit.
 import gymnasium as gym
 import numpy as np
 import pytest
+from routes import hold_state
 
 import rover_gym  # noqa: F401  (registers the ids)
 from agents import make_controller
@@ -40,11 +41,7 @@ def test_a_rollout_is_the_env_stepped_with_the_same_actions(env_id, kwargs):
     for k in (0, 3):  # replay two of the sequences on twins holding the env's full state
         twin = _env(env_id, **kwargs)
         twin.reset(seed=5)
-        tc, sc = twin.unwrapped.core, env.unwrapped.core
-        for name in ("y", "prev_action", "control_angles", "table", "flat_loads", "steps",
-                     "path_index", "progress"):  # fmt: skip
-            getattr(tc, name)[:] = getattr(sc, name)
-        tc.paths = sc.paths
+        hold_state(twin.unwrapped.core, env.unwrapped.core)
         for t in range(actions.shape[1]):
             _, reward, terminated, _, info = twin.step(actions[k, t])
             np.testing.assert_array_equal(result.states[k, t], info["state"])
@@ -105,11 +102,7 @@ def test_a_rollout_with_feedback_is_the_env_stepped_with_that_feedback():
     for row in (1, k - 1):
         twin = _env(slope_deg=10.0)
         twin.reset(seed=2)
-        tc = twin.unwrapped.core
-        for name in ("y", "prev_action", "control_angles", "table", "flat_loads", "steps",
-                     "path_index", "progress"):  # fmt: skip
-            getattr(tc, name)[:] = getattr(core, name)
-        tc.paths = core.paths
+        hold_state(twin.unwrapped.core, core)
         e = errors
         for t in range(actions.shape[1]):
             applied = np.clip(actions[row, t] - gains @ e, -1.0, 1.0)

@@ -18,8 +18,11 @@ from rover_gym.physics.vehicles import get as get_vehicle
 
 
 def _traverse(eid, terrain, **kw):
-    return gym.make(eid, vehicle="mer", terrain=terrain, task="straight", path_length=20.0,
-                    slope_deg=10.0, target_speed=1.0, max_episode_steps=2000, **kw)  # fmt: skip
+    """A 20 m straight traverse on ``terrain``: the Mars rover across 10 degrees at 1 m/s
+    unless ``kw`` says otherwise."""
+    args = dict(vehicle="mer", task="straight", path_length=20.0, slope_deg=10.0,
+                target_speed=1.0, max_episode_steps=2000)  # fmt: skip
+    return gym.make(eid, terrain=terrain, **{**args, **kw})
 
 
 @pytest.mark.parametrize("soil_name", sorted(SOILS))
@@ -97,9 +100,8 @@ def test_the_steered_lqr_on_a_soil_slope_filters_its_steering_out_of_a_period_tw
     # rover back to about 0.5 m/s and it slides 1.3 m below the path (RMS 1.0 m); with the
     # soil's lower hold (SOIL_LOW_SPEED) and no filter it misses the path by 0.22 m RMS;
     # with the filter in its design it follows
-    env = gym.make("ConventionalSteerRover-v0", vehicle="mer", terrain="mars_meridiani",
-                   task="straight", path_length=20.0, slope_deg=10.0, target_speed=2.5,
-                   max_episode_steps=320)  # fmt: skip
+    env = _traverse("ConventionalSteerRover-v0", "mars_meridiani", target_speed=2.5,
+                    max_episode_steps=320)  # fmt: skip
     ctrl = make_controller("lqr", env)
     assert ctrl.input_filter == SOIL_STEER_FILTER < 1.0
     ep = run_episode(env, ctrl, seed=0)
@@ -172,9 +174,8 @@ def test_the_steered_lqr_on_soil_holds_its_gains_at_a_lower_speed_from_rest():
     # it needs about 12 s of its 20 m path to reach 2.4 m/s, so with the gains held at
     # 0.8 V_ref the slope's side pull goes uncorrected for most of the path and the rover
     # swings 0.19 m below it (0.114 m RMS measured); held at SOIL_LOW_SPEED it follows
-    env = gym.make("ConventionalSteerRover-v0", vehicle="lrv", terrain="mars_meridiani",
-                   task="straight", path_length=20.0, slope_deg=15.0, target_speed=2.5,
-                   max_episode_steps=400)  # fmt: skip
+    env = _traverse("ConventionalSteerRover-v0", "mars_meridiani", vehicle="lrv", slope_deg=15.0,
+                    target_speed=2.5, max_episode_steps=400)  # fmt: skip
     ctrl = make_controller("lqr", env)
     assert ctrl.low_speed == SOIL_LOW_SPEED < 0.8
     ep = run_episode(env, ctrl, seed=0)

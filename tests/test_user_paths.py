@@ -5,6 +5,7 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from routes import hold_state
 
 import rover_gym
 from agents import make_controller
@@ -133,10 +134,8 @@ def test_rollouts_on_a_user_path_are_the_env_stepped_on_it():
     for k in range(3):
         twin = gym.make("SlipSteerRover-v0", path=route, max_episode_steps=400)
         twin.reset(seed=0)
-        tc, sc = twin.unwrapped.core, env.unwrapped.core
-        for name in ("y", "prev_action", "control_angles", "table", "flat_loads", "steps",
-                     "path_index", "progress"):  # fmt: skip
-            getattr(tc, name)[:] = getattr(sc, name)
+        # the twin's path is its own fit of the same waypoints
+        hold_state(twin.unwrapped.core, env.unwrapped.core, paths=False)
         for t in range(actions.shape[1]):
             _, reward, terminated, _, info = twin.step(actions[k, t])
             np.testing.assert_array_equal(result.states[k, t], info["state"])
