@@ -62,8 +62,10 @@ def _bracketed_course(at_yaw, course: float, tolerance: float):
     other way), or None: no sign change before a solve fails or the range ends, or a root
     at a jump of beta (where g does not vanish)."""
 
+    solved = {}  # each yaw solved once: Brent's root is a yaw it has evaluated
+
     def g(yaw):
-        res = at_yaw(yaw)
+        res = solved[yaw] = at_yaw(yaw)
         return (yaw + res.beta - course) if res.converged else math.nan
 
     here = g(course)
@@ -79,7 +81,7 @@ def _bracketed_course(at_yaw, course: float, tolerance: float):
                 break
             if g_hi == 0.0 or (g_hi > 0.0) != (g_lo > 0.0):
                 root = hi if g_hi == 0.0 else brentq(g, lo, hi, xtol=tolerance, rtol=1e-15)
-                res = at_yaw(root)
+                res = solved[root] if root in solved else at_yaw(root)
                 if res.converged and abs(root + res.beta - course) <= 1e3 * tolerance:
                     return res
                 return None
