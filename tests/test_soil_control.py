@@ -3,13 +3,15 @@ drive stops at the soil's peak drawbar pull (traction control)."""
 
 from __future__ import annotations
 
+import math
+
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import rover_gym  # noqa: F401  (registers the ids)
 from agents import make_controller
-from agents.controllers import SOIL_LOW_SPEED, SOIL_STEER_FILTER
+from agents.controllers import SOIL_LOW_SPEED, SOIL_SLIP_HOLD_SPEED, SOIL_STEER_FILTER
 from agents.evaluation import run_episode
 from rover_gym.analysis.steady_state.terrain import soil_contact
 from rover_gym.physics import terramechanics as tm
@@ -215,3 +217,28 @@ def test_the_slip_lqr_on_soil_does_not_wind_its_integral_up_in_a_stall():
     assert not make_controller("lqr", firm).integral_by_distance
     with pytest.raises(ValueError, match="integral_by_distance"):
         make_controller("lqr", firm, integral_by_distance="yes")
+
+
+def test_the_slip_lqr_on_soil_caps_its_speed_floor_from_rest():
+    # the buggy crossing 15 degrees of the lunar preset at 2.5 m/s, the benchmark's case
+    # (certified feasible): with the gains held at 0.8 V_ref = 2 m/s through its slow start
+    # the slope's side pull goes uncorrected (0.135 m RMS measured); with the floor capped
+    # at SOIL_SLIP_HOLD_SPEED it follows (0.083 m)
+    from benchmarks.steering.cases import SCENARIOS
+    from benchmarks.steering.run import case_env
+
+    scenario = next(s for s in SCENARIOS if s.name == "traverse_15deg")
+    *_, env = case_env("lrv", scenario, 2.5, "slip", "lunar_nominal")
+    ctrl = make_controller("lqr", env)
+    assert ctrl.hold_speed == SOIL_SLIP_HOLD_SPEED < 0.8 * 2.5
+    assert ctrl.speed_floor(2.5) == SOIL_SLIP_HOLD_SPEED and ctrl.speed_floor(0.5) == 0.4
+    ep = run_episode(env, ctrl, seed=0)
+    assert ep["completed"] == 1.0 and ep["rms_cross_track"] <= 0.10
+    uncapped = make_controller("lqr", env, hold_speed=math.inf)
+    assert uncapped.speed_floor(2.5) == 0.8 * 2.5
+    assert run_episode(env, uncapped, seed=0)["rms_cross_track"] > 0.10
+    firm = make_controller("lqr", gym.make("SlipSteerRover-v0", vehicle="lrv"))
+    assert firm.hold_speed == math.inf  # firm ground's results stand as they were run
+    for bad in (0.0, -1.0, float("nan"), "fast"):
+        with pytest.raises(ValueError, match="hold_speed"):
+            make_controller("lqr", env, hold_speed=bad)

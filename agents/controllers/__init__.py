@@ -41,6 +41,7 @@ from .feedforward import LinearFeedforward, PureLinearFeedforward, SteadyStateFe
 from .kinematic import KinematicAckermann
 from .lqr import (
     SOIL_LOW_SPEED,
+    SOIL_SLIP_HOLD_SPEED,
     SOIL_STEER_FILTER,
     LQRController,
     discrete_lqr,
@@ -73,6 +74,7 @@ __all__ = [
     "sampled_model",
     "SOIL_STEER_FILTER",
     "SOIL_LOW_SPEED",
+    "SOIL_SLIP_HOLD_SPEED",
     "preview_gains",
     "riccati",
 ]

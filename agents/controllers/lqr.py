@@ -21,6 +21,13 @@ SOIL_STEER_FILTER = 0.5
 # 0.8 V_ref, where the gains held there leave a slope's side pull uncorrected
 # (docs/controllers.md)
 SOIL_LOW_SPEED = 0.3
+# slip steering on soil: LQRController's hold_speed (m/s). Below the speed floor the gains
+# and steady states are held; held far above the rover's speed they leave a slope's side
+# pull uncorrected through a slow start from rest, held far below they take the inner
+# wheels' thrust with the strong low-speed differential. Both depend on the rover's speed,
+# not the target's, so the floor is capped at this speed (measured over the benchmark's
+# slip-steered soil cases, docs/controllers.md)
+SOIL_SLIP_HOLD_SPEED = 0.75
 
 
 def zero_order_hold(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -121,6 +128,9 @@ class LQRController(SteadyStateFeedforward):
         low_speed: below ``low_speed`` V_ref hold the gains and steady states there, scale
             the crab angle by the speed ratio and the path feedback by its square root.
             Default: :data:`SOIL_LOW_SPEED` for conventional steering on soil, else 0.8.
+        hold_speed: cap (m/s) of that floor, which is then min(low_speed V_ref,
+            hold_speed); ``math.inf``: no cap. Default (None): :data:`SOIL_SLIP_HOLD_SPEED`
+            for slip steering on soil, else no cap.
         max_yaw_slip: slip on a slope: fade out feedback whose yaw rate would give the
             farthest axle a slip angle l |r - u k| / u past this (rad; 0: no limit).
         input_filter: the share in (0, 1] of each period's new input (delta_1 or dF_x) that
@@ -132,9 +142,9 @@ class LQRController(SteadyStateFeedforward):
             before the rover reaches it, as the Riccati design prices it. Default: on for
             slip steering on soil, off otherwise.
         integral_by_distance: grow the cross-track integral by e dt times the share
-            min(V / (low_speed V_ref), 1) of the speed floor, the error over the distance
-            covered: a stalled rover does not wind it up. Default: on for slip steering on
-            soil, off otherwise (e dt).
+            min(V / floor, 1) of the speed floor (``low_speed``, ``hold_speed``), the error
+            over the distance covered: a stalled rover does not wind it up. Default: on for
+            slip steering on soil, off otherwise (e dt).
     """
 
     name = "lqr"
@@ -143,12 +153,18 @@ class LQRController(SteadyStateFeedforward):
     def __init__(
         self, env, weights=None, integral_limit: float = 1.0, grip_budget: bool = True,
         low_speed=None, max_yaw_slip: float = 0.1, input_filter=None,
-        curvature_preview=None, integral_by_distance=None, **kwargs,
+        curvature_preview=None, integral_by_distance=None, hold_speed=None, **kwargs,
     ):  # fmt: skip
         if input_filter is not None and not (
             isinstance(input_filter, (int, float)) and 0.0 < input_filter <= 1.0
         ):  # before the tables are built
             raise ValueError(f"input_filter must lie in (0, 1], got {input_filter!r}")
+        if hold_speed is not None and not (
+            isinstance(hold_speed, (int, float)) and hold_speed > 0  # (NaN compares False)
+        ):
+            raise ValueError(
+                f"hold_speed must be a positive speed (m/s), math.inf or None, got {hold_speed!r}"
+            )
         for name, flag in (("curvature_preview", curvature_preview),
                            ("integral_by_distance", integral_by_distance)):  # fmt: skip
             if flag is not None and not isinstance(flag, (bool, np.bool_)):
@@ -179,6 +195,9 @@ class LQRController(SteadyStateFeedforward):
         if not (isinstance(low_speed, (int, float)) and 0.0 < low_speed <= 1.0):
             raise ValueError(f"low_speed must lie in (0, 1], got {low_speed!r}")
         self.low_speed = float(low_speed)
+        if hold_speed is None and self.contact is not None and self.mode == "slip":
+            hold_speed = SOIL_SLIP_HOLD_SPEED
+        self.hold_speed = math.inf if hold_speed is None else float(hold_speed)
         if weights is None:
             if self.mode == "slip":
                 weights = (0.5, 0.5, 0.05, 0.1, 0.2, 0.2 * self.max_differential_force)
@@ -311,10 +330,15 @@ class LQRController(SteadyStateFeedforward):
         use = min(lateral / (self.model_vehicle.mu_y_max * g * max(cos_slope, 1e-3)), 1.0)
         return max(math.sqrt(1.0 - use * use), 0.2)
 
+    def speed_floor(self, target_speed: float) -> float:
+        """The speed below which the gains and steady states are held (the start from rest):
+        ``low_speed`` times the target speed, at most ``hold_speed``."""
+        return min(self.low_speed * target_speed, self.hold_speed)
+
     def scheduled_speed(self, speed: float, target_speed: float) -> float:
         """The speed the gains and steady states are taken at: the rover's, but at least
-        ``low_speed`` times the target speed (the start from rest) and 0.05 m/s."""
-        return max(speed, self.low_speed * target_speed, 0.05)
+        :meth:`speed_floor` and 0.05 m/s."""
+        return max(speed, self.speed_floor(target_speed), 0.05)
 
     def _yaw_governor(self, d, kappa: float, feedback: float) -> float:
         """The feedback, faded out where it drives the yaw rate's departure from the path's
@@ -330,9 +354,9 @@ class LQRController(SteadyStateFeedforward):
         return feedback
 
     def _act(self, d, state):
-        # a start from rest (see low_speed): the gains of low_speed V_ref, the crab angle
-        # scaled by V / (low_speed V_ref), the path errors by its square root
-        floor = self.low_speed * d["target_speed"]
+        # a start from rest (see low_speed): the gains of the speed floor, the crab angle
+        # scaled by V over the floor, the path errors by its square root
+        floor = self.speed_floor(d["target_speed"])
         speed = self.scheduled_speed(d["speed"], d["target_speed"])
         ramp = min(max(d["speed"], 0.0) / floor, 1.0) if floor > 0 else 1.0
         kappa = self._preview_curvature(d, self.preview)
