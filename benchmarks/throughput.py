@@ -25,8 +25,11 @@ the machine's speed affects every env alike):
     resets (the compiled draw and start of the rows whose episodes ended, which the step
     runs inside its call; one rover's reset_row beside it), beside the budget that 1e6
     steps/s leaves (``benchmarks.integrators`` says why the substeps cannot be fewer);
-(h) compile time from a cold cache: in a fresh process with numba's cache pointed at an empty
-    folder (``NUMBA_CACHE_DIR``, the package's own cache untouched), the import and then each
+(h) the cold start: in fresh processes with numba's cache pointed at an empty folder
+    (``NUMBA_CACHE_DIR``, the package's own cache untouched), first as a user meets it (the
+    kernel compiling in a child process while the env steps interpreted: the first single
+    and vector steps, when the compiled kernel is in; ``--cold-start`` measures only this),
+    then the compile itself in the process, as the warm-up command runs it: the import and each
     part of ``python -m rover_gym.warmup`` in turn (the first single-env step, the first
     step of a vector env on threads, the rollouts, the steady-state solvers, the physics
     library), medians over repeats, and the package's functions that take the most compile
@@ -400,6 +403,75 @@ print(json.dumps({"import_s": imported, "parts": parts, "functions": functions,
 """
 
 
+_COLD_START_SCRIPT = """
+import json, time
+t0 = time.perf_counter()
+import gymnasium as gym, numpy as np
+import rover_gym
+imported = time.perf_counter() - t0
+env = gym.make("SlipSteerRover-v0"); env.reset(seed=0)
+action = np.zeros(env.action_space.shape, np.float32)
+env.step(action)
+first = time.perf_counter() - t0
+vec = gym.make_vec("SlipSteerRover-v0", num_envs=64, vectorization_mode="vector_entry_point")
+vec.reset(seed=0); vec.step(np.zeros(vec.action_space.shape, np.float32))
+vector = time.perf_counter() - t0 - first
+kernel = env.unwrapped.core.step_kernel
+steps = []
+while kernel.pending is not None:
+    start = time.perf_counter(); env.step(action); steps.append(time.perf_counter() - start)
+compiled = time.perf_counter() - t0
+start = time.perf_counter()
+for _ in range(1000):
+    env.step(action)
+warm = (time.perf_counter() - start) / 1000
+print(json.dumps({"import_s": imported, "first_s": first, "vector_s": vector,
+                  "interpreted_step_s": float(np.median(steps[:-1] or [np.nan])),
+                  "compiled_s": compiled, "compiled_step_s": warm}))
+"""
+
+
+def cold_start(repeats: int) -> dict:
+    """(h) as a new user meets it: in fresh processes with numba's cache pointed at an empty
+    folder and the background compile on (the default), the seconds from the start of the
+    process to the first single-env step (the kernel compiling in a child process, the env
+    stepping interpreted), then to the first step of a vector env of 64 rovers, and until
+    the compiled kernel is loaded; the median interpreted and compiled single steps;
+    medians over ``repeats`` processes."""
+
+    runs = []
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as cache:
+            env = dict(os.environ, NUMBA_CACHE_DIR=cache, ROVER_GYM_COMPILE_NOTICE="0")
+            env.pop("ROVER_GYM_BACKGROUND_COMPILE", None)
+            out = subprocess.run([sys.executable, "-c", _COLD_START_SCRIPT], env=env,
+                                 capture_output=True, text=True, check=True)  # fmt: skip
+            # the vector env's own child may still be compiling its resets: let it end
+            # before the folder goes
+            time.sleep(0.5)
+        runs.append(json.loads(out.stdout.splitlines()[-1]))
+    return {key: statistics.median(r[key] for r in runs) for key in runs[0]}
+
+
+def _print_cold_start(cold: dict) -> None:
+    """(h)'s first rows: the cold start as a user meets it, with the issue's targets."""
+    rows = (
+        ("(h) cold cache, as a user meets it:", None, None),
+        ("    the first single env step (interpreted)", cold["first_s"], 10.0),
+        ("    then the vector env step (64, interpreted)", cold["vector_s"], 5.0),
+        ("    the compiled kernel loaded, from the start", cold["compiled_s"], None),
+    )
+    for label, seconds, target in rows:
+        if seconds is None:
+            print(label)
+            continue
+        verdict = "" if target is None else _verdict(seconds <= target, f"<= {target:g} s")
+        print(f"{label:<46} {seconds:>12.1f} s {'':>10}  {verdict}".rstrip())
+    ratio = cold["interpreted_step_s"] / cold["compiled_step_s"]
+    print(f"{'    a single step, interpreted meanwhile':<46} "
+          f"{cold['interpreted_step_s'] * 1e3:>11.2f} ms {ratio:>8.0f}x")  # fmt: skip
+
+
 def compile_times(repeats: int) -> dict:
     """(h): in fresh processes compiling into an empty cache folder, the seconds of the
     import and of each part of ``python -m rover_gym.warmup`` in its order (the first
@@ -484,13 +556,14 @@ def _verdict(ok: bool, target: str) -> str:
 
 
 # (h)'s targets: the first single-env step, and the first vector step after it (seconds)
-_COMPILE_TARGETS = {"single env step": 10.0, "vector env step on threads": 5.0}
+_COMPILE_TARGETS: dict[str, float] = {}  # the targets are the cold start's (_print_cold_start)
 
 
 def _print_compile(compiled: dict, top: int = 8) -> None:
     """(h)'s rows: the import, each warm-up part with its target, the functions that take
     the most compile time of their own."""
-    print(f"{'(h) cold cache: import rover_gym':<46} {compiled['import_s']:>12.1f} s")
+    print("(h) compiled in the process (the warm-up command, ROVER_GYM_BACKGROUND_COMPILE=0):")
+    print(f"{'    import rover_gym':<46} {compiled['import_s']:>12.1f} s")
     for k, (label, seconds) in enumerate(compiled["parts_s"].items()):
         name = ("then the " if k else "the first ") + label
         target = _COMPILE_TARGETS.get(label)
@@ -525,6 +598,10 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--json", default=None)
     parser.add_argument(
+        "--cold-start", action="store_true",
+        help="measure only (h)'s cold start as a user meets it (3 fresh processes)",
+    )  # fmt: skip
+    parser.add_argument(
         "--table", default=None, metavar="MD",
         help="also write the printed table to MD (a code block, for the documentation)",
     )  # fmt: skip
@@ -532,6 +609,9 @@ def main(argv=None) -> int:
     parser.check_output_file("--json", args.json)
     parser.check_output_file("--table", args.table)
     with table_to(args.table):
+        if args.cold_start:
+            _print_cold_start(cold_start(3))
+            return 0
         return _run(args)
 
 
@@ -547,6 +627,7 @@ def _run(args) -> int:
     sb3 = adapter_vs_dummy(16, 30 if args.quick else 100)
     sweep = substep_sweep(repeats, 200 if args.quick else 1000)
     parts = vector_breakdown(repeats)
+    cold = cold_start(1 if args.quick else 3)
     compiled = compile_times(1 if args.quick else 3)
     mppi = mppi_step_time(repeats)
     soil = soil_costs(3 * repeats, 200 if args.quick else 1000, 5 if args.quick else 20)
@@ -613,6 +694,7 @@ def _run(args) -> int:
         f"4 substeps alone take {4 * parts['substep_s_per_rover'] * us:.2f},\n"
         f"    the work besides the substeps (fixed work and resets) {besides * us:.2f}"
     )
+    _print_cold_start(cold)
     _print_compile(compiled)
     print(
         f"{'(i) one mppi step, K=512, H=30':<46} {mppi['step_s'] * 1e3:>11.1f} ms "
@@ -662,6 +744,7 @@ def _run(args) -> int:
                 "sb3_vec_steps_per_s": sb3,
                 "substep_sweep": sweep,
                 "vector_breakdown": parts,
+                "cold_start_s": cold,
                 "compile_s": compiled,
                 "soil": soil,
                 "mppi_step": mppi,

@@ -13,14 +13,24 @@ compile notice (:func:`rover_gym.compiling.install_notice`).
 
 from __future__ import annotations
 
+import types
 import zlib
 from pathlib import Path
 
 import numpy as np
+from numba.core.dispatcher import Dispatcher
 
 from .compiling import install_notice
 
-__all__ = ["COMPILED_SOURCES", "FINGERPRINT", "JIT_OPTIONS", "check_cache", "python_function"]
+__all__ = [
+    "COMPILED_SOURCES",
+    "FINGERPRINT",
+    "JIT_OPTIONS",
+    "check_cache",
+    "interpreted",
+    "is_cached",
+    "python_function",
+]
 
 COMPILED_SOURCES = (
     "_jit.py",
@@ -79,6 +89,68 @@ def python_function(compiled):
     """The Python function of a compiled scalar function, to apply its formula to numpy
     arrays (its ``py_func``; with ``NUMBA_DISABLE_JIT=1`` it is one already)."""
     return getattr(compiled, "py_func", compiled)
+
+
+# the interpreter's twins (:func:`interpreted`): id of a compiled function -> (it, its twin);
+# a module's name -> the globals its twins run in
+_TWINS: dict[int, tuple] = {}
+_TWIN_GLOBALS: dict[str, dict] = {}
+
+
+def interpreted(compiled):
+    """The interpreter's twin of a compiled function of the package: its Python function,
+    run with every compiled function it calls (directly or in turn) replaced by its own
+    twin, as ``NUMBA_DISABLE_JIT=1`` would run them, but in this process and beside the
+    compiled ones. It compiles nothing and gives the compiled function's results to the
+    last bit (the same IEEE arithmetic in the same order and the same libm calls, as
+    ``tests/test_equalities.py`` holds for the env step), at interpreter speed. A module
+    names the Python stand-ins of its intrinsics in ``__python_twins__``."""
+    if not isinstance(compiled, Dispatcher):
+        return compiled
+    entry = _TWINS.get(id(compiled))
+    if entry is None:
+        f = compiled.py_func
+        twin = types.FunctionType(
+            f.__code__, _twin_globals(f.__globals__), f.__name__, f.__defaults__, f.__closure__
+        )
+        twin.__kwdefaults__, twin.__doc__ = f.__kwdefaults__, f.__doc__
+        twin.__qualname__, twin.__module__ = f.__qualname__, f.__module__
+        entry = _TWINS[id(compiled)] = (compiled, twin)
+    return entry[1]
+
+
+def _twin_globals(namespace: dict) -> dict:
+    """A copy of a module's globals with its compiled functions (and the package's modules
+    they reach) as their twins; one per module, made before it is filled (cycles)."""
+    name = namespace.get("__name__", "")
+    out = _TWIN_GLOBALS.get(name)
+    if out is not None:
+        return out
+    out = _TWIN_GLOBALS[name] = dict(namespace)
+    stand_ins = namespace.get("__python_twins__", {})
+    for key, value in namespace.items():
+        if key in stand_ins:
+            out[key] = stand_ins[key]
+        elif isinstance(value, Dispatcher):
+            out[key] = interpreted(value)
+        elif isinstance(value, types.ModuleType) and value.__name__.startswith("rover_gym."):
+            out[key] = types.SimpleNamespace(**_twin_globals(vars(value)))
+    return out
+
+
+def is_cached(compiled, signature: tuple) -> bool:
+    """Whether ``compiled`` has ``signature`` (a tuple of numba types) compiled in this
+    process or in numba's on-disk cache, which its next compile of it would load: read
+    from the cache's index, loading nothing. True where numba's cache is not one this can
+    read (then the caller compiles as usual)."""
+    if signature in compiled.overloads:
+        return True
+    try:
+        cache = compiled._cache
+        key = cache._index_key(signature, compiled.targetctx.codegen())
+        return key in cache._cache_file._load_index()
+    except Exception:  # another numba's cache layout: say cached, compile as usual
+        return True
 
 
 def flat_broadcast(*values):

@@ -27,12 +27,17 @@ from numba.extending import intrinsic
 
 __all__ = ["atan", "exp", "expm1", "sincos", "tanh", "sign", "clip", "at"]
 
+
+def _python_float_from_bits(bits):
+    """The float64 whose IEEE-754 bit pattern is the int64 ``bits``."""
+    return struct.unpack("<d", struct.pack("<q", bits))[0]
+
+
+# the interpreter's stand-ins for the intrinsics (rover_gym._jit.interpreted)
+__python_twins__ = {"_float_from_bits": _python_float_from_bits}
+
 if numba.config.DISABLE_JIT:
-
-    def _float_from_bits(bits):
-        """The float64 whose IEEE-754 bit pattern is the int64 ``bits``."""
-        return struct.unpack("<d", struct.pack("<q", bits))[0]
-
+    _float_from_bits = _python_float_from_bits
 else:
 
     @intrinsic

@@ -14,13 +14,26 @@ its cache), which this module listens to:
 - :class:`CompileRecord` collects the compile events inside a ``with`` block, for
   ``python -m benchmarks.throughput``'s breakdown of compile time by function.
 
+An env whose kernel is not in the cache does not wait for it: :class:`Background` compiles
+it in a child process (:func:`compile_jobs`, which writes numba's cache) while
+the env steps with the interpreter's twins of the same functions
+(:func:`rover_gym._jit.interpreted`: the same bits, at interpreter speed), and the env
+loads the compiled kernel from the cache once the child is done
+(:class:`rover_gym.envs._compiled.CoreKernels`; :data:`BACKGROUND_NOTICE` says so once).
+``ROVER_GYM_BACKGROUND_COMPILE=0`` compiles in the process instead, as before.
+
 ``python -m rover_gym.warmup`` compiles everything ahead (:mod:`rover_gym.warmup`).
 """
 
 from __future__ import annotations
 
+import contextlib
+import importlib
 import os
+import pickle
+import subprocess
 import sys
+import tempfile
 import threading
 import time
 from dataclasses import dataclass
@@ -28,17 +41,28 @@ from dataclasses import dataclass
 from numba.core import event
 
 __all__ = [
+    "BACKGROUND_NOTICE",
+    "Background",
     "NOTICE",
     "NOTICE_AFTER_S",
     "CompileNotice",
     "CompileRecord",
     "Compiled",
+    "background",
+    "background_enabled",
+    "compile_jobs",
+    "in_process",
     "install_notice",
 ]
 
 NOTICE = (
     "rover_gym: compiling {what} for this machine (first use, about a minute; cached "
     "afterwards; `python -m rover_gym.warmup` does it ahead)"
+)
+BACKGROUND_NOTICE = (
+    "rover_gym: compiling the env kernel for this machine in the background (first use, "
+    "about a minute; cached afterwards); the env steps interpreted meanwhile, with the same "
+    "results (`python -m rover_gym.warmup` compiles it ahead)"
 )
 NOTICE_AFTER_S = 1.0  # a compile still running after this long gets the notice
 _KIND = "numba:compile"
@@ -166,3 +190,115 @@ class CompileRecord(event.Listener):
     def ours(self) -> list[Compiled]:
         """The package's own functions, most exclusive time first."""
         return sorted((e for e in self.entries if _ours(e.module)), key=lambda e: -e.exclusive)
+
+
+# ---------------------------------------------------------------------- background compiles
+
+
+_in_process = 0  # open in_process() blocks
+
+
+def background_enabled() -> bool:
+    """Whether a cold kernel compiles in a child process while the env steps interpreted
+    (``ROVER_GYM_BACKGROUND_COMPILE``, default 1; 0 compiles in the process, as does an
+    :func:`in_process` block)."""
+    if _in_process:
+        return False
+    return os.environ.get("ROVER_GYM_BACKGROUND_COMPILE", "1").strip() != "0"
+
+
+@contextlib.contextmanager
+def in_process():
+    """Compile cold kernels in this process inside the block (the warm-up command: its
+    point is the compile itself)."""
+    global _in_process
+    _in_process += 1
+    try:
+        yield
+    finally:
+        _in_process -= 1
+
+
+def _lock_path() -> str:
+    from ._jit import FINGERPRINT
+
+    return os.path.join(tempfile.gettempdir(), f"rover_gym-compile-{FINGERPRINT:08x}.lock")
+
+
+class Background:
+    """numba compiles of ``jobs``, ``(module, function name, signature)`` triples of the
+    package's compiled functions, in a child process that writes them to numba's on-disk
+    cache, from which the parent then loads them. Children of several processes take turns
+    (a lock file): a later one finds the cache filled and loads instead of compiling.
+    ``done()`` says whether the child has ended; :meth:`wait` waits for it."""
+
+    _shown = False  # BACKGROUND_NOTICE, once per process
+
+    def __init__(self, jobs: list[tuple]):
+        self.jobs = list(jobs)
+        fd, self._file = tempfile.mkstemp(prefix="rover_gym-jobs-", suffix=".pkl")
+        with os.fdopen(fd, "wb") as fh:
+            pickle.dump(self.jobs, fh)
+        env = dict(os.environ, ROVER_GYM_COMPILE_NOTICE="0", ROVER_GYM_BACKGROUND_COMPILE="0")
+        self._process = subprocess.Popen(
+            [sys.executable, "-c", _CHILD, self._file],
+            env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+        )  # fmt: skip
+        self.returncode = None
+        self.stderr = ""
+        if os.environ.get("ROVER_GYM_COMPILE_NOTICE", "1").strip() != "0":
+            if not Background._shown:
+                Background._shown = True
+                try:
+                    sys.stderr.write(BACKGROUND_NOTICE + "\n")
+                    sys.stderr.flush()
+                except (OSError, ValueError):
+                    pass
+
+    def done(self) -> bool:
+        if self.returncode is None and self._process.poll() is not None:
+            self._finish()
+        return self.returncode is not None
+
+    def wait(self) -> None:
+        if self.returncode is None:
+            self._process.wait()
+            self._finish()
+
+    def _finish(self) -> None:
+        self.returncode = self._process.returncode
+        self.stderr = self._process.stderr.read().decode(errors="replace")
+        self._process.stderr.close()
+        try:
+            os.unlink(self._file)
+        except OSError:
+            pass
+
+
+_CHILD = "import sys; from rover_gym.compiling import compile_jobs; compile_jobs(sys.argv[1])"
+_running: dict[tuple, Background] = {}
+
+
+def background(jobs: list[tuple]) -> Background:
+    """The process's :class:`Background` for these jobs (one child for the same jobs)."""
+    key = (os.getpid(), tuple(jobs))
+    job = _running.get(key)
+    if job is None:
+        job = _running[key] = Background(jobs)
+    return job
+
+
+def compile_jobs(path: str) -> None:
+    """The child's work: compile each job of the pickle at ``path``, holding the lock."""
+    with open(path, "rb") as fh:
+        jobs = pickle.load(fh)
+    with open(_lock_path(), "a") as lock:
+        try:
+            import fcntl
+
+            fcntl.flock(lock, fcntl.LOCK_EX)
+        except (ImportError, OSError):  # no POSIX locks: the children may overlap
+            pass
+        for module, name, signature in jobs:
+            getattr(importlib.import_module(module), name).compile(signature)

@@ -123,7 +123,8 @@ def warm_up(report=None) -> dict[str, float]:
     out = {}
     for label, part in PARTS:
         start = time.perf_counter()
-        part()
+        with compiling.in_process():  # not in the background: the compile is the point
+            part()
         out[label] = time.perf_counter() - start
         if report is not None:
             report(label, out[label])

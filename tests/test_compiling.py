@@ -141,19 +141,31 @@ def test_the_environment_variable_silences_the_notice():
 
 @pytest.mark.slow
 def test_a_cold_first_step_says_it_compiles_once_and_a_warm_one_says_nothing(tmp_path):
-    # the real timer on the real kernel: an empty cache folder compiles everything (about a
-    # minute), the second process loads it all from that folder and compiles nothing
+    # the real kernel from an empty cache folder: by default it compiles in a child process
+    # while the env steps interpreted (the background notice, once); compiled in the
+    # process (ROVER_GYM_BACKGROUND_COMPILE=0) the real timer's notice; a process after
+    # either loads it all from that folder and says nothing
     code = (
         "import numpy as np, gymnasium as gym, rover_gym;"
         "env = gym.make('SlipSteerRover-v0'); env.reset(seed=0);"
-        "env.step(np.zeros(2, np.float32))"
+        "env.step(np.zeros(2, np.float32));"
+        "job = env.unwrapped.core.step_kernel.pending;"
+        "job is not None and job.wait()"
     )
     env = {k: v for k, v in os.environ.items() if k != "ROVER_GYM_COMPILE_NOTICE"}
-    env["NUMBA_CACHE_DIR"] = str(tmp_path)
-    runs = [
-        subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
-        for _ in range(2)
-    ]
+    env.pop("ROVER_GYM_BACKGROUND_COMPILE", None)
+    env["NUMBA_CACHE_DIR"] = str(tmp_path / "background")
+
+    def run(environ):
+        return subprocess.run([sys.executable, "-c", code], env=environ, capture_output=True,
+                              text=True)  # fmt: skip
+
+    runs = [run(env) for _ in range(2)]
+    assert [r.returncode for r in runs] == [0, 0]
+    assert runs[0].stderr == compiling.BACKGROUND_NOTICE + "\n"
+    assert runs[1].stderr == ""
+    env.update(NUMBA_CACHE_DIR=str(tmp_path / "in_process"), ROVER_GYM_BACKGROUND_COMPILE="0")
+    runs = [run(env) for _ in range(2)]
     assert [r.returncode for r in runs] == [0, 0]
     assert runs[0].stderr == compiling.NOTICE.format(what="the env kernel") + "\n"
     assert runs[1].stderr == ""

@@ -10,7 +10,9 @@
 - compilation with Ctrl-C held back (numba's compiler is not safe against an interrupt);
 - a Ctrl-C that lands while numba unboxes a typed list raised as the KeyboardInterrupt it is
   (numba replaces it with a TypeError);
-- pickling: an entry point is a machine address, dropped from the pickle and looked up again.
+- pickling: an entry point is a machine address, dropped from the pickle and looked up again;
+- a cold cache: a small core's kernels compile in a child process while the core runs
+  their interpreter twins (:class:`CoreKernels`, :mod:`rover_gym.compiling`).
 """
 
 from __future__ import annotations
@@ -19,17 +21,21 @@ import contextlib
 import os
 import signal
 import threading
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 
 import numba
 import numpy as np
 from numba import typed
 
+from .. import _jit, compiling, tasks
 from . import kernels
 from .layout import BLOCK
 
 __all__ = [
+    "INTERPRETED_MAX_ENVS",
     "PARALLEL_MIN_ENVS",
+    "CoreKernels",
     "StepKernel",
     "interrupts_kept",
     "raise_lost_interrupt",
@@ -41,6 +47,10 @@ __all__ = [
 ]
 
 PARALLEL_MIN_ENVS = 64  # batches from this size step on all the threads (measured)
+# cores of at most this many rovers step interpreted while their kernel compiles in the
+# background (an interpreted step costs milliseconds per rover: python -m
+# benchmarks.throughput --cold-start); larger ones wait for the compile
+INTERPRETED_MAX_ENVS = 256
 
 
 def thread_count() -> int:
@@ -94,14 +104,17 @@ def run_split(call, count: int) -> list:
     return [first, *rest]
 
 
-def _entry(function, args: tuple):
+def _entry(function, args: tuple, interpreted: bool = False):
     """The compiled ``function`` (:func:`kernels.step_serial` or
     :func:`kernels.reset_blocks`) for these argument types, looked up (compiled, or loaded
     from numba's cache, if needed) once. Safe to call directly because the core always
     passes arrays of the same dtypes, dimensions and C layout (actions are made C-contiguous
-    float64 first). With ``NUMBA_DISABLE_JIT=1`` it is the Python function itself."""
+    float64 first). With ``NUMBA_DISABLE_JIT=1`` it is the Python function itself, and with
+    ``interpreted`` its interpreter twin (:func:`rover_gym._jit.interpreted`)."""
     if numba.config.DISABLE_JIT:
         return function
+    if interpreted:
+        return _jit.interpreted(function)
     signature = tuple(function.typeof_pyval(a) for a in args)
     if signature not in function.overloads:
         function.compile(signature)
@@ -183,17 +196,51 @@ class StepKernel:
 
     def __init__(self, n: int, exponential: bool = False, soil: np.ndarray | None = None):
         self.n = n
+        self.pending = None  # a compiling Background while the kernels run interpreted
+        self.on_ready = None  # called when the pending compile is done
         # the kernels' argument: True, or None for RK4 (numba prunes the exponential code)
         self.exponential = True if exponential else None
         self.soil = soil  # likewise: None prunes the soil's code
         self.blocks = (n + BLOCK - 1) // BLOCK
         self._step = self._reset = None
 
-    def _look_up(self, args: tuple) -> None:
-        full = (*args[:5], 0, self.blocks, True, self.exponential, self.soil)
-        self._step = _entry(kernels.step_serial, full)
+    def calls(self, args: tuple) -> list[tuple]:
+        """``(function, arguments)`` of the compiled calls a step with ``args`` makes."""
+        out = [(kernels.step_serial, (*args[:5], 0, self.blocks, True, self.exponential,
+                                      self.soil))]  # fmt: skip
         if len(args) == 6:
-            self._reset = _entry(kernels.reset_blocks, (*args[1:], 0, self.blocks))
+            out.append((kernels.reset_blocks, (*args[1:], 0, self.blocks)))
+        return out
+
+    def _look_up(self, args: tuple) -> None:
+        interpreted = self.pending is not None
+        calls = self.calls(args)
+        self._step = _entry(*calls[0], interpreted)
+        if len(args) == 6:
+            self._reset = _entry(*calls[1], interpreted)
+
+    def interpret_until(self, pending, on_ready) -> None:
+        """Step with the interpreter twins until ``pending`` (a
+        :class:`rover_gym.compiling.Background`) is done, then with the compiled kernel
+        (loaded from the cache it wrote) after calling ``on_ready()``."""
+        self.pending, self.on_ready = pending, on_ready
+        self._step = self._reset = None
+
+    def _poll(self) -> None:
+        if not self.pending.done():
+            return
+        if self.pending.returncode != 0:
+            warnings.warn(
+                "rover_gym: the background compile of the env kernel failed (exit status "
+                f"{self.pending.returncode}); compiling it in this process. Its output: "
+                f"{self.pending.stderr[-2000:]}",
+                RuntimeWarning,
+                stacklevel=4,
+            )
+        self.pending = None
+        self._step = self._reset = None
+        if self.on_ready is not None:
+            self.on_ready()
 
     def prepare(self, args: tuple, warmup) -> None:
         with sigint_deferred():
@@ -201,11 +248,13 @@ class StepKernel:
             warmup()
 
     def __call__(self, args: tuple) -> int:
+        if self.pending is not None:
+            self._poll()
         if self._step is None or (len(args) == 6 and self._reset is None):
             with sigint_deferred():  # not prepared: compiled (or loaded) at the first call
                 self._look_up(args)
         step = self._step
-        if len(args) == 5 and self.n < PARALLEL_MIN_ENVS:  # a single env's step
+        if len(args) == 5 and (self.n < PARALLEL_MIN_ENVS or self.pending is not None):
             return step(*args, 0, self.blocks, True, self.exponential, self.soil)
         reset, action, rest = self._reset, args[0], args[1:5]
         resets = args[5] if len(args) == 6 else None
@@ -220,12 +269,13 @@ class StepKernel:
         # for): Ctrl-C held back until all are done, so that a batch is never left stepped
         # but not reset (a signal landing while numba unboxes the resets' typed list then
         # cannot turn into a TypeError either)
-        if self.n >= PARALLEL_MIN_ENVS:
+        if self.n >= PARALLEL_MIN_ENVS and self.pending is None:  # (twins hold the GIL)
             return max(run_split(share, self.blocks))
         with sigint_deferred():
             return share(0, self.blocks)
 
-    def __getstate__(self):  # the entry points are looked up again after unpickling
+    def __getstate__(self):  # the entry points are looked up again after unpickling;
+        # an unpickled kernel decides again whether to compile (RoverCore.__setstate__)
         return {"n": self.n, "exponential": self.exponential, "soil": self.soil}
 
     def __setstate__(self, state):
@@ -239,3 +289,62 @@ def reset_rows(rows: np.ndarray, *args) -> None:
         kernels.reset_rows(rows, *args)
         return
     run_split(lambda lo, hi: kernels.reset_rows(rows[lo:hi], *args), rows.shape[0])
+
+
+class CoreKernels:
+    """The compiled functions a core calls from Python besides its step (the observation, the
+    draws and starts of episodes, a batch's resets, the path errors), by name: the compiled
+    ones, or their interpreter twins while a background compile of a cold kernel runs.
+
+    :meth:`prepare` decides, for a core of ``n`` rovers and the compiled calls it makes (its
+    step's included): every call's signature is in numba's cache, or ``background`` is off
+    (``ROVER_GYM_BACKGROUND_COMPILE=0``): compile (or load) them all now, in this process;
+    else a child process compiles the missing ones (:func:`rover_gym.compiling.background`)
+    and, for a core of at most :data:`INTERPRETED_MAX_ENVS` rovers, runs the twins until
+    it is done (the same results, at interpreter speed); a larger one waits for it."""
+
+    def __init__(self):
+        self.bind(False)
+
+    def bind(self, interpreted: bool) -> None:
+        """The compiled functions, or (``interpreted``) their twins."""
+        pick = _jit.interpreted if interpreted else (lambda f: f)
+        self.interpreted = interpreted
+        self.observe_rows = pick(kernels.observe_rows)
+        self.draw_row = pick(kernels.draw_row)
+        self.start_episode = pick(kernels.start_episode)
+        self.task_errors = pick(tasks.task_errors)
+        if interpreted:
+            self.reset_rows = pick(kernels.reset_rows)
+        else:
+            self.reset_rows = reset_rows
+
+    def prepare(self, step_kernel: StepKernel, step_args: tuple, calls: list, warmup) -> None:
+        """Compile now, in the background or not at all (see the class) the step kernel's
+        entry points for ``step_args`` and ``calls``, the (function, arguments) pairs of the
+        core's other compiled calls, which ``warmup()`` makes (compiling them in process)."""
+        if not numba.config.DISABLE_JIT and compiling.background_enabled():
+            cold = []
+            for function, args in step_kernel.calls(step_args) + list(calls):
+                signature = tuple(function.typeof_pyval(a) for a in args)
+                if not _jit.is_cached(function, signature):
+                    cold.append((function.py_func.__module__, function.__name__, signature))
+            job = None
+            if cold:
+                try:
+                    job = compiling.background(cold)
+                except OSError:  # no child process to be had: compile here
+                    pass
+            if job is not None:
+                if step_kernel.n <= INTERPRETED_MAX_ENVS:
+                    self.bind(True)
+                    step_kernel.interpret_until(job, lambda: self.bind(False))
+                    return
+                job.wait()
+        step_kernel.prepare(step_args, warmup)
+
+    def __getstate__(self):
+        return {}
+
+    def __setstate__(self, state):
+        self.bind(False)

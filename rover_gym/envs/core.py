@@ -29,8 +29,7 @@ from ..physics.drives import DriveLimits
 from ..physics.soil_table import vehicle_table
 from ..physics.vehicles import VehicleParams
 from . import kernels
-from ._compiled import PARALLEL_MIN_ENVS, StepKernel, interrupts_kept
-from ._compiled import reset_rows as _threaded_reset_rows
+from ._compiled import PARALLEL_MIN_ENVS, CoreKernels, StepKernel, interrupts_kept
 from .config import EnvConfig
 from .layout import (
     INTEGRATORS,
@@ -258,6 +257,7 @@ class RoverCore:
         # them (``autoreset``: a vector env's) compiled now, else at their first use
         exponential = cfg.integrator == INTEGRATORS[Integrator.ETDRK4]
         self.step_kernel = StepKernel(num_envs, exponential=exponential, soil=self._soil_values)
+        self.kernels = CoreKernels()  # the other compiled calls (or their twins)
         self._autoreset = bool(autoreset)
         self._compile()
 
@@ -350,36 +350,47 @@ class RoverCore:
 
     def _compile(self) -> None:
         """Compile (or load from numba's cache) every kernel this core calls, now rather
-        than inside a step, with Ctrl-C held back until it is done."""
-        rows = np.zeros(0, dtype=np.int64)
-        out = self.new_outputs()
+        than inside a step, with Ctrl-C held back until it is done; from a cold cache, a
+        small core steps interpreted while they compile in the background instead
+        (:class:`~rover_gym.envs._compiled.CoreKernels`)."""
+        calls = self._compiled_calls()
 
         def warmup():
-            kernels.observe_rows(
-                rows, self.kernel_state(), self.kernel_model(), self.kernel_paths(), out[0]
-            )
-            self._task_errors(0)
-            # the resets, on copies (nothing of this core changes)
-            state, model, paths = (
-                tuple(np.copy(a) for a in arrays)
-                for arrays in (self.kernel_state(), self.kernel_model(), self.kernel_paths())
-            )
-            spare = np.random.default_rng(0)
-            drawn = np.empty(len(Drawn))
-            kernels.draw_row(typed.List([spare]), 0, self._draw, model[0], paths,
-                             self.paths.spacing, drawn)  # fmt: skip
-            kernels.start_episode(0, drawn, _NO_INITIAL, state, np.copy(self.pending), model,
-                                  paths)  # fmt: skip
-            if self._autoreset or self.n >= PARALLEL_MIN_ENVS:  # a batch's reset of its rows
-                kernels.reset_rows(rows, typed.List([spare]), self._draw, state,
-                                   np.copy(self.pending), model, paths)  # fmt: skip
+            for function, args in calls:
+                function(*args)
 
         action = np.zeros((self.n, self.action_dim))
-        args = (action, self.kernel_state(), self.kernel_model(), self.kernel_paths(), out)
+        args = (action, self.kernel_state(), self.kernel_model(), self.kernel_paths(),
+                self.new_outputs())  # fmt: skip
         if self._autoreset:
-            self.step_kernel.prepare((*args, self.kernel_resets()), warmup)
-        else:
-            self.step_kernel.prepare(args, warmup)
+            args = (*args, self.kernel_resets())
+        self.kernels.prepare(self.step_kernel, args, calls, warmup)
+
+    def _compiled_calls(self) -> list[tuple]:
+        """(function, arguments) of each compiled call this core makes besides its step,
+        the resets' on copies (making them changes nothing of this core)."""
+        rows = np.zeros(0, dtype=np.int64)
+        out = self.new_outputs()
+        p = self.paths
+        calls = [
+            (kernels.observe_rows,
+             (rows, self.kernel_state(), self.kernel_model(), self.kernel_paths(), out[0])),
+            (tasks.task_errors, self._task_error_args(0)),
+        ]  # fmt: skip
+        state, model, paths = (
+            tuple(np.copy(a) for a in arrays)
+            for arrays in (self.kernel_state(), self.kernel_model(), self.kernel_paths())
+        )
+        spare = typed.List([np.random.default_rng(0)])
+        drawn = np.empty(len(Drawn))
+        pending = np.copy(self.pending)
+        calls.append((kernels.draw_row, (spare, 0, self._draw, model[0], paths, p.spacing, drawn)))
+        calls.append((kernels.start_episode,
+                      (0, drawn, _NO_INITIAL, state, pending, model, paths)))  # fmt: skip
+        if self._autoreset or self.n >= PARALLEL_MIN_ENVS:  # a batch's reset of its rows
+            resets = (rows, spare, self._draw, state, np.copy(pending), model, paths)
+            calls.append((kernels.reset_rows, resets))
+        return calls
 
     def __getstate__(self):
         state = dict(self.__dict__)
@@ -503,8 +514,8 @@ class RoverCore:
         self._restore_task_path(i)
         drawn = np.empty(len(Drawn))
         with interrupts_kept():
-            kernels.draw_row(self._rng_list((i,)), i, self._draw, self.table, self.kernel_paths(),
-                             self.paths.spacing, drawn)  # fmt: skip
+            self.kernels.draw_row(self._rng_list((i,)), i, self._draw, self.table,
+                                  self.kernel_paths(), self.paths.spacing, drawn)  # fmt: skip
         if "slope_deg" in options:
             self.slope[i] = math.radians(options["slope_deg"])
         if "path" in options:  # this episode's path (after the draws: they stay the same)
@@ -517,8 +528,8 @@ class RoverCore:
         initial = options.get("initial_state", _NO_INITIAL)
         if self._noisy_cfg:  # drawn last
             self.noise_rngs[i] = np.random.default_rng(int(rng.integers(2**63)))
-        kernels.start_episode(i, drawn, initial, self.kernel_state(), self.pending,
-                              self.kernel_model(), self.kernel_paths())  # fmt: skip
+        self.kernels.start_episode(i, drawn, initial, self.kernel_state(), self.pending,
+                                   self.kernel_model(), self.kernel_paths())  # fmt: skip
 
     def reset_rows(self, rows) -> None:
         """New episodes (no options) for ``rows``, the draws of :meth:`reset_row` for each:
@@ -535,7 +546,7 @@ class RoverCore:
         for i in rows[self._own_path[rows]]:
             self._restore_task_path(int(i))
         with interrupts_kept():
-            _threaded_reset_rows(
+            self.kernels.reset_rows(
                 rows, self._rng_list(rows), self._draw, self.kernel_state(), self.pending,
                 self.kernel_model(), self.kernel_paths(),
             )  # fmt: skip
@@ -548,13 +559,16 @@ class RoverCore:
     def _task_errors(self, i: int) -> tuple:
         """Rover i's closest segment, progress, cross-track and heading errors on its path
         (searched from the hint)."""
+        seg, progress, cross, heading, _ = self.kernels.task_errors(*self._task_error_args(i))
+        return seg, progress, cross, heading
+
+    def _task_error_args(self, i: int) -> tuple:
         p = self.paths
-        seg, progress, cross, heading, _ = tasks.task_errors(
+        return (
             self.cfg.task == tasks.POINT_TURN, p.x[i], p.y[i], p.heading[i],
             int(p.n_points[i]), p.spacing, *self.y[i, :3].tolist(), int(self.path_index[i]),
             tasks.PATH_SEARCH_BACK, tasks.PATH_SEARCH_AHEAD,
         )  # fmt: skip
-        return seg, progress, cross, heading
 
     def path_errors(self, i: int) -> tuple[float, float]:
         """Rover i's cross-track and heading errors now (m, rad), noise-free: what the
@@ -748,7 +762,7 @@ class RoverCore:
         [-10, 10], of the given rows (default all)."""
         rows = np.arange(self.n) if rows is None else np.asarray(rows, dtype=np.int64)
         out = np.empty((self.n, self.obs_dim), np.float32)
-        kernels.observe_rows(
+        self.kernels.observe_rows(
             rows, self.kernel_state(), self.kernel_model(), self.kernel_paths(), out
         )
         return self._noisy(out[rows], rows.tolist())
