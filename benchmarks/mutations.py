@@ -219,6 +219,32 @@ MUTATIONS = (
         ("tests/test_results_current.py",),
         "the benchmark's RMS cross-track error taken as the mean absolute error",
     ),
+    # the cold start's interpreted kernels (tests/test_background_compile.py)
+    Mutation(
+        "twins-ignore-intrinsic-stand-ins",
+        "rover_gym/_jit.py",
+        "        if key in stand_ins:\n",
+        "        if False:\n",
+        ("tests/test_background_compile.py",),
+        "the interpreter's twins call numba's intrinsic instead of its Python stand-in",
+    ),
+    Mutation(
+        "background-switch-keeps-the-twins",
+        "rover_gym/envs/_compiled.py",
+        "            self.on_ready()\n",
+        "            pass\n",
+        ("tests/test_background_compile.py",),
+        "the core's other calls stay on the twins after the background compile is done",
+    ),
+    # the slip lqr's capped speed floor on soil (tests/test_soil_control.py)
+    Mutation(
+        "soil-slip-floor-uncapped",
+        "agents/controllers/lqr.py",
+        "            hold_speed = SOIL_SLIP_HOLD_SPEED\n",
+        "            hold_speed = math.inf\n",
+        ("tests/test_soil_control.py::test_the_slip_lqr_on_soil_caps_its_speed_floor_from_rest",),
+        "the slip lqr on soil holds its gains at 0.8 V_ref from rest, uncapped",
+    ),
 )
 
 

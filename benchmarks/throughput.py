@@ -425,6 +425,9 @@ start = time.perf_counter()
 for _ in range(1000):
     env.step(action)
 warm = (time.perf_counter() - start) / 1000
+for job in (kernel.pending, vec.core.step_kernel.pending):  # the vector env's resets' child
+    if job is not None:
+        job.wait()
 print(json.dumps({"import_s": imported, "first_s": first, "vector_s": vector,
                   "interpreted_step_s": float(np.median(steps[:-1] or [np.nan])),
                   "compiled_s": compiled, "compiled_step_s": warm}))
@@ -446,9 +449,6 @@ def cold_start(repeats: int) -> dict:
             env.pop("ROVER_GYM_BACKGROUND_COMPILE", None)
             out = subprocess.run([sys.executable, "-c", _COLD_START_SCRIPT], env=env,
                                  capture_output=True, text=True, check=True)  # fmt: skip
-            # the vector env's own child may still be compiling its resets: let it end
-            # before the folder goes
-            time.sleep(0.5)
         runs.append(json.loads(out.stdout.splitlines()[-1]))
     return {key: statistics.median(r[key] for r in runs) for key in runs[0]}
 
@@ -556,19 +556,17 @@ def _verdict(ok: bool, target: str) -> str:
 
 
 # (h)'s targets: the first single-env step, and the first vector step after it (seconds)
-_COMPILE_TARGETS: dict[str, float] = {}  # the targets are the cold start's (_print_cold_start)
 
 
 def _print_compile(compiled: dict, top: int = 8) -> None:
-    """(h)'s rows: the import, each warm-up part with its target, the functions that take
-    the most compile time of their own."""
+    """(h)'s rows of the compile in the process: the import, each warm-up part, the
+    functions that take the most compile time of their own (the targets are the cold
+    start's, :func:`_print_cold_start`)."""
     print("(h) compiled in the process (the warm-up command, ROVER_GYM_BACKGROUND_COMPILE=0):")
     print(f"{'    import rover_gym':<46} {compiled['import_s']:>12.1f} s")
     for k, (label, seconds) in enumerate(compiled["parts_s"].items()):
         name = ("then the " if k else "the first ") + label
-        target = _COMPILE_TARGETS.get(label)
-        verdict = "" if target is None else _verdict(seconds <= target, f"<= {target:g} s")
-        print(f"{'    ' + name:<46} {seconds:>12.1f} s {'':>10}  {verdict}".rstrip())
+        print(f"{'    ' + name:<46} {seconds:>12.1f} s")
     functions = sorted(compiled["functions_s"].items(), key=lambda kv: -kv[1])
     print(f"    own compile time of the package's functions ({len(functions)}), the largest:")
     for name, seconds in functions[:top]:

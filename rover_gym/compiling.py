@@ -120,12 +120,23 @@ class CompileNotice(event.Listener):
             if self.shown:
                 return
             self.shown = True
-        stream = self.stream if self.stream is not None else sys.stderr
-        try:
-            stream.write(NOTICE.format(what=what) + "\n")
-            stream.flush()
-        except (OSError, ValueError):  # a closed or broken stream: the notice is optional
-            pass
+        _say(NOTICE.format(what=what), self.stream)
+
+
+def _notices_on() -> bool:
+    """Whether the notices are wanted (``ROVER_GYM_COMPILE_NOTICE`` is not ``0``)."""
+    return os.environ.get("ROVER_GYM_COMPILE_NOTICE", "1").strip() != "0"
+
+
+def _say(line: str, stream=None) -> None:
+    """``line`` on ``stream`` (default: ``sys.stderr`` at the time); a closed or broken
+    stream says nothing (a notice is optional)."""
+    stream = stream if stream is not None else sys.stderr
+    try:
+        stream.write(line + "\n")
+        stream.flush()
+    except (OSError, ValueError):
+        pass
 
 
 _installed: CompileNotice | None = None
@@ -135,7 +146,7 @@ def install_notice() -> CompileNotice | None:
     """Register the process's :class:`CompileNotice` (once; again a no-op), unless
     ``ROVER_GYM_COMPILE_NOTICE`` is ``0``. Returns it (None when silenced)."""
     global _installed
-    if os.environ.get("ROVER_GYM_COMPILE_NOTICE", "1").strip() == "0":
+    if not _notices_on():
         return None
     if _installed is None:
         _installed = CompileNotice()
@@ -240,21 +251,18 @@ class Background:
         with os.fdopen(fd, "wb") as fh:
             pickle.dump(self.jobs, fh)
         env = dict(os.environ, ROVER_GYM_COMPILE_NOTICE="0", ROVER_GYM_BACKGROUND_COMPILE="0")
+        # the child's stderr to a file, not a pipe: a pipe read only at the end would stop
+        # a child that writes more than its buffer holds
+        self._log = tempfile.TemporaryFile()
         self._process = subprocess.Popen(
             [sys.executable, "-c", _CHILD, self._file],
-            env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
+            env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=self._log,
         )  # fmt: skip
         self.returncode = None
         self.stderr = ""
-        if os.environ.get("ROVER_GYM_COMPILE_NOTICE", "1").strip() != "0":
-            if not Background._shown:
-                Background._shown = True
-                try:
-                    sys.stderr.write(BACKGROUND_NOTICE + "\n")
-                    sys.stderr.flush()
-                except (OSError, ValueError):
-                    pass
+        if _notices_on() and not Background._shown:
+            Background._shown = True
+            _say(BACKGROUND_NOTICE)
 
     def done(self) -> bool:
         if self.returncode is None and self._process.poll() is not None:
@@ -268,8 +276,9 @@ class Background:
 
     def _finish(self) -> None:
         self.returncode = self._process.returncode
-        self.stderr = self._process.stderr.read().decode(errors="replace")
-        self._process.stderr.close()
+        self._log.seek(0)
+        self.stderr = self._log.read().decode(errors="replace")
+        self._log.close()
         try:
             os.unlink(self._file)
         except OSError:

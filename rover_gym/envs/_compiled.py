@@ -296,9 +296,9 @@ class CoreKernels:
     draws and starts of episodes, a batch's resets, the path errors), by name: the compiled
     ones, or their interpreter twins while a background compile of a cold kernel runs.
 
-    :meth:`prepare` decides, for a core of ``n`` rovers and the compiled calls it makes (its
-    step's included): every call's signature is in numba's cache, or ``background`` is off
-    (``ROVER_GYM_BACKGROUND_COMPILE=0``): compile (or load) them all now, in this process;
+    :meth:`prepare` decides, for a core's step kernel and the compiled calls it makes: every
+    call's signature is in numba's cache, or the background compile is off
+    (:func:`rover_gym.compiling.background_enabled`): compile (or load) them all now, here;
     else a child process compiles the missing ones (:func:`rover_gym.compiling.background`)
     and, for a core of at most :data:`INTERPRETED_MAX_ENVS` rovers, runs the twins until
     it is done (the same results, at interpreter speed); a larger one waits for it."""
