@@ -286,6 +286,23 @@ MUTATIONS = (
         "the certificate on a height field taking the path's heading from the x axis",
     ),
     Mutation(
+        "generated-terrain-first-map-only",
+        "rover_gym/envs/kernels/rover.py",
+        "        heights[int(rover[i, Rover.MAP])], cfg[Cfg.HF_X0]",
+        "        heights[0], cfg[Cfg.HF_X0]",
+        ("tests/test_generated_terrain_env.py",),
+        "every rover on generated terrain driven over the pool's first map, not its episode's",
+    ),
+    Mutation(
+        "generated-terrain-map-drawn-first",
+        "rover_gym/envs/kernels/resets.py",
+        "    slope_deg = draw[Draw.SLOPE_DEG]\n",
+        "    slope_deg = draw[Draw.SLOPE_DEG] + 0.0 * "
+        "(rng.integers(2) if draw[Draw.MAPS] > 1 else 0)\n",
+        ("tests/test_generated_terrain_env.py",),
+        "a draw before the episode's others, which moves every path and offset of a seed",
+    ),
+    Mutation(
         "residual-correction-unclipped",
         "agents/residual.py",
         "command + self.scale * np.clip(correction, -1.0, 1.0), -1.0, 1.0)",

@@ -12,6 +12,7 @@ from ..physics.soil import Soil, resolve_terrain
 from ..physics.steering import STEER_MODES, STEERINGS
 from ..physics.vehicles import VehicleParams
 from ..physics.vehicles import get as get_vehicle
+from ..terrain.generate import TerrainProfile
 from ..terrain.heightfield import HeightField
 from .layout import INTEGRATORS
 
@@ -47,6 +48,39 @@ def _terrain(value, vehicle: VehicleParams):
     (:func:`~rover_gym.physics.soil.resolve_terrain`)."""
     soil = resolve_terrain(value, vehicle)
     return "firm" if soil is None else soil
+
+
+def _generated_terrain(kwargs: dict) -> None:
+    """Check the generated terrain's keywords in place: ``terrain_profile`` a
+    :class:`~rover_gym.terrain.generate.TerrainProfile`, a dict of its fields or None (not
+    beside ``height_field``), ``terrain_maps`` and ``terrain_seed`` integers that apply to
+    it only."""
+    profile = kwargs.get("terrain_profile")
+    if isinstance(profile, dict):
+        names = [f.name for f in fields(TerrainProfile)]
+        unknown = sorted(set(profile) - set(names))
+        if unknown:
+            raise ValueError(f"terrain_profile keys must be among {names}, got {unknown}")
+        profile = kwargs["terrain_profile"] = TerrainProfile(**profile)
+    if profile is not None and not isinstance(profile, TerrainProfile):
+        raise ValueError(
+            "terrain_profile must be a rover_gym.terrain.TerrainProfile, a dict of its fields "
+            f"or None, got {type(profile).__name__}"
+        )
+    if profile is not None and kwargs.get("height_field") is not None:
+        raise ValueError(
+            "height_field and terrain_profile are two grounds: give one (a height field of "
+            "your own, or terrain generated per episode)"
+        )
+    for name, low in (("terrain_maps", 1), ("terrain_seed", 0)):
+        if name not in kwargs:
+            continue
+        if profile is None:
+            raise ValueError(f"{name} applies to generated terrain only (terrain_profile=)")
+        value = kwargs[name]
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+            raise ValueError(f"{name} must be an integer of at least {low}, got {value!r}")
+        kwargs[name] = int(value)
 
 
 def _positive(name: str, value, allow_none: bool = False):
@@ -102,6 +136,9 @@ class EnvConfig:
     backend: str = "auto"
     terrain: str | Soil = "firm"
     height_field: HeightField | None = None
+    terrain_profile: TerrainProfile | None = None
+    terrain_maps: int = 16
+    terrain_seed: int = 0
 
     @classmethod
     def build(cls, steering: str, **kwargs) -> EnvConfig:
@@ -114,6 +151,7 @@ class EnvConfig:
                 "height_field must be a rover_gym.terrain.HeightField or None, got "
                 f"{type(ground).__name__}"
             )
+        _generated_terrain(kwargs)
         if kwargs.get("randomize") in (None, False):
             kwargs["randomize"] = {}
         elif kwargs["randomize"] is True:

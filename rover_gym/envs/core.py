@@ -28,6 +28,7 @@ from ..physics import dynamics
 from ..physics.drives import DriveLimits
 from ..physics.soil_table import vehicle_table
 from ..physics.vehicles import VehicleParams
+from ..terrain.generate import terrain_pool
 from . import kernels
 from ._compiled import PARALLEL_MIN_ENVS, CoreKernels, StepKernel, interrupts_kept
 from .config import EnvConfig
@@ -245,10 +246,18 @@ class RoverCore:
         if cfg.soil is not None:
             self.soil_table = vehicle_table(cfg.soil, self.nominal)
             self._soil_values = self.soil_table.kernel_values()
+        # the height fields' heights (maps, ny, nx), shared by every rover: the user's one
+        # map, or generated terrain's pool (each episode draws its map), or a placeholder
+        self.terrain_pool = None
+        if cfg.terrain_profile is not None:
+            self.terrain_pool = terrain_pool(cfg.terrain_profile, cfg.terrain_maps,
+                                             cfg.terrain_seed)  # fmt: skip
+            self.heights = self.terrain_pool.heights
+        elif cfg.height_field is not None:
+            self.heights = cfg.height_field.heights[None]  # a view: never copied
+        else:
+            self.heights = np.zeros((1, 2, 2))
         self.geom, self.cfg_floats, self.cfg_ints = self._configuration()
-        # a height field's heights, shared by every rover (a 2 x 2 placeholder without one)
-        field = cfg.height_field
-        self.heights = np.zeros((2, 2)) if field is None else field.heights
         self._lookahead = np.array(cfg.lookahead, dtype=float)
         self._obs_codes, self._obs_scales = self.obs_layout.codes(), self.obs_layout.scales()
         self._out = None  # the outputs of the last step (the info hands out views of them)
@@ -357,10 +366,10 @@ class RoverCore:
         i[ICfg.MAX_STEPS] = -1 if cfg.max_episode_steps is None else cfg.max_episode_steps
         i[ICfg.BACK], i[ICfg.AHEAD] = tasks.PATH_SEARCH_BACK, tasks.PATH_SEARCH_AHEAD
         i[ICfg.POINT_TURN] = int(turn)
-        field = cfg.height_field
-        if field is not None:
-            f[Cfg.HF_X0], f[Cfg.HF_Y0] = field.origin
-            f[Cfg.HF_CELL] = field.cell_size
+        grid = cfg.height_field if self.terrain_pool is None else self.terrain_pool
+        if grid is not None:
+            f[Cfg.HF_X0], f[Cfg.HF_Y0] = grid.origin
+            f[Cfg.HF_CELL] = grid.cell_size
             i[ICfg.HEIGHT_FIELD] = 1
         return geom, f, i
 
@@ -424,7 +433,8 @@ class RoverCore:
         self._typed_rngs.replace(i, self.rngs[i])  # keep the compiled resets' list in step
 
     # the options of reset_row (and the env's reset)
-    RESET_OPTIONS = ("path", "turn_angle", "slope_deg", "target_speed", "initial_state")
+    RESET_OPTIONS = ("path", "turn_angle", "slope_deg", "target_speed", "initial_state",
+                     "terrain_map")  # fmt: skip
     _VEHICLE_DRAWS = ("mass", "yaw_inertia", "cornering_stiffness", "mu")
 
     def _draw_config(self) -> np.ndarray:
@@ -450,6 +460,7 @@ class RoverCore:
         d[Draw.TARGET_LO], d[Draw.TARGET_HI] = (
             cfg.target_speed_range if cfg.target_speed_range is not None else (1.0, -1.0)
         )
+        d[Draw.MAPS] = self.heights.shape[0]
         return d
 
     def _checked_options(self, options: dict | None) -> dict:
@@ -497,7 +508,24 @@ class RoverCore:
                     "options['initial_state'] must be 6 finite numbers [X, Y, psi, u, v, r]"
                 )
             options["initial_state"] = state
+        if "terrain_map" in options:
+            k, maps = options["terrain_map"], self.heights.shape[0]
+            if self.terrain_pool is None:
+                raise ValueError("options['terrain_map'] applies to generated terrain only")
+            if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 0 <= k < maps:
+                raise ValueError(
+                    f"options['terrain_map'] must be a map index in [0, {maps}), got {k!r}"
+                )
+            options["terrain_map"] = int(k)
         return options
+
+    def height_field(self, i: int):
+        """The :class:`~rover_gym.terrain.heightfield.HeightField` under rover i this
+        episode (the user's, or its map of the generated terrain's pool), or None
+        on the planar ground of ``slope_deg``."""
+        if self.terrain_pool is not None:
+            return self.terrain_pool.field(int(self.table[i, Rover.MAP]))
+        return self.cfg.height_field
 
     def _restore_task_path(self, i: int) -> None:
         """After an episode on a path of the options: the task's own path back in row i."""
@@ -541,6 +569,8 @@ class RoverCore:
             drawn[Drawn.TURN_ANGLE] = options["turn_angle"]
         if "target_speed" in options:
             drawn[Drawn.TARGET] = self.target_speed[i] = options["target_speed"]
+        if "terrain_map" in options:
+            drawn[Drawn.MAP] = options["terrain_map"]
         initial = options.get("initial_state", _NO_INITIAL)
         if self._noisy_cfg:  # drawn last
             self.noise_rngs[i] = np.random.default_rng(int(rng.integers(2**63)))

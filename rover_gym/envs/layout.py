@@ -69,10 +69,11 @@ def _layout(name: str, names) -> type[enum.IntEnum]:
 # episode's target speed; on a height field SLOPE is the local ground's, set every control
 # period, and FALL_COS, FALL_SIN the cosine and sine of the angle that turns the heading into
 # the heading measured from the contour line of that ground (1 and 0 on a plane, whose
-# contour line is the x axis)
+# contour line is the x axis); MAP: the episode's map among the model's height fields
 Rover = _layout(
     "Rover",
-    "MASS YAW_INERTIA MU_Y MU_X STIFFNESS LAG_DAMPING GRAVITY SLOPE TARGET_SPEED FALL_COS FALL_SIN",
+    "MASS YAW_INERTIA MU_Y MU_X STIFFNESS LAG_DAMPING GRAVITY SLOPE TARGET_SPEED "
+    "FALL_COS FALL_SIN MAP",
 )
 # geometry rows (len(Geom), 2n): wheel position, side (-1 left, +1 right), front-axle mask
 Geom = _layout("Geom", "WHEEL_X WHEEL_Y SIDE FRONT")
@@ -116,17 +117,18 @@ REWARD_COLUMNS = tuple(Cfg[name] for name in REWARD_WEIGHT_NAMES)
 # range lo..hi when HI >= LO, else SLOPE_DEG; its randomisation share, 0 for none), the
 # random task's path (PATH_SAMPLES samples, MIN_RADIUS, MODES; RANDOM_PATH 1), the turn on
 # the spot (POINT_TURN 1; TURN_ANGLE, NaN: drawn, |angle| in TURN_LO..TURN_HI), the initial
-# offsets and the target speed (a range when TARGET_HI >= TARGET_LO)
+# offsets, the target speed (a range when TARGET_HI >= TARGET_LO), the maps (MAPS, drawn if > 1)
 Draw = _layout(
     "Draw",
-    "SLOPE_DEG SLOPE_LO SLOPE_HI SLOPE_RAND RANDOM_PATH PATH_SAMPLES MIN_RADIUS MODES "
-    "POINT_TURN TURN_ANGLE TURN_LO TURN_HI LATERAL HEADING SPEED_FRAC TARGET TARGET_LO TARGET_HI",
+    "SLOPE_DEG SLOPE_LO SLOPE_HI SLOPE_RAND RANDOM_PATH PATH_SAMPLES MIN_RADIUS MODES POINT_TURN "
+    "TURN_ANGLE TURN_LO TURN_HI LATERAL HEADING SPEED_FRAC TARGET TARGET_LO TARGET_HI MAPS",
 )
 # an episode's drawn values (len(Drawn),): slope (rad), turn angle (rad, NaN: no turn),
-# lateral offset (m), heading offset (rad), initial speed share, target speed (m/s)
-Drawn = _layout("Drawn", "SLOPE TURN_ANGLE OFFSET DPSI SPEED_SHARE TARGET")
+# lateral offset (m), heading offset (rad), initial speed share, target speed (m/s), map
+Drawn = _layout("Drawn", "SLOPE TURN_ANGLE OFFSET DPSI SPEED_SHARE TARGET MAP")
 # configuration integers (len(ICfg),)
-# (HEIGHT_FIELD: 1 on a height field, whose heights are the model's last array)
+# (HEIGHT_FIELD: 1 on a height field, whose heights are the model's last array, one map
+# or a pool of them stacked (maps, ny, nx))
 ICfg = _layout(
     "ICfg", "MODE SUBSTEPS MAX_SUBSTEPS INTERACTION MAX_STEPS BACK AHEAD POINT_TURN HEIGHT_FIELD"
 )

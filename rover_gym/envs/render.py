@@ -1,8 +1,10 @@
 """Top-down drawing of a rover on its path, from state arrays only (pygame, imported lazily).
 
 Draws the reference path, the body, every wheel at its steering angle, each wheel's lateral
-force as an arrow, the down-slope direction and the speed. ``mode="rgb_array"`` returns an
-(H, W, 3) uint8 frame; ``mode="human"`` also shows it in a window.
+force as an arrow, the down-slope direction and the speed; on a height field the ground
+under the view too, hill-shaded (lit from the north-west, 45 degrees up) with contour
+lines every :data:`CONTOUR_INTERVAL` and the map's outside darkened. ``mode="rgb_array"``
+returns an (H, W, 3) uint8 frame; ``mode="human"`` also shows it in a window.
 """
 
 from __future__ import annotations
@@ -12,10 +14,45 @@ import os
 
 import numpy as np
 
-__all__ = ["Renderer", "FRAME_SIZE"]
+from .layout import Rover
+
+__all__ = ["Renderer", "FRAME_SIZE", "CONTOUR_INTERVAL", "ground_shading"]
 
 FRAME_SIZE = (480, 480)
 VIEW_METRES = 14.0  # width of the view, centred on the rover
+REGOLITH = (236, 226, 206)  # the ground's colour, level and in the open
+CONTOUR_INTERVAL = 0.25  # m between the terrain's contour lines
+_LIGHT = (-math.sqrt(0.5), math.sqrt(0.5), math.radians(45.0))  # from the north-west, 45 deg up
+
+
+def ground_shading(field, cx: float, cy: float, width: float, samples: int) -> np.ndarray:
+    """The ground of ``field`` (a :class:`~rover_gym.terrain.heightfield.HeightField`)
+    over the square of side ``width`` (m) centred on (cx, cy), as an RGB array (samples,
+    samples, 3) uint8, first row the top (largest y): the regolith colour times the hill
+    shading n . L / sin(altitude) (1 on level ground; n the ground's normal, L the light's
+    direction), a contour line (x 0.85) where the height crosses a multiple of
+    :data:`CONTOUR_INTERVAL` towards the next sample right or down, and x 0.6 off the map."""
+    half = 0.5 * width
+    xs = cx + np.linspace(-half, half, samples)
+    ys = cy + np.linspace(half, -half, samples)
+    x, y = np.meshgrid(xs, ys)
+    x_min, x_max, y_min, y_max = field.extent
+    on_map = field.contains(x, y)
+    x, y = np.clip(x, x_min, x_max), np.clip(y, y_min, y_max)
+    z = field.height(x, y)
+    gx, gy = field.gradient(x, y)
+    lx, ly, altitude = _LIGHT
+    lit = (math.sin(altitude) - math.cos(altitude) * (gx * lx + gy * ly)) / np.sqrt(
+        1.0 + gx * gx + gy * gy
+    )
+    factor = np.clip(0.45 + 0.55 * lit / math.sin(altitude), 0.3, 1.1)
+    band = np.floor(z / CONTOUR_INTERVAL)
+    contour = np.zeros(z.shape, dtype=bool)
+    contour[:, :-1] |= band[:, :-1] != band[:, 1:]
+    contour[:-1, :] |= band[:-1, :] != band[1:, :]
+    factor = factor * np.where(contour, 0.85, 1.0) * np.where(on_map, 1.0, 0.6)
+    rgb = factor[..., None] * np.asarray(REGOLITH, dtype=float)
+    return np.clip(rgb, 0, 255).astype(np.uint8)
 
 
 def _import_pygame():
@@ -69,10 +106,16 @@ class Renderer:
     def draw(self, core, i: int, info: dict):
         pg = self.pygame
         surf = self.surface
-        surf.fill((236, 226, 206))  # regolith
         veh = core.nominal
         X, Y, psi, u, v, r = core.y[i, :6]
         cx, cy = X, Y
+        field = core.height_field(i)
+        if field is None:
+            surf.fill(REGOLITH)
+        else:  # sampled every 2 px and scaled up
+            rgb = ground_shading(field, cx, cy, VIEW_METRES, self.size[0] // 2)
+            ground = pg.surfarray.make_surface(np.ascontiguousarray(rgb.transpose(1, 0, 2)))
+            surf.blit(pg.transform.smoothscale(ground, self.size), (0, 0))
         # path
         n = int(core.paths.n_points[i])
         px, py = core.paths.x[i, :n], core.paths.y[i, :n]
@@ -127,12 +170,16 @@ class Renderer:
             label = self.font.render(f"down {math.degrees(slope):.0f} deg", True, (60, 30, 10))
             surf.blit(label, (self.size[0] - label.get_width() - 8, top))
             base = (self.size[0] - 40, top + line_height + 8)
-            pg.draw.line(surf, (120, 60, 20), base, (base[0], base[1] + 40), 3)
-            pg.draw.polygon(
-                surf,
-                (120, 60, 20),
-                [(base[0] - 7, base[1] + 32), (base[0] + 7, base[1] + 32), (base[0], base[1] + 45)],
-            )
+            # down the local ground: -(cos phi, sin phi), phi the direction it rises towards
+            # (fall cosine and sine sin phi, cos phi: straight down the frame on a plane)
+            fall_cos, fall_sin = core.table[i, Rover.FALL_COS], core.table[i, Rover.FALL_SIN]
+            dx, dy = -fall_sin, fall_cos  # in pixels, y down
+
+            def arrow(along, across):
+                return (base[0] + along * dx - across * dy, base[1] + along * dy + across * dx)
+
+            pg.draw.line(surf, (120, 60, 20), arrow(0, 0), arrow(40, 0), 3)
+            pg.draw.polygon(surf, (120, 60, 20), [arrow(32, -7), arrow(32, 7), arrow(45, 0)])
         frame = np.transpose(pg.surfarray.array3d(surf), (1, 0, 2)).copy()
         if self.mode == "human":
             if self.window is None:

@@ -62,6 +62,9 @@ _DOC_COMMON = """
     | ``backend`` | ``"auto"`` | ``"auto"`` or ``"numba"``: the env step has one implementation, compiled by numba; ``NUMBA_DISABLE_JIT=1`` (set before the import) runs the same functions as Python, for a debugger |
     | ``terrain`` | ``"firm"`` | the ground: ``"firm"`` (the paper's tire law) or soft soil, a soil preset name (``rover_gym.soil_names()``) or a ``rover_gym.physics.soil.Soil``; see Soft soil |
     | ``height_field`` | None | uneven ground: a ``rover_gym.terrain.HeightField`` in the env's x, y frame, shared by every rover, which sets the slope in place of ``slope_deg``; see Height fields |
+    | ``terrain_profile`` | None | generated uneven ground: a ``rover_gym.terrain.TerrainProfile`` or a dict of its fields; each episode draws its map from a pool (not beside ``height_field``); see Height fields |
+    | ``terrain_maps`` | 16 | with ``terrain_profile``: the number of maps in the pool |
+    | ``terrain_seed`` | 0 | with ``terrain_profile``: the seed the pool's maps are generated from |
 
     ## Observation Space
 
@@ -99,7 +102,8 @@ _DOC_COMMON = """
     ``reset(options={"initial_state": [X, Y, psi, u, v, r]})`` starts from a given state,
     ``options={"slope_deg": s}`` on a given slope, ``options={"target_speed": v}`` with a
     given target speed (m/s), ``options={"path": P}`` on the path P (as the ``path`` kwarg)
-    for this episode only: the next reset without it returns to the env's own path. The
+    for this episode only: the next reset without it returns to the env's own path,
+    ``options={"terrain_map": k}`` on map k of generated terrain. The
     slope's frame is the world's (Y up-slope) whatever the path's direction.
 
     ## Turning on the spot
@@ -163,6 +167,16 @@ _DOC_COMMON = """
     components, in the observation too, measured from the local plane's contour line. A
     height field that is one plane rising along +y at the sloped env's angle gives the
     sloped env's trajectories. ``info["slope"]`` is the local slope.
+
+    With ``terrain_profile``, the terrain is generated (``rover_gym.terrain.generate_terrain``:
+    fractal roughness, craters, a mean slope): ``terrain_maps`` maps of the profile, drawn
+    once per process from ``terrain_seed`` and shared by every rover and env, and each
+    episode draws one of them from the env's seeded RNG (the draw after the others, so that
+    the paths and offsets are those of the same seed without terrain): the same seed gives
+    the same terrain in a single env, a vector env's rover and the SB3 batch env.
+    ``reset(options={"terrain_map": k})`` picks map k, and ``episode_height_field()`` (the
+    vector env: ``episode_height_field(i)``) returns the map under the episode, for the
+    feasibility certificate or a plot.
 
     ## Episode End
 
@@ -301,6 +315,12 @@ class RoverEnv(ActionScales, gym.Env):
         """The episode's target speed (m/s): ``target_speed``, or the draw from
         ``target_speed_range``."""
         return float(self.core.target_speed[0])
+
+    def episode_height_field(self):
+        """The :class:`~rover_gym.terrain.heightfield.HeightField` under this episode: the
+        ``height_field``, or the episode's map of generated terrain (a view of the pool's
+        heights); None on the planar ground of ``slope_deg``."""
+        return self.core.height_field(0)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

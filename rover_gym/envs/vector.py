@@ -99,6 +99,13 @@ class RoverVectorEnv(ActionScales, VectorEnv):
             _vector_info(info, self.num_envs),
         )
 
+    def episode_height_field(self, i: int = 0):
+        """The :class:`~rover_gym.terrain.heightfield.HeightField` under rover i's episode
+        (see the single env's :meth:`~rover_gym.envs.rover_env.RoverEnv.episode_height_field`)."""
+        if not (isinstance(i, (int, np.integer)) and 0 <= i < self.num_envs):
+            raise ValueError(f"rover index must be in [0, {self.num_envs}), got {i!r}")
+        return self.core.height_field(int(i))
+
     def render(self):
         if self.render_mode != "rgb_array":
             return None

@@ -2,10 +2,17 @@
 (:mod:`rover_gym.terrain.heightfield`) and terrain generated from a seed
 (:mod:`rover_gym.terrain.generate`)."""
 
-from .generate import TerrainProfile, crater_profile, generate_terrain, roughness_covariance
+from .generate import (
+    TerrainPool,
+    TerrainProfile,
+    crater_profile,
+    generate_terrain,
+    roughness_covariance,
+    terrain_pool,
+)  # fmt: skip
 from .heightfield import HeightField, surface
 
 __all__ = [
-    "HeightField", "surface", "TerrainProfile", "generate_terrain", "crater_profile",
-    "roughness_covariance",
+    "HeightField", "surface", "TerrainProfile", "TerrainPool", "generate_terrain",
+    "terrain_pool", "crater_profile", "roughness_covariance",
 ]  # fmt: skip

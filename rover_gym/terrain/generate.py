@@ -25,10 +25,17 @@ drawn from a seed (beyond the paper; docs/model.md "Height fields").
 - **Mean slope**: a plane rising at ``mean_slope`` towards ``slope_heading``.
 
 The same profile and seed give the same terrain, to the bit.
+
+An env on generated terrain (``terrain_profile=``) draws each episode's map from a
+:class:`TerrainPool`, maps of one profile generated once per process from one seed
+(:func:`terrain_pool`) and shared by every rover: a new map per episode for 4096 rovers
+would cost seconds a reset and gigabytes, where a pool of 16 maps of the default profile
+is 46 MB.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, fields
 
@@ -37,8 +44,8 @@ import numpy as np
 from .heightfield import HeightField, finite_number
 
 __all__ = [
-    "CRATER_REACH", "TerrainProfile", "crater_profile", "draw_craters", "generate_terrain",
-    "roughness_covariance",
+    "CRATER_REACH", "TerrainProfile", "TerrainPool", "crater_profile", "draw_craters",
+    "generate_terrain", "roughness_covariance", "terrain_pool",
 ]  # fmt: skip
 
 CRATER_REACH = 4.0  # radii past which a crater's ejecta is taken as 0 (1/64 of its rim there)
@@ -220,3 +227,57 @@ def generate_terrain(profile: TerrainProfile | None = None, seed=None) -> Height
         h = profile.slope_heading
         heights += grade * (math.cos(h) * x[None, :] + math.sin(h) * y[:, None])
     return HeightField(heights, c, origin)
+
+
+@dataclass(frozen=True, eq=False)
+class TerrainPool:
+    """Maps of one :class:`TerrainProfile` (see :func:`terrain_pool`), on one grid.
+
+    Attributes:
+        profile: the profile they are drawn from.
+        seed: the seed of the pool (map k draws from the k-th child of
+            ``numpy.random.SeedSequence(seed)``).
+        heights: the maps' heights stacked, (maps, ny, nx) (m); read-only.
+        cell_size: the grid's spacing (m).
+        origin: the grid's first node (m).
+    """
+
+    profile: TerrainProfile
+    seed: int
+    heights: np.ndarray
+    cell_size: float
+    origin: tuple[float, float]
+
+    def __len__(self) -> int:
+        return self.heights.shape[0]
+
+    def field(self, k: int) -> HeightField:
+        """Map k as a :class:`~rover_gym.terrain.heightfield.HeightField` whose heights are
+        a view of the pool's (read-only, checked when the pool was made: not a copy)."""
+        if isinstance(k, bool) or not (isinstance(k, (int, np.integer)) and 0 <= k < len(self)):
+            raise ValueError(f"map index must be an integer in [0, {len(self)}), got {k!r}")
+        field = HeightField.__new__(HeightField)
+        field.heights, field.cell_size = self.heights[int(k)], self.cell_size
+        field.origin = self.origin
+        return field
+
+
+@functools.lru_cache(maxsize=4)
+def terrain_pool(profile: TerrainProfile, maps: int = 16, seed: int = 0) -> TerrainPool:
+    """``maps`` maps of ``profile`` (:func:`generate_terrain`), map k drawn with the k-th
+    child of ``numpy.random.SeedSequence(seed)``: the same arguments give the same maps,
+    to the bit, and within a process the same :class:`TerrainPool` object (built once,
+    about 0.1 s a map of the default profile)."""
+    if not isinstance(profile, TerrainProfile):
+        raise ValueError(f"profile must be a TerrainProfile, got {type(profile).__name__}")
+    for name, value, low in (("maps", maps, 1), ("seed", seed, 0)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+            raise ValueError(f"{name} must be an integer of at least {low}, got {value!r}")
+    children = np.random.SeedSequence(int(seed)).spawn(int(maps))
+    first = generate_terrain(profile, np.random.default_rng(children[0]))
+    heights = np.empty((int(maps), *first.shape))
+    heights[0] = first.heights
+    for k in range(1, int(maps)):
+        heights[k] = generate_terrain(profile, np.random.default_rng(children[k])).heights
+    heights.setflags(write=False)
+    return TerrainPool(profile, int(seed), heights, first.cell_size, first.origin)

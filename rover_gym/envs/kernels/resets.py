@@ -138,8 +138,9 @@ def draw_episode(rng, i, draw, table, paths, spacing, out):
     :meth:`rover_gym.envs.core.RoverCore.reset_row` after the vehicle's randomisation: the
     slope (range, then its randomisation), the random task's path (written into row i of
     ``paths``), the turn angle of the point_turn task, the lateral, heading and speed
-    offsets, the target speed. Writes the slope and target speed into row i of ``table``
-    and the drawn values into ``out`` (:data:`.layout.Drawn`)."""
+    offsets, the target speed and, from a pool of generated terrain, the episode's map.
+    Writes the slope and target speed into row i of ``table`` and the drawn values into
+    ``out`` (:data:`.layout.Drawn`)."""
     slope_deg = draw[Draw.SLOPE_DEG]
     if draw[Draw.SLOPE_HI] >= draw[Draw.SLOPE_LO]:
         slope_deg = rng.uniform(draw[Draw.SLOPE_LO], draw[Draw.SLOPE_HI])
@@ -170,6 +171,8 @@ def draw_episode(rng, i, draw, table, paths, spacing, out):
         target = rng.uniform(draw[Draw.TARGET_LO], draw[Draw.TARGET_HI])
     out[Drawn.TARGET] = target
     table[i, Rover.TARGET_SPEED] = target
+    maps = int(draw[Draw.MAPS])
+    out[Drawn.MAP] = rng.integers(0, maps) if maps > 1 else 0.0
 
 
 @njit(**JIT_OPTIONS)
@@ -188,7 +191,7 @@ def start_episode(i, drawn, initial, state, pending, model, paths):
     :func:`rover_gym.tasks.point_turn` builds it), unless ``initial`` ([X, Y, psi, u, v, r])
     is finite; the transient slips at their quasi-static values, the previous action,
     control angles, steps and pending actions zero, the closest path segment and the
-    progress on it."""
+    progress on it, and on a height field the episode's map and the ground under it."""
     y, prev_action, control_angles, steps, path_index, progress = state
     rover, flat_loads, geom, cfg, icfg, lookahead, codes, scales, heights = model
     px, py, ph, pk, n_points = paths
@@ -222,6 +225,7 @@ def start_episode(i, drawn, initial, state, pending, model, paths):
     path_index[i] = 0
     seg, prog, _, _, _ = rover_path_errors(i, y, path_index, paths, cfg, icfg)
     path_index[i], progress[i] = seg, prog
+    rover[i, Rover.MAP] = drawn[Drawn.MAP]
     if icfg[ICfg.HEIGHT_FIELD] != 0:  # the ground under the start, for the observation
         ground_under(i, y, rover, geom, cfg, heights)
 

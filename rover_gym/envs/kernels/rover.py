@@ -101,12 +101,13 @@ def observe_one(i, y, rover, prev_action, control_angles, pk, length, cfg, codes
 @njit(**JIT_OPTIONS)
 def ground_under(i, y, rover, geom, cfg, heights) -> bool:
     """Rover i's slope and the direction its ground rises towards (rover table columns
-    SLOPE, FALL_COS, FALL_SIN) from the height field ``heights`` under its wheels now
+    SLOPE, FALL_COS, FALL_SIN) from its height field under its wheels now: map
+    ``rover[i, MAP]`` of ``heights`` (maps, ny, nx)
     (:func:`~rover_gym.terrain.heightfield.local_ground`); returns whether a wheel is off
     the map."""
     slope, fall_cos, fall_sin, off_map = local_ground(
-        heights, cfg[Cfg.HF_X0], cfg[Cfg.HF_Y0], cfg[Cfg.HF_CELL], y[i, 0], y[i, 1], y[i, 2],
-        geom[Geom.WHEEL_X], geom[Geom.WHEEL_Y],
+        heights[int(rover[i, Rover.MAP])], cfg[Cfg.HF_X0], cfg[Cfg.HF_Y0], cfg[Cfg.HF_CELL],
+        y[i, 0], y[i, 1], y[i, 2], geom[Geom.WHEEL_X], geom[Geom.WHEEL_Y],
     )  # fmt: skip
     rover[i, Rover.SLOPE] = slope
     rover[i, Rover.FALL_COS] = fall_cos
