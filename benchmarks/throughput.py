@@ -45,6 +45,10 @@ the machine's speed affects every env alike):
     2x firm ground's);
 (k) a generated height field (``height_field=``, a 300 m map at 0.25 m cells) beside flat
     ground, in turn: the same two, and their ratios (target: at most 1.25x flat ground's).
+(l) generated terrain per episode (``terrain_profile=``, the default profile: a pool of 16
+    maps, 150 m square at 0.25 m cells) beside flat ground: the same two and their ratios
+    (target: 1.25x), and the peak memory of a fresh process that makes the vector env of
+    N=4096 rovers and steps it, beside the same on flat ground (target: under 2 GB).
 
 Prints a table and writes JSON (``--json PATH``). ``--quick`` uses fewer repeats and
 shorter runs. The last column says whether the performance targets are met (single step
@@ -261,6 +265,42 @@ def height_field_costs(repeats: int, number: int, steps: int, n: int = 4096) -> 
     field = generate_terrain(TerrainProfile(size=(300.0, 300.0), cell_size=0.25), 0)
     costs = _beside({"flat": {}, "field": {"height_field": field}}, repeats, number, steps, n)
     return {**costs, "map_nodes": int(field.heights.size), "map_bytes": int(field.heights.nbytes)}
+
+
+_PEAK_MEMORY = """
+import resource, sys, numpy as np, gymnasium as gym, rover_gym
+kwargs = eval(sys.argv[1]); n = int(sys.argv[2])
+vec = gym.make_vec("SlipSteerRover-v0", num_envs=n, vectorization_mode="vector_entry_point",
+                   **kwargs)
+vec.reset(seed=0); vec.action_space.seed(0)
+for _ in range(20):
+    vec.step(vec.action_space.sample())
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
+"""
+
+
+def peak_memory(kwargs: dict, n: int = 4096) -> int:
+    """The peak resident memory (bytes) of a fresh process that makes the vector env of
+    ``n`` rovers of SlipSteerRover-v0 with ``kwargs`` (a literal dict), resets it and steps
+    it 20 times (Linux's ru_maxrss)."""
+    done = subprocess.run([sys.executable, "-c", _PEAK_MEMORY, repr(kwargs), str(n)],
+                          capture_output=True, text=True, check=True)  # fmt: skip
+    return int(done.stdout.split()[-1])
+
+
+def generated_terrain_costs(repeats: int, number: int, steps: int, n: int = 4096,
+                            profile: dict | None = None) -> dict:  # fmt: skip
+    """(l): :func:`_beside` of generated terrain (``terrain_profile=``, the default profile
+    unless ``profile``) and flat ground, the pool's size, and :func:`peak_memory` of both."""
+    from rover_gym.terrain import TerrainProfile, terrain_pool
+
+    profile = {} if profile is None else profile
+    kinds = {"flat": {}, "generated": {"terrain_profile": profile}}
+    costs = _beside(kinds, repeats, number, steps, n)
+    pool = terrain_pool(TerrainProfile(**profile))
+    memory = {k: peak_memory(kw, n) for k, kw in kinds.items()}
+    return {**costs, "maps": len(pool), "pool_bytes": int(pool.heights.nbytes),
+            "peak_memory_bytes": memory}  # fmt: skip
 
 
 def ppo_fps(timesteps: int) -> dict:
@@ -786,6 +826,8 @@ def _run(args) -> int:
     mppi = mppi_step_time(repeats)
     soil = soil_costs(3 * repeats, 200 if args.quick else 1000, 5 if args.quick else 20)
     field = height_field_costs(3 * repeats, 200 if args.quick else 1000, 5 if args.quick else 20)
+    generated = generated_terrain_costs(3 * repeats, 200 if args.quick else 1000,
+                                        5 if args.quick else 20)  # fmt: skip
     pend = single["Pendulum-v1"]
     print(f"{'measurement':<46} {'value':>14} {'vs peer':>10}  target")
     for name in single:
@@ -879,6 +921,16 @@ def _run(args) -> int:
                   ("flat", "flat ground"), 1.25, "<= 1.25x flat")  # fmt: skip
     print(f"    (the map: {field['map_nodes']:,} nodes, {field['map_bytes'] / 2**20:.1f} MiB, "
           "one array every rover shares)")  # fmt: skip
+    _print_beside("(l) generated terrain", generated, ("generated", "generated terrain"),
+                  ("flat", "flat ground"), 1.25, "<= 1.25x flat")  # fmt: skip
+    memory = generated["peak_memory_bytes"]
+    print(f"{'    generated terrain: peak memory, N=4096':<46} "
+          f"{memory['generated'] / 2**30:>12.2f} GiB "
+          f"{memory['generated'] / memory['flat']:>9.2f}x  "
+          f"{_verdict(memory['generated'] < 2e9, 'under 2 GB')}")  # fmt: skip
+    print(f"{'    flat ground: peak memory, N=4096':<46} {memory['flat'] / 2**30:>12.2f} GiB")
+    print(f"    (the pool: {generated['maps']} maps, {generated['pool_bytes'] / 2**20:.1f} MiB, "
+          "shared by every rover)")  # fmt: skip
     if args.json:
         write_json(
             args.json,
@@ -895,6 +947,7 @@ def _run(args) -> int:
                 "compile_s": compiled,
                 "soil": soil,
                 "height_field": field,
+                "generated_terrain": generated,
                 "mppi_step": mppi,
                 "python": platform.python_version(),
                 "numpy": np.__version__,
