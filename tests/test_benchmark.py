@@ -67,6 +67,38 @@ def test_scenario_grid():
     assert min(speeds) == 0.2 and max(speeds) > 1.0
     sloped = bench.scenarios(names={"turn_on_10deg"}, vehicles=("lrv",))
     assert {(veh, sc.name) for veh, sc, _ in sloped} == {("lrv", "turn_on_10deg")}
+    # the uneven-terrain family runs only when named
+    assert not names & {s.name for s in bench.TERRAIN_SCENARIOS}
+    rough = bench.scenarios(names={"rough_flat"})
+    assert {veh for veh, _, _ in rough} == {"mer", "lrv"}
+    assert {sc.name for _, sc, _ in rough} == {"rough_flat"}
+    assert all("terrain_profile" in sc.env_kwargs for _, sc, _ in rough)
+
+
+def test_a_case_on_generated_terrain_is_certified_on_its_episode_s_map():
+    # each seed's episode has its own map: the case's certificate is the worst of the
+    # certificates on those maps (feasibility.certify given each map), with the slope
+    # the map's, not the env's slope_deg; on another map the path certifies otherwise
+    from rover_gym.analysis.feasibility import certify
+
+    rough = {"size": (60.0, 60.0), "roughness": 0.08, "crater_density": 2.0}
+    env = gym.make("SlipSteerRover-v0", task="random", path_length=20.0, target_speed=1.0,
+                   terrain_profile=rough, terrain_maps=4)  # fmt: skip
+    base, seeds = env.unwrapped, (10_000, 10_001)
+    got = bench.certify_case(env, seeds)
+    maps, margins = [], []
+    for seed in seeds:
+        env.reset(seed=seed)
+        maps.append(int(base.core.table[0, -1]))
+        path = base.core.paths.path(0)
+        own = certify(
+            MER, "slip", path, 1.0, 0.0, height_field=base.core.terrain_pool.field(maps[-1])
+        )
+        margins.append(own.margin)
+        other = base.core.terrain_pool.field((maps[-1] + 1) % 4)
+        assert certify(MER, "slip", path, 1.0, 0.0, height_field=other).margin != own.margin
+    assert len(set(maps)) == 2
+    assert got["friction_margin"] == min(margins)
 
 
 @pytest.mark.parametrize(
@@ -151,6 +183,31 @@ def test_point_turns_run_alone_and_reach_the_report(tmp_path):
     assert bench.point_turn_table(turns).count("\n") == len(turns) + 1
 
 
+def test_a_recorded_trace_is_the_first_seed_s_episode_on_its_own_path_and_map():
+    # the plots draw each controller's first episode over its reference path: with several
+    # seeds the env has moved on to the last seed's path (the random task: another path
+    # from the same origin) and, on generated terrain, map; the trace holds the first's
+    from benchmarks.steering.run import run_benchmark
+
+    small = {"size": (40.0, 40.0), "cell_size": 0.5}
+    kwargs = {"task": "random", "path_length": 10.0, "terrain_profile": small}
+    sc = bench.Scenario("rough", kwargs, 5.0, seeds=(10_000, 10_001))
+    _, traces = run_benchmark([("mer", sc, 1.0)], None, progress=lambda m: None, mppi=None,
+                              pretrained=False)  # fmt: skip
+    lqr = [t for t in traces if t["controller"] == "lqr"]
+    assert len(lqr) == 2
+    for t in lqr:
+        env = gym.make(bench.cases.ENV_IDS[t["mode"]], path_length=10.0, terrain_profile=small)
+        env.reset(seed=10_000)
+        path = env.unwrapped.core.paths.path(0)
+        np.testing.assert_array_equal(t["path_x"], path.x)
+        np.testing.assert_array_equal(
+            t["ground"].heights, env.unwrapped.episode_height_field().heights
+        )
+        end = np.hypot(*(t["states"][-1, :2] - (path.x[-1], path.y[-1])))
+        assert end < 0.5  # lqr drove to this path's end
+
+
 def test_a_path_scenario_is_the_users_path_on_its_slope(tmp_path):
     route = tmp_path / "hill.csv"
     route.write_text("0,0\n20,0\n")
@@ -227,6 +284,14 @@ def test_throughput_measurements_are_positive_and_the_default_substep_is_accurat
     for kind in ("flat", "field"):
         assert 0.0 < field["single_step_s"][kind] < 1.0
         assert field["vector_4096_steps_per_s"][kind] > 0.0
+    small = {"size": (40.0, 40.0), "cell_size": 0.5}  # 81 x 81 nodes
+    terrain = throughput.generated_terrain_costs(repeats=1, number=10, steps=2, n=64,
+                                                 profile=small)  # fmt: skip
+    assert terrain["maps"] == 16 and terrain["pool_bytes"] == 16 * 81 * 81 * 8
+    for kind in ("flat", "generated"):
+        assert 0.0 < terrain["single_step_s"][kind] < 1.0
+        assert terrain["vector_4096_steps_per_s"][kind] > 0.0
+        assert 50 * 2**20 < terrain["peak_memory_bytes"][kind] < 2e9  # a Python with numba
 
 
 def test_the_warm_comparison_runs_each_checkout_s_own_package(tmp_path):

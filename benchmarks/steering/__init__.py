@@ -17,7 +17,9 @@ the others as the model-predictive bound.
 Scenarios: circles of 5 m and 20 m, straight traverses of 10 and 15 degree side slopes, a
 traverse-and-turn on a 10 degree slope, a figure-eight, a slalom and seeded random paths, at
 0.2 m/s, 1 m/s and near the friction limit (V^2/R = 0.6 mu_y g on the scenario's tightest
-radius, capped at 2.5 m/s).
+radius, capped at 2.5 m/s). The uneven-terrain family (:data:`TERRAIN_SCENARIOS`, run only
+when ``--scenarios`` names it): seeded random paths over generated terrain, level or on a
+10 degree mean slope, each seed on its own map, certified on that map.
 
 Also the kinematic-prediction experiment: with the steering held, how far the path the
 dynamic model produces lies from the path the kinematic model predicts after 10 m, on flat
@@ -35,6 +37,7 @@ from .cases import (
     BAR,
     MPPI_DEFAULTS,
     SCENARIOS,
+    TERRAIN_SCENARIOS,
     Scenario,
     certify_case,
     path_scenario,
@@ -49,6 +52,7 @@ from .run import PRETRAINED_IDS, run_benchmark
 __all__ = [
     "Scenario",
     "SCENARIOS",
+    "TERRAIN_SCENARIOS",
     "scenarios",
     "path_scenario",
     "certify_case",

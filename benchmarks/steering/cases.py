@@ -40,6 +40,19 @@ SCENARIOS = (
 )
 
 
+# the uneven-terrain family (``--scenarios rough_flat,rough_10deg``, apart from the default
+# grid): seeded random paths over generated terrain (the default TerrainProfile: fractal
+# roughness and craters), level on average or on a 10 degree mean slope; every seed's
+# episode draws its own map of the env's pool, and its certificate is taken on that map
+_SEEDS = (10_000, 10_001, 10_002)
+_ROUGH = {"task": "random", "path_length": 40.0}
+_TILTED = {"mean_slope": math.radians(10.0)}
+TERRAIN_SCENARIOS = (
+    Scenario("rough_flat", {**_ROUGH, "terrain_profile": {}}, 5.0, _SEEDS),
+    Scenario("rough_10deg", {**_ROUGH, "terrain_profile": _TILTED}, 5.0, _SEEDS),
+)
+
+
 def speeds_for(scenario: Scenario, vehicle) -> list[float]:
     """0.2 m/s, 1 m/s and near the friction limit on the scenario's tightest radius."""
     near = math.sqrt(0.6 * vehicle.mu_y_max * vehicle.gravity * scenario.tightest_radius)
@@ -48,7 +61,8 @@ def speeds_for(scenario: Scenario, vehicle) -> list[float]:
 
 def scenarios(quick: bool = False, names=None, vehicles=("mer", "lrv")):
     """(vehicle, scenario, speed) triples: the full grid (optionally only the scenarios
-    ``names`` and the presets ``vehicles``) or the quick subset."""
+    ``names``, of :data:`SCENARIOS` and :data:`TERRAIN_SCENARIOS`, and the presets
+    ``vehicles``) or the quick subset."""
     from rover_gym.physics.vehicles import get
 
     if quick:
@@ -60,6 +74,7 @@ def scenarios(quick: bool = False, names=None, vehicles=("mer", "lrv")):
                 out.append(("mer", sc, 1.0))
         return out
     chosen = [sc for sc in SCENARIOS if names is None or sc.name in names]
+    chosen += [sc for sc in TERRAIN_SCENARIOS if names is not None and sc.name in names]
     return [(veh, sc, v) for veh in vehicles for sc in chosen for v in speeds_for(sc, get(veh))]
 
 
@@ -87,7 +102,8 @@ def path_length(env) -> float:
 
 def certify_case(env, seeds) -> dict:
     """The feasibility certificate of an env's case (its vehicle, steering, path, target
-    speed, slope, terrain and, on soil, the motors' limits), the worst over the episodes of
+    speed, slope or height field, terrain and, on soil, the motors' limits), the worst over
+    the episodes of
     ``seeds``: ``verdict``
     (``feasible`` / ``marginal`` / ``infeasible``), ``friction_margin`` (1 - peak friction
     use, NaN when infeasible) and ``open_loop_stable``."""
@@ -102,10 +118,12 @@ def certify_case(env, seeds) -> dict:
     worst = None
     for seed in seeds:
         env.reset(seed=seed)
+        field = base.episode_height_field()  # uneven ground: the episode's map sets the slope
+        slope = float(base.core.slope[0]) if field is None else 0.0
         cert = certify(
             cfg.vehicle, cfg.steering, base.core.paths.path(0), float(base.core.target_speed[0]),
-            float(base.core.slope[0]), cfg.steer_mode, cfg.max_steer_angle, cfg.interaction,
-            terrain=cfg.terrain, drive_limits=limits,
+            slope, cfg.steer_mode, cfg.max_steer_angle, cfg.interaction, terrain=cfg.terrain,
+            drive_limits=limits, height_field=field,
         )  # fmt: skip
         if (
             worst is None

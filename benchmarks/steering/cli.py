@@ -12,7 +12,14 @@ from pathlib import Path
 from rover_gym.commands.cli import ArgumentParser
 from rover_gym.files import atomic_write
 
-from .cases import MPPI_DEFAULTS, SCENARIOS, path_scenario, scenarios, speeds_for
+from .cases import (
+    MPPI_DEFAULTS,
+    SCENARIOS,
+    TERRAIN_SCENARIOS,
+    path_scenario,
+    scenarios,
+    speeds_for,
+)  # fmt: skip
 from .kinematic import kinematic_prediction
 from .point_turns import POINT_TURNS, point_turn_table, run_point_turns
 from .reporting import (
@@ -59,7 +66,8 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--scenarios",
         default=None,
-        help="comma-separated subset, e.g. traverse_10deg,turn_on_10deg",
+        help="comma-separated subset, e.g. traverse_10deg,turn_on_10deg; the uneven-terrain "
+        "family rough_flat,rough_10deg runs only when named",
     )
     parser.add_argument(
         "--path",
@@ -189,7 +197,7 @@ def main(argv=None) -> int:
             user_path = path_scenario(args.path, args.slope_deg)
         except ValueError as err:
             parser.error(f"--path {args.path}: {err}")
-    known = {sc.name for sc in SCENARIOS}
+    known = {sc.name for sc in SCENARIOS + TERRAIN_SCENARIOS}
     names = None if args.scenarios is None else set(args.scenarios.split(","))
     if names is not None and (not names or names - known):
         parser.error(f"--scenarios must be among {', '.join(sorted(known))}")

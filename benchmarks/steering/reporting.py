@@ -33,6 +33,22 @@ def plot_style(controller: str) -> dict:
     return {"color": f"C{index % 10}", "linestyle": ("-", "--", "-.", ":")[index // 10 % 4]}
 
 
+def _ground_under(ax, field, traces: list[dict], margin: float = 3.0) -> None:
+    """The height field ``field`` under a path plot, hill-shaded as the env's frames draw
+    it (:func:`rover_gym.envs.render.ground_shading`), over the square that holds the
+    reference path and the ``traces``' trajectories with ``margin`` (m) around them."""
+    from rover_gym.envs.render import ground_shading
+
+    xs = np.concatenate([traces[0]["path_x"], *(t["states"][:, 0] for t in traces)])
+    ys = np.concatenate([traces[0]["path_y"], *(t["states"][:, 1] for t in traces)])
+    cx, cy = 0.5 * (xs.min() + xs.max()), 0.5 * (ys.min() + ys.max())
+    width = max(np.ptp(xs), np.ptp(ys)) + 2 * margin
+    rgb = ground_shading(field, cx, cy, width, 400)
+    half = 0.5 * width
+    ax.imshow(rgb, extent=(cx - half, cx + half, cy - half, cy + half), origin="upper",
+              zorder=0)  # fmt: skip
+
+
 def plots(out: Path, rows: list[dict], traces: list[dict]) -> list[Path]:
     import matplotlib
 
@@ -51,6 +67,8 @@ def plots(out: Path, rows: list[dict], traces: list[dict]) -> list[Path]:
         fig, axes = plt.subplots(len(modes), 2, figsize=(12, 4.5 * len(modes)), squeeze=False)
         for (ax_path, ax_err), mode in zip(axes, modes, strict=True):
             of_mode = [t for t in sel if t["mode"] == mode]
+            if of_mode[0].get("ground") is not None:
+                _ground_under(ax_path, of_mode[0]["ground"], of_mode)
             ax_path.plot(of_mode[0]["path_x"], of_mode[0]["path_y"], "k--", lw=1.5,
                          label="reference")  # fmt: skip
             for t in of_mode:
@@ -60,7 +78,9 @@ def plots(out: Path, rows: list[dict], traces: list[dict]) -> list[Path]:
                 ax_err.plot(t["time"][1:], t["cross_track"], lw=1.2, label=t["controller"],
                             **style)  # fmt: skip
             ax_path.set_xlabel("X (m)")
-            ax_path.set_ylabel("Y (m, up-slope)")
+            ax_path.set_ylabel(
+                "Y (m)" if of_mode[0].get("ground") is not None else "Y (m, up-slope)"
+            )
             ax_path.set_aspect("equal", adjustable="datalim")
             ax_path.set_title(f"{vehicle} {scenario} at {speed:g} m/s, {mode} steering: paths")
             ax_path.legend(fontsize=7)

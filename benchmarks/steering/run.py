@@ -225,8 +225,9 @@ def run_case(job) -> tuple[list, list]:
                            strict=True))  # fmt: skip
             row, episodes = case_row(key, policy, run_env, scenario.seeds, certificate, record)
             rows.append(row)
-            if record:
+            if record:  # the first seed's episode, its path and (uneven ground) its map
                 ep = episodes[0]
+                run_env.reset(seed=scenario.seeds[0])
                 path = run_env.unwrapped.core.paths.path(0)
                 traces.append(
                     {
@@ -236,6 +237,7 @@ def run_case(job) -> tuple[list, list]:
                         "time": ep["time"],
                         "path_x": path.x,
                         "path_y": path.y,
+                        "ground": run_env.unwrapped.episode_height_field(),
                     }
                 )
     return rows, traces
