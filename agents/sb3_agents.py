@@ -59,6 +59,7 @@ _RUN_KEYS = {
     "policy_kwargs",
     "noise_type",
     "noise_std",
+    "residual",
 }
 
 
@@ -144,13 +145,20 @@ def normalize_options(normalize) -> dict | None:
 
 
 def make_training_env(
-    env_id: str, n_envs: int, seed: int, env_kwargs: dict, normalize=True, gamma: float = 0.99
-):
-    """The batched SB3 VecEnv (one numpy core for all n_envs rovers), monitored and, unless
+    env_id: str, n_envs: int, seed: int, env_kwargs: dict, normalize=True, gamma: float = 0.99,
+    residual=None,
+):  # fmt: skip
+    """The batched SB3 VecEnv (one numpy core for all n_envs rovers), with ``residual``
+    settings (a controller name or :func:`agents.residual.residual_settings`' dict) a
+    :class:`~agents.residual.VecResidual` over a controller, monitored and, unless
     ``normalize`` is false, wrapped in VecNormalize (see :func:`normalize_options`)."""
 
     options = normalize_options(normalize)
     env = make_sb3_vec_env(env_id, n_envs, seed=seed, **env_kwargs)
+    if residual is not None:
+        from .residual import VecResidual
+
+        env = VecResidual(env, env_id, env_kwargs, residual)
     env = VecMonitor(env, info_keywords=("success",))
     if options is not None:
         env = VecNormalize(env, gamma=gamma, **options)
@@ -219,8 +227,9 @@ def load_agent(path: str | os.PathLike, algo: str | None = None, device: str = "
     """Load a saved model (``.zip``) with the VecNormalize statistics saved beside it.
 
     Returns :class:`~agents.evaluation.NormalizedPolicy`, with the env id and env kwargs of
-    the ``config.yml`` of the run folder (its ``make_env``). ``algo`` defaults to that
-    file's, else PPO.
+    the ``config.yml`` of the run folder (its ``make_env``), or for a residual run (its
+    ``config.yml`` has ``residual``) :class:`~agents.residual.ResidualPolicy`, which rebuilds
+    the controller from the saved settings. ``algo`` defaults to that file's, else PPO.
     """
 
     path = Path(path)
@@ -241,6 +250,10 @@ def load_agent(path: str | os.PathLike, algo: str | None = None, device: str = "
         vecnormalize.norm_reward = False
     name = f"{algo}:{path.parent.name}"
     env_id, env_kwargs = config.get("env"), config.get("env_kwargs")
+    if config.get("residual") is not None:
+        from .residual import ResidualPolicy
+
+        return ResidualPolicy(model, vecnormalize, name, env_id, env_kwargs, config["residual"])
     return NormalizedPolicy(model, vecnormalize, name, env_id=env_id, env_kwargs=env_kwargs)
 
 

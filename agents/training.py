@@ -12,6 +12,7 @@ Examples::
     rover-train --env ConventionalSteerRover-v0 --timesteps 200000 --seed 3
     rover-train --env-kwargs '{"vehicle": "lrv"}' --output runs/lrv
     rover-train --resume runs/lrv                     # continue from its last checkpoint
+    rover-train --residual lqr --timesteps 500000     # learn a correction to lqr's action
     rover-train --eval-only --model runs/lrv/model.zip --video
 
 ``--eval-only`` evaluates on the env id, env kwargs and algorithm of the model's run
@@ -74,6 +75,20 @@ def build_parser(prog: str | None = None) -> ArgumentParser:
         "--torch-threads", type=int, default=None,
         help="torch's threads (default: the cores the process may run on)",
     )  # fmt: skip
+    p.add_argument(
+        "--residual",
+        default=None,
+        metavar="NAME",
+        help="learn a correction to this controller's action (for example lqr); the "
+        "hyperparameter entry's residual settings otherwise",
+    )
+    p.add_argument(
+        "--residual-scale",
+        type=float,
+        default=None,
+        metavar="S",
+        help="with a residual: the largest correction, in action units (default 0.25)",
+    )
     p.add_argument("--checkpoint-every", type=int, default=50_000)
     p.add_argument("--eval-every", type=int, default=100_000, help="periodic evaluation (steps)")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -157,6 +172,27 @@ def _validate(args, fail) -> tuple[dict, dict | None]:
             params = sb3_agents.load_hyperparams(args.algo, args.env, args.hyperparams)
         except (ValueError, yaml.YAMLError) as exc:
             fail(f"--hyperparams: {exc}")
+    if (args.residual is not None or args.residual_scale is not None) and (
+        args.eval_only or args.resume
+    ):
+        fail("--residual and --residual-scale apply to a new training run (a run's residual "
+             "settings are in its config.yml)")  # fmt: skip
+    if params is not None:
+        residual = params.get("residual")
+        if args.residual is not None:
+            residual = {"controller": args.residual}
+        if args.residual_scale is not None:
+            if residual is None:
+                fail("--residual-scale needs --residual NAME (or an entry's residual settings)")
+            residual = {**({"controller": residual} if isinstance(residual, str) else residual),
+                        "scale": args.residual_scale}  # fmt: skip
+        if residual is not None:
+            from .residual import residual_settings
+
+            try:
+                params["residual"] = residual_settings(residual, steering_of(args.env))
+            except ValueError as exc:
+                fail(f"--residual: {exc}")
     env_kwargs = {}
     if args.env_kwargs is not None:
         try:
@@ -278,6 +314,7 @@ def train(args, env_kwargs: dict, params: dict | None = None) -> int:
             "env_kwargs": env_kwargs,
             "hyperparams": params,
             "device": args.device,
+            "residual": params.get("residual"),  # load_agent rebuilds the controller from it
         }
         write_text(out / "config.yml", yaml.safe_dump(config, sort_keys=False))
         # torch's thread count too: its reductions split by thread, so the trained weights
@@ -288,8 +325,9 @@ def train(args, env_kwargs: dict, params: dict | None = None) -> int:
         fh.write(shlex.join([sys.executable, *sys.argv]) + "\n")
     n_envs = int(params.get("n_envs", 8))
     gamma = float(params.get("gamma", 0.99))
+    residual = params.get("residual")
     env = sb3_agents.make_training_env(
-        args.env, n_envs, args.seed, env_kwargs, params.get("normalize", True), gamma
+        args.env, n_envs, args.seed, env_kwargs, params.get("normalize", True), gamma, residual
     )
     if resume is not None:
         model, env = _restore(args.algo, resume, env, args.device)
@@ -298,7 +336,7 @@ def train(args, env_kwargs: dict, params: dict | None = None) -> int:
             args.algo, env, params, args.seed, args.device, tensorboard_log=str(out / "tb")
         )
     eval_env = sb3_agents.make_training_env(
-        args.env, 4, EVAL_SEED, env_kwargs, params.get("normalize", True), gamma
+        args.env, 4, EVAL_SEED, env_kwargs, params.get("normalize", True), gamma, residual
     )
     if hasattr(eval_env, "training"):
         eval_env.training, eval_env.norm_reward = False, False

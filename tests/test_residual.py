@@ -98,3 +98,53 @@ def test_bad_settings_are_refused(kwargs, match):
     env.reset(seed=0)
     with pytest.raises(ValueError, match="finite"):
         env.step(np.array([math.nan, 0.0], np.float32))
+
+
+def test_the_batched_residual_env_is_the_wrapper_rover_by_rover():
+    # VecResidual over the SB3 batch env against ResidualWrapper over single envs of the
+    # vector env's seeds (seed + i): the same observations (controller action appended),
+    # rewards and ends, with random corrections, across episode ends (autoreset)
+    from agents.residual import VecResidual
+    from rover_gym.envs.sb3 import make_sb3_vec_env
+
+    n, kwargs = 3, dict(task="random", path_length=8.0, max_episode_steps=40)
+    vec = VecResidual(make_sb3_vec_env("SlipSteerRover-v0", n, seed=7, **kwargs),
+                      "SlipSteerRover-v0", kwargs, {"controller": "lqr", "scale": 0.5})  # fmt: skip
+    singles = [ResidualWrapper(gym.make("SlipSteerRover-v0", **kwargs), "lqr", 0.5)
+               for _ in range(n)]  # fmt: skip
+    obs = vec.reset()
+    single_obs = [env.reset(seed=7 + i)[0] for i, env in enumerate(singles)]
+    np.testing.assert_array_equal(obs, np.stack(single_obs))
+    rng, ends = np.random.default_rng(0), 0
+    for _ in range(60):
+        corrections = rng.uniform(-1, 1, (n, 2)).astype(np.float32)
+        obs, rewards, dones, infos = vec.step(corrections)
+        for i, env in enumerate(singles):
+            o, r, term, trunc, _ = env.step(corrections[i])
+            if term or trunc:
+                np.testing.assert_array_equal(infos[i]["terminal_observation"], o)
+                o, _ = env.reset()
+                ends += 1
+            assert dones[i] == (term or trunc)
+            np.testing.assert_array_equal(obs[i], o)
+            assert rewards[i] == np.float32(r)
+    assert ends >= n  # every rover's episode ended at least once
+
+
+def test_a_zero_correction_of_the_batched_env_runs_the_controller():
+    from agents.residual import VecResidual
+    from rover_gym.envs.sb3 import make_sb3_vec_env
+
+    kwargs = dict(task="circle", max_episode_steps=50)
+    plain = make_sb3_vec_env("ConventionalSteerRover-v0", 2, seed=1, **kwargs)
+    vec = VecResidual(make_sb3_vec_env("ConventionalSteerRover-v0", 2, seed=1, **kwargs),
+                      "ConventionalSteerRover-v0", kwargs, "lqr")  # fmt: skip
+    ctrl = make_controller("lqr", gym.make("ConventionalSteerRover-v0", **kwargs))
+    obs, got = plain.reset(), vec.reset()
+    state, start = None, np.ones(2, dtype=bool)
+    for _ in range(30):
+        action, state = ctrl.predict(obs, state=state, episode_start=start)
+        np.testing.assert_array_equal(got[:, -2:], action)
+        obs, _, start, _ = plain.step(action)
+        got, *_ = vec.step(np.zeros((2, 2), np.float32))
+        np.testing.assert_array_equal(got[:, :-2], obs)

@@ -291,6 +291,12 @@ def test_eval_only_evaluates_on_the_env_id_and_algorithm_of_the_model_s_run(tmp_
         ["--eval-only"],
         ["--resume", "/nonexistent/run"],
         ["--hyperparams", "/nonexistent.yml"],
+        ["--residual", "nope"],
+        ["--residual", "kinematic_ackermann"],
+        ["--residual", "mppi"],
+        ["--residual", "lqr", "--residual-scale", "3"],
+        ["--residual-scale", "0.5"],
+        ["--residual", "lqr", "--resume", "/nonexistent/run"],
     ],
 )
 def test_bad_arguments_exit_2_with_one_line(args):
@@ -427,3 +433,36 @@ def test_evaluation_uses_the_saved_statistics_and_never_updates_them(tmp_path):
     for key in ("rms_cross_track", "max_cross_track", "peak_friction", "completed"):
         assert got[key] == pytest.approx(case[key], rel=1e-12), key
     assert agent.vecnormalize.obs_rms.count == count
+
+
+def test_a_residual_run_saves_its_controller_and_loads_as_a_policy_of_the_plain_env(tmp_path):
+    # train.py --residual lqr: the run's config keeps the settings, and load_agent rebuilds
+    # the controller: its action on the plain env's observation is the controller's plus
+    # the scaled correction the model gives for the observation followed by that action
+    from agents import make_controller
+    from agents.residual import ResidualPolicy, residual_action
+
+    hp, out = _hyperparams(tmp_path, "ppo"), tmp_path / "residual"
+    residual = ("--residual", "lqr", "--residual-scale", "0.4")
+    _train("--env", "SlipSteerRover-v0", "--timesteps", "256", "--hyperparams", str(hp),
+           "--output", str(out), "--no-eval", *residual)  # fmt: skip
+    config = yaml.safe_load((out / "config.yml").read_text())
+    assert config["residual"] == {"controller": "lqr", "scale": 0.4, "controller_kwargs": {}}
+    agent = sb3_agents.load_agent(out / "model.zip")
+    assert isinstance(agent, ResidualPolicy) and agent.settings == config["residual"]
+    env = agent.make_env()
+    ctrl = make_controller("lqr", env)
+    obs, _ = env.reset(seed=4)
+    assert agent.observation_size == obs.size == agent.model.observation_space.shape[0] - 2
+    agent.reset()
+    state, start = None, np.array([True])
+    for _ in range(20):
+        action, _ = agent.predict(obs, episode_start=start)
+        command, state = ctrl.predict(obs, state=state, episode_start=start)
+        augmented = agent.vecnormalize.normalize_obs(np.concatenate([obs, command]))
+        correction, _ = agent.model.predict(augmented, deterministic=True)
+        np.testing.assert_array_equal(action, residual_action(command, correction, 0.4))
+        start = np.array([False])
+        obs, *_ = env.step(action)
+    with pytest.raises(ValueError, match="make_env"):
+        agent.predict(np.zeros(obs.size + 1, np.float32))
