@@ -12,6 +12,9 @@ same command is reused. The rows of every run's evaluation go to ``DIR/runs.csv`
 per env, algorithm, seed, path group and policy), the input of ``python -m
 benchmarks.stats DIR/runs.csv --by algo,policy --task env,group``.
 
+``--residual NAME [--residual-scale S]`` trains residual agents over a controller
+(``train.py --residual``) into ``DIR/<id>_<algo>+<NAME>``, their rows under that ``algo``.
+
 ``--serial`` runs the same tasks one after another in this process's children, without Ray:
 the reference its results are tested equal to.
 """
@@ -45,14 +48,28 @@ __all__ = [
 ]
 
 
-def _command(env_id, algo, seed, out, n_timesteps, eval_episodes, threads) -> list[str]:
+def _command(env_id, algo, seed, out, n_timesteps, eval_episodes, threads,
+             residual=None) -> list[str]:  # fmt: skip
     cmd = train_command(
         env_id, algo, seed, "--output", out, "--eval-episodes", eval_episodes,
         "--torch-threads", threads, "--no-progress", "--eval-every", 10**12,
     )  # fmt: skip
     if n_timesteps is not None:
         cmd += ["--timesteps", str(n_timesteps)]
+    if residual is not None:
+        name, scale = residual
+        cmd += ["--residual", name] + ([] if scale is None else ["--residual-scale", str(scale)])
     return cmd
+
+
+def variant(algo: str, residual=None) -> str:
+    """The grid's name of an algorithm run (its runs.csv ``algo`` column and folder):
+    ``ppo``, or ``ppo+lqr`` for a residual agent over ``lqr`` (``ppo+lqr@0.5`` at a
+    correction scale of 0.5)."""
+    if residual is None:
+        return algo
+    name, scale = residual
+    return f"{algo}+{name}" + ("" if scale is None else f"@{scale:g}")
 
 
 def _node_id() -> str | None:
@@ -70,7 +87,7 @@ def train_and_evaluate(job: dict) -> dict:
     pid that ran it and whether the run was reused."""
     out = Path(job["out"])
     cmd = _command(job["env"], job["algo"], job["seed"], out, job["n_timesteps"],
-                   job["eval_episodes"], job["threads"])  # fmt: skip
+                   job["eval_episodes"], job["threads"], job.get("residual"))  # fmt: skip
     marker = out / "grid_command.json"
     done_before = marker.is_file() and json.loads(marker.read_text()) == cmd[1:]
     if done_before and (out / "eval.csv").is_file():
@@ -94,11 +111,16 @@ def train_and_evaluate(job: dict) -> dict:
     return {**job, "pid": os.getpid(), "node": _node_id(), "reused": False}
 
 
-def jobs_of(env_ids, algos, seeds, out: Path, n_timesteps=None, eval_episodes=10, threads=1):
-    """The grid's jobs, one per (env id, algorithm, seed), in that order."""
+def jobs_of(env_ids, algos, seeds, out: Path, n_timesteps=None, eval_episodes=10, threads=1,
+            residual=None):  # fmt: skip
+    """The grid's jobs, one per (env id, algorithm, seed), in that order; ``residual``
+    (controller name, scale or None) trains residual agents over that controller, in
+    folders and under an ``algo`` of :func:`variant`'s name."""
     return [
-        {"env": e, "algo": a, "seed": s, "out": str(out / f"{e}_{a}" / f"s{s}"),
-         "n_timesteps": n_timesteps, "eval_episodes": eval_episodes, "threads": threads}
+        {"env": e, "algo": a, "seed": s,
+         "out": str(out / f"{e}_{variant(a, residual)}" / f"s{s}"),
+         "n_timesteps": n_timesteps, "eval_episodes": eval_episodes, "threads": threads,
+         "residual": residual, "variant": variant(a, residual)}
         for e in env_ids for a in algos for s in seeds
     ]  # fmt: skip
 
@@ -154,7 +176,8 @@ def collect(jobs: list[dict]) -> list[dict]:
     for job in jobs:
         with open(Path(job["out"]) / "eval.csv", newline="") as fh:
             for r in csv.DictReader(fh):
-                rows.append({"env": job["env"], "algo": job["algo"], "seed": job["seed"], **r})
+                algo = job.get("variant", job["algo"])
+                rows.append({"env": job["env"], "algo": algo, "seed": job["seed"], **r})
     return rows
 
 
@@ -195,6 +218,14 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--retries", type=int, default=2, help="retries of a task whose worker dies"
     )
+    parser.add_argument(
+        "--residual", default=None, metavar="NAME",
+        help="train residual agents over this controller (train.py --residual)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--residual-scale", type=float, default=None, metavar="S",
+        help="with --residual: the largest correction (train.py's default otherwise)",
+    )  # fmt: skip
     parser.add_argument("--serial", action="store_true", help="no Ray: one task after another")
     parser.add_argument("--out", required=True, help="the grid's folder")
     args = parser.parse_args(argv)
@@ -219,9 +250,25 @@ def main(argv=None) -> int:
         parser.error("--serial runs without Ray: no --address")
     if not args.serial:
         check_ray(args.address, parser.error)
+    residual = None
+    if args.residual is not None:
+        from agents.residual import residual_settings
+        from rover_gym.envs.rover_env import steering_of
+
+        for env_id in env_ids:  # checked here, not in every task's train.py
+            try:
+                residual_settings({"controller": args.residual,
+                                   **({} if args.residual_scale is None
+                                      else {"scale": args.residual_scale})},
+                                  steering_of(env_id))  # fmt: skip
+            except ValueError as exc:
+                parser.error(f"--residual for {env_id}: {exc}")
+        residual = (args.residual, args.residual_scale)
+    elif args.residual_scale is not None:
+        parser.error("--residual-scale needs --residual NAME")
     out = parser.make_output_folder("--out", args.out).resolve()
     jobs = jobs_of(env_ids, algos, seeds, out, args.n_timesteps, args.eval_episodes,
-                   args.cpus_per_task)  # fmt: skip
+                   args.cpus_per_task, residual)  # fmt: skip
     print(f"{len(jobs)} runs ({len(env_ids)} ids x {len(algos)} algorithms x {len(seeds)} seeds)"
           + (" serially" if args.serial else f" on Ray ({args.address or 'this machine'})"),
           flush=True)  # fmt: skip

@@ -184,3 +184,21 @@ def test_missing_ray_names_the_extra(monkeypatch, capsys, tmp_path):
         grid.main(["--seeds", "0", "--out", str(tmp_path / "g")])
     assert exc.value.code == 2
     assert "pip install -e '.[ray]'" in capsys.readouterr().err
+
+
+def test_a_residual_grid_trains_residual_agents_under_their_own_name(tmp_path):
+    # --residual: the task's train.py gets --residual, the run lands in <id>_<algo>+<name>
+    # and its rows carry that name as their algo, the agent's and the controllers' alike
+    import yaml
+
+    jobs = grid.jobs_of([ENV], ["ppo"], [0], tmp_path / "grid", 64, 1, 1, ("lqr", 0.5))
+    assert jobs[0]["out"].endswith(f"{ENV}_ppo+lqr@0.5/s0")
+    grid.run_grid(jobs, serial=True)
+    config = yaml.safe_load((Path(jobs[0]["out"]) / "config.yml").read_text())
+    assert config["residual"] == {"controller": "lqr", "scale": 0.5, "controller_kwargs": {}}
+    rows = grid.collect(jobs)
+    assert {r["algo"] for r in rows} == {"ppo+lqr@0.5"} and {"agent", "lqr"} <= {
+        r["policy"] for r in rows
+    }
+    with pytest.raises(SystemExit):
+        grid.main(["--residual", "kinematic_ackermann", "--serial", "--out", str(tmp_path / "x")])
