@@ -160,7 +160,8 @@ class VecResidual(VecEnvWrapper):
 
     Args:
         venv: the VecEnv.
-        env_id, env_kwargs: the env it batches (the controller reads its configuration).
+        env_id: the id of the env it batches (the controller reads its configuration).
+        env_kwargs: that env's keyword arguments.
         settings: the residual settings (:func:`residual_settings`).
     """
 
