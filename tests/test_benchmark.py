@@ -17,6 +17,7 @@ from agents.evaluation import run_episode, summarise
 from agents.sb3_agents import code_fingerprint
 from benchmarks import steering as bench
 from benchmarks.steering import reporting
+from rover_gym.envs.layout import Rover
 from rover_gym.physics.vehicles import MER
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -89,7 +90,7 @@ def test_a_case_on_generated_terrain_is_certified_on_its_episode_s_map():
     maps, margins = [], []
     for seed in seeds:
         env.reset(seed=seed)
-        maps.append(int(base.core.table[0, -1]))
+        maps.append(int(base.core.table[0, Rover.MAP]))
         path = base.core.paths.path(0)
         own = certify(
             MER, "slip", path, 1.0, 0.0, height_field=base.core.terrain_pool.field(maps[-1])

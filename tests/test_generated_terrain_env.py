@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import rover_gym  # noqa: F401
+from rover_gym.envs.layout import Rover
 from rover_gym.envs.sb3 import make_sb3_vec_env
 from rover_gym.terrain import TerrainProfile, generate_terrain, terrain_pool
 
@@ -48,7 +49,7 @@ def test_an_episode_on_its_map_is_the_env_on_that_map_as_a_height_field():
     env = gym.make("SlipSteerRover-v0", **KW)
     pool = env.unwrapped.core.terrain_pool
     env.reset(seed=4, options={"terrain_map": 3})
-    assert int(env.unwrapped.core.table[0, rover_gym.envs.layout.Rover.MAP]) == 3
+    assert int(env.unwrapped.core.table[0, Rover.MAP]) == 3
     got = _run(env, 60, np.random.default_rng(0))
     kw = {k: v for k, v in KW.items() if not k.startswith("terrain_")}
     ref_env = gym.make("SlipSteerRover-v0", height_field=pool.field(3), **kw)
@@ -70,12 +71,12 @@ def test_each_episode_draws_a_map_after_every_other_draw():
         _, flat_info = flat.reset(seed=seed)
         np.testing.assert_array_equal(env.unwrapped.core.paths.x, flat.unwrapped.core.paths.x)
         np.testing.assert_array_equal(info["state"][:2], flat_info["state"][:2])
-        maps.append(int(env.unwrapped.core.table[0, rover_gym.envs.layout.Rover.MAP]))
+        maps.append(int(env.unwrapped.core.table[0, Rover.MAP]))
     assert sorted(set(maps)) == list(range(5))
     # and the draw comes from the seed: numpy's integers after the same draws
     again = gym.make("SlipSteerRover-v0", **KW)
     assert [
-        int((again.reset(seed=s), again.unwrapped.core.table[0, -1])[1]) for s in range(40)
+        int((again.reset(seed=s), again.unwrapped.core.table[0, Rover.MAP])[1]) for s in range(40)
     ] == maps
 
 
@@ -86,7 +87,10 @@ def test_the_terrain_is_the_same_per_seed_in_single_vector_and_sb3_envs():
         env = gym.make("ConventionalSteerRover-v0", **KW)
         env.reset(seed=10 + i)
         singles.append(
-            (int(env.unwrapped.core.table[0, -1]), _run(env, steps, np.random.default_rng(i)))
+            (
+                int(env.unwrapped.core.table[0, Rover.MAP]),
+                _run(env, steps, np.random.default_rng(i)),
+            )
         )
     vec = gym.make_vec("ConventionalSteerRover-v0", num_envs=n,
                        vectorization_mode="vector_entry_point", **KW)  # fmt: skip
@@ -95,7 +99,7 @@ def test_the_terrain_is_the_same_per_seed_in_single_vector_and_sb3_envs():
     sb3.reset()
     for batch in (vec, sb3):
         core = batch.core if hasattr(batch, "core") else batch.unwrapped.core
-        assert [int(m) for m in core.table[:, -1]] == [m for m, _ in singles]
+        assert [int(m) for m in core.table[:, Rover.MAP]] == [m for m, _ in singles]
     assert len({m for m, _ in singles}) > 1 or n == 1
     # the vector env's rover i steps as the single env of seed 10 + i
     rngs = [np.random.default_rng(i) for i in range(n)]
@@ -194,3 +198,66 @@ def test_a_frame_on_generated_terrain_shows_the_ground():
     assert frame.shape == plain.shape == (480, 480, 3)
     corner = (slice(300, 480), slice(0, 180))  # the ground only: no rover, text or path
     assert np.ptp(plain[corner][..., 0]) == 0 and np.ptp(frame[corner][..., 0]) > 20
+
+
+def _plane_fit(field, X, Y, psi, vehicle):
+    """(slope, direction it rises towards) of the least-squares plane through a rover's
+    wheel contact heights at (X, Y, psi), by numpy's lstsq (a second route to the kernel's
+    one-pass moments)."""
+    import math
+
+    c, s = math.cos(psi), math.sin(psi)
+    wx, wy = np.asarray(vehicle.wheel_x), np.asarray(vehicle.wheel_y)
+    px, py = X + wx * c - wy * s, Y + wx * s + wy * c
+    z = field.height(px, py)
+    (gx, gy, _), *_ = np.linalg.lstsq(np.stack([px, py, np.ones_like(px)], 1), z, rcond=None)
+    return math.atan(math.hypot(gx, gy)), math.atan2(gy, gx)
+
+
+def test_the_slope_preview_observes_the_ground_ahead_along_the_heading():
+    # gravity_x_ahead, gravity_y_ahead: -sin(slope) times the sine and cosine of the heading
+    # measured from the contour line of the ground under the rover moved d ahead, against
+    # a least-squares fit by numpy; the rest of the observation is the env's without it
+    import math
+
+    kw = dict(KW, slope_preview=1.5)
+    env = gym.make("SlipSteerRover-v0", **kw)
+    plain = gym.make("SlipSteerRover-v0", **KW)
+    layout = env.unwrapped.observation_layout
+    gx_at, gy_at = layout.index("gravity_x_ahead"), layout.index("gravity_y_ahead")
+    assert gy_at == gx_at + 1 == layout.index("gravity_y") + 2
+    obs, _ = env.reset(seed=2)
+    ref, _ = plain.reset(seed=2)
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        keep = [k for k in range(obs.size) if k not in (gx_at, gy_at)]
+        np.testing.assert_array_equal(obs[keep], ref)
+        X, Y, psi = env.unwrapped.core.y[0, :3]
+        slope, rises = _plane_fit(env.unwrapped.episode_height_field(),
+                                  X + 1.5 * math.cos(psi), Y + 1.5 * math.sin(psi), psi,
+                                  env.unwrapped.vehicle)  # fmt: skip
+        from_contour = psi + math.pi / 2 - rises
+        scale = layout.elements[gx_at].divisor
+        expect = -math.sin(slope) * np.array([math.sin(from_contour), math.cos(from_contour)])
+        np.testing.assert_allclose(obs[[gx_at, gy_at]], expect / scale, atol=2e-7)
+        action = rng.uniform(-1, 1, 2).astype(np.float32)
+        obs, *_ = env.step(action)
+        ref, *_ = plain.step(action)
+
+
+def test_the_controllers_take_the_ground_ahead_where_the_env_previews_it():
+    from agents import make_controller
+
+    env = gym.make("ConventionalSteerRover-v0", slope_preview=1.0, **KW)
+    obs, _ = env.reset(seed=0)
+    ctrl = make_controller("lqr", env)
+    layout = env.unwrapped.observation_layout
+    d = ctrl._decode(obs)
+    values = layout.decode(obs, env.unwrapped.cfg.target_speed)
+    g = env.unwrapped.vehicle.gravity
+    ahead = (values[layout.index("gravity_x_ahead")], values[layout.index("gravity_y_ahead")])
+    assert d["gravity_body"] == pytest.approx((ahead[0] * g, ahead[1] * g))
+    with pytest.raises(ValueError, match="needs height_field or terrain_profile"):
+        gym.make("SlipSteerRover-v0", slope_preview=1.0)
+    with pytest.raises(ValueError, match="slope_preview must be positive"):
+        gym.make("SlipSteerRover-v0", slope_preview=-1.0, **KW)

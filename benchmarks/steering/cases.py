@@ -42,10 +42,12 @@ SCENARIOS = (
 
 # the uneven-terrain family (``--scenarios rough_flat,rough_10deg``, apart from the default
 # grid): seeded random paths over generated terrain (the default TerrainProfile: fractal
-# roughness and craters), level on average or on a 10 degree mean slope; every seed's
-# episode draws its own map of the env's pool, and its certificate is taken on that map
+# roughness and craters), level on average or on a 10 degree mean slope, the ground
+# previewed SLOPE_PREVIEW ahead (``--slope-preview``); every seed's episode draws its own
+# map of the env's pool, and its certificate is taken on that map
+SLOPE_PREVIEW = 1.0  # m
 _SEEDS = (10_000, 10_001, 10_002)
-_ROUGH = {"task": "random", "path_length": 40.0}
+_ROUGH = {"task": "random", "path_length": 40.0, "slope_preview": SLOPE_PREVIEW}
 _TILTED = {"mean_slope": math.radians(10.0)}
 TERRAIN_SCENARIOS = (
     Scenario("rough_flat", {**_ROUGH, "terrain_profile": {}}, 5.0, _SEEDS),
@@ -140,3 +142,16 @@ def certify_case(env, seeds) -> dict:
 
 # the shipped agents the benchmark runs (agents.load_pretrained): those of the sloped ids,
 # trained on slopes of 0-15 degrees
+
+
+def with_slope_preview(scenario: Scenario, distance: float) -> Scenario:
+    """``scenario`` with the env's ``slope_preview`` at ``distance`` (m; 0: none) if it
+    drives on uneven ground, else unchanged."""
+    import dataclasses
+
+    if "terrain_profile" not in scenario.env_kwargs and "height_field" not in scenario.env_kwargs:
+        return scenario
+    kwargs = {k: v for k, v in scenario.env_kwargs.items() if k != "slope_preview"}
+    if distance > 0:
+        kwargs["slope_preview"] = float(distance)
+    return dataclasses.replace(scenario, env_kwargs=kwargs)

@@ -19,6 +19,7 @@ from .cases import (
     path_scenario,
     scenarios,
     speeds_for,
+    with_slope_preview,
 )  # fmt: skip
 from .kinematic import kinematic_prediction
 from .point_turns import POINT_TURNS, point_turn_table, run_point_turns
@@ -89,6 +90,14 @@ def main(argv=None) -> int:
     )
     parser.add_argument(
         "--no-point-turns", action="store_true", help="leave the turns on the spot out"
+    )
+    parser.add_argument(
+        "--slope-preview",
+        type=float,
+        default=None,
+        metavar="D",
+        help="on uneven ground: the env's slope preview distance (m; 0: none; default: the "
+        "family's 1 m)",
     )
     parser.add_argument("--vehicles", default="mer,lrv", help="comma-separated presets")
     parser.add_argument(
@@ -213,6 +222,10 @@ def main(argv=None) -> int:
         parser.error("--terrain names a terrain twice")
     if args.point_turns and "firm" not in terrains:
         parser.error("--point-turns runs on firm ground: leave --terrain out")
+    if args.slope_preview is not None and not (
+        math.isfinite(args.slope_preview) and args.slope_preview >= 0
+    ):
+        parser.error("--slope-preview must be a distance of at least 0 (m)")
     if args.address is not None and not args.ray:
         parser.error("--address needs --ray")
     if args.ray and args.jobs != 1:
@@ -255,6 +268,8 @@ def main(argv=None) -> int:
         grid = [(v, user_path, speed) for v in vehicles for speed in speeds_for(user_path, get(v))]
     else:
         grid = scenarios(args.quick, names, vehicles)
+    if args.slope_preview is not None:
+        grid = [(v, with_slope_preview(sc, args.slope_preview), s) for v, sc, s in grid]
 
     rows, traces = [], []
     for terrain in terrains:

@@ -139,6 +139,7 @@ class EnvConfig:
     terrain_profile: TerrainProfile | None = None
     terrain_maps: int = 16
     terrain_seed: int = 0
+    slope_preview: float | None = None
 
     @classmethod
     def build(cls, steering: str, **kwargs) -> EnvConfig:
@@ -256,8 +257,13 @@ class EnvConfig:
             "min_path_radius",
         ):
             _positive(name, getattr(self, name))
-        for name in ("max_steer_rate", "max_drive_power", "radius", "path_length"):
+        for name in ("max_steer_rate", "max_drive_power", "radius", "path_length", "slope_preview"):
             _positive(name, getattr(self, name), allow_none=True)
+        uneven = self.height_field is not None or self.terrain_profile is not None
+        if self.slope_preview is not None and not uneven:
+            raise ValueError(
+                "slope_preview previews uneven ground: it needs height_field or terrain_profile"
+            )
         if not (
             isinstance(self.substeps, int)
             and not isinstance(self.substeps, bool)

@@ -317,6 +317,7 @@ class RoverCore:
         row[Rover.MU_X] = params.mu_x_max
         row[Rover.STIFFNESS] = params.cornering_stiffness
         row[Rover.GRAVITY] = params.gravity
+        row[Rover.FALL_COS_AHEAD], row[Rover.FALL_SIN_AHEAD] = 1.0, 0.0
         row[Rover.FALL_COS], row[Rover.FALL_SIN] = 1.0, 0.0  # a plane's; a height field's
         # local ground sets them every period
         row[Rover.LAG_DAMPING] = dynamics.critical_lag_damping(
@@ -371,6 +372,7 @@ class RoverCore:
             f[Cfg.HF_X0], f[Cfg.HF_Y0] = grid.origin
             f[Cfg.HF_CELL] = grid.cell_size
             i[ICfg.HEIGHT_FIELD] = 1
+            f[Cfg.SLOPE_PREVIEW] = cfg.slope_preview or 0.0
         return geom, f, i
 
     def _compile(self) -> None:

@@ -7,6 +7,10 @@ a name of one array can never be read as a column of another (``Cfg.W_CONTROL_RA
 
 Where the names are also public keys (reward terms, info keys), the enum is built from the
 public list, so the two cannot drift apart.
+
+One module: every layout the kernel indexes, with the observation and action layouts
+whose tables the kernel reads, so that a new row, column or element is added in one place
+beside all the others it must not collide with.
 """
 
 from __future__ import annotations
@@ -69,11 +73,12 @@ def _layout(name: str, names) -> type[enum.IntEnum]:
 # episode's target speed; on a height field SLOPE is the local ground's, set every control
 # period, and FALL_COS, FALL_SIN the cosine and sine of the angle that turns the heading into
 # the heading measured from the contour line of that ground (1 and 0 on a plane, whose
-# contour line is the x axis); MAP: the episode's map among the model's height fields
+# contour line is the x axis); MAP: the episode's map among the model's height fields; the
+# *_AHEAD columns: the same of the ground slope_preview ahead along the heading
 Rover = _layout(
     "Rover",
-    "MASS YAW_INERTIA MU_Y MU_X STIFFNESS LAG_DAMPING GRAVITY SLOPE TARGET_SPEED "
-    "FALL_COS FALL_SIN MAP",
+    "MASS YAW_INERTIA MU_Y MU_X STIFFNESS LAG_DAMPING GRAVITY SLOPE TARGET_SPEED FALL_COS "
+    "FALL_SIN MAP SLOPE_AHEAD FALL_COS_AHEAD FALL_SIN_AHEAD",
 )
 # geometry rows (len(Geom), 2n): wheel position, side (-1 left, +1 right), front-axle mask
 Geom = _layout("Geom", "WHEEL_X WHEEL_Y SIDE FRONT")
@@ -109,6 +114,7 @@ Cfg = _layout(
         "HF_X0",  # a height field's first node (m) and cell size (m)
         "HF_Y0",
         "HF_CELL",
+        "SLOPE_PREVIEW",  # the distance ahead of the ground the observation previews (m)
         *REWARD_WEIGHT_NAMES,
     ],
 )
@@ -216,7 +222,7 @@ N_TERMS = len(REWARD_COLUMNS)  # the reward terms are the first rows of ScalarOu
 ObsSource = _layout(
     "ObsSource",
     "U V R CROSS_TRACK HEADING_ERROR SPEED_ERROR CURVATURE GRAVITY_X GRAVITY_Y PREV_ACTION "
-    "CONTROL_ANGLE TARGET_SPEED",
+    "CONTROL_ANGLE TARGET_SPEED GRAVITY_X_AHEAD GRAVITY_Y_AHEAD",
 )
 ObsCode = _layout("ObsCode", "SOURCE ARG BY_SPEED")  # rows of the (3, D) integer table
 ObsScale = _layout("ObsScale", "FACTOR DIVISOR")  # rows of the (2, D) float table
@@ -414,9 +420,14 @@ class ObservationLayout(_Elements):
                     f"curvature_{distance:g}m", src.CURVATURE, "1/m", meaning, arg=k, factor=R_REF
                 )
             )
-        gravity = (("gravity_x", src.GRAVITY_X, "x"), ("gravity_y", src.GRAVITY_Y, "y"))
-        for name, source, axis in gravity:
-            meaning = f"the slope's gravity component along body {axis} (what an IMU sees)"
+        gravity = [("gravity_x", src.GRAVITY_X, "x", ""), ("gravity_y", src.GRAVITY_Y, "y", "")]
+        if cfg.slope_preview is not None:  # the ground ahead, at the present heading
+            ahead = f" of the ground {cfg.slope_preview:g} m ahead along the heading"
+            gravity += [("gravity_x_ahead", src.GRAVITY_X_AHEAD, "x", ahead),
+                        ("gravity_y_ahead", src.GRAVITY_Y_AHEAD, "y", ahead)]  # fmt: skip
+        for name, source, axis, where in gravity:
+            where = where or " (what an IMU sees)"
+            meaning = f"the slope's gravity component along body {axis}{where}"
             elements.append(_element(name, source, "g", meaning, divisor=GRAVITY_OBS_SCALE))
         for k, action in enumerate(actions.elements):
             meaning = f"the previous action's {action.name} (as applied: clipped)"

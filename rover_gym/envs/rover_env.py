@@ -65,6 +65,7 @@ _DOC_COMMON = """
     | ``terrain_profile`` | None | generated uneven ground: a ``rover_gym.terrain.TerrainProfile`` or a dict of its fields; each episode draws its map from a pool (not beside ``height_field``); see Height fields |
     | ``terrain_maps`` | 16 | with ``terrain_profile``: the number of maps in the pool |
     | ``terrain_seed`` | 0 | with ``terrain_profile``: the seed the pool's maps are generated from |
+    | ``slope_preview`` | None | on uneven ground: a distance d (m); the observation gains the gravity components of the ground under the rover moved d ahead along its heading (``gravity_x_ahead``, ``gravity_y_ahead``), which the controllers then take |
 
     ## Observation Space
 
@@ -177,6 +178,13 @@ _DOC_COMMON = """
     ``reset(options={"terrain_map": k})`` picks map k, and ``episode_height_field()`` (the
     vector env: ``episode_height_field(i)``) returns the map under the episode, for the
     feasibility certificate or a plot.
+
+    With ``slope_preview=d``, the ground is also found under the rover moved d metres
+    ahead along its heading (the same least-squares plane, at the same heading), and the
+    observation gains its gravity components, ``gravity_x_ahead`` and ``gravity_y_ahead``,
+    after ``gravity_y``: what the slope will be, a body length or so before the wheels
+    reach it. The reference controllers take the ground ahead in place of the ground under
+    them where the env previews it.
 
     ## Episode End
 

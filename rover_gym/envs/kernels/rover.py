@@ -10,7 +10,7 @@ from numba import njit
 
 from ... import _jit
 from ..._jit import JIT_OPTIONS
-from ..._vmath import clip
+from ..._vmath import clip, sincos
 from ...physics.dynamics import (
     wheel_constants,
 )
@@ -88,6 +88,12 @@ def observe_one(i, y, rover, prev_action, control_angles, pk, length, cfg, codes
             x = -sin_slope * sin_h
         elif source == ObsSource.GRAVITY_Y:
             x = -sin_slope * cos_h
+        elif source == ObsSource.GRAVITY_X_AHEAD or source == ObsSource.GRAVITY_Y_AHEAD:
+            sin_a, cos_a = heading_on_ground(math.sin(psi), math.cos(psi),
+                                             rover[i, Rover.FALL_COS_AHEAD],
+                                             rover[i, Rover.FALL_SIN_AHEAD])  # fmt: skip
+            along = sin_a if source == ObsSource.GRAVITY_X_AHEAD else cos_a
+            x = -math.sin(rover[i, Rover.SLOPE_AHEAD]) * along
         elif source == ObsSource.PREV_ACTION:
             x = prev_action[i, arg]
         elif source == ObsSource.CONTROL_ANGLE:
@@ -103,15 +109,29 @@ def ground_under(i, y, rover, geom, cfg, heights) -> bool:
     """Rover i's slope and the direction its ground rises towards (rover table columns
     SLOPE, FALL_COS, FALL_SIN) from its height field under its wheels now: map
     ``rover[i, MAP]`` of ``heights`` (maps, ny, nx)
-    (:func:`~rover_gym.terrain.heightfield.local_ground`); returns whether a wheel is off
-    the map."""
+    (:func:`~rover_gym.terrain.heightfield.local_ground`), and with a slope preview the
+    same of the ground under the rover moved SLOPE_PREVIEW ahead along its heading (the
+    *_AHEAD columns); returns whether a wheel is off the map (now: the preview's point may
+    lie off it, its heights then the edge's)."""
+    field = heights[int(rover[i, Rover.MAP])]
+    x0, y0, cell = cfg[Cfg.HF_X0], cfg[Cfg.HF_Y0], cfg[Cfg.HF_CELL]
+    X, Y, psi = y[i, 0], y[i, 1], y[i, 2]
     slope, fall_cos, fall_sin, off_map = local_ground(
-        heights[int(rover[i, Rover.MAP])], cfg[Cfg.HF_X0], cfg[Cfg.HF_Y0], cfg[Cfg.HF_CELL],
-        y[i, 0], y[i, 1], y[i, 2], geom[Geom.WHEEL_X], geom[Geom.WHEEL_Y],
-    )  # fmt: skip
+        field, x0, y0, cell, X, Y, psi, geom[Geom.WHEEL_X], geom[Geom.WHEEL_Y]
+    )
     rover[i, Rover.SLOPE] = slope
     rover[i, Rover.FALL_COS] = fall_cos
     rover[i, Rover.FALL_SIN] = fall_sin
+    ahead = cfg[Cfg.SLOPE_PREVIEW]
+    if ahead > 0.0:
+        s, c = sincos(psi)
+        slope, fall_cos, fall_sin, _ = local_ground(
+            field, x0, y0, cell, X + ahead * c, Y + ahead * s, psi, geom[Geom.WHEEL_X],
+            geom[Geom.WHEEL_Y],
+        )  # fmt: skip
+        rover[i, Rover.SLOPE_AHEAD] = slope
+        rover[i, Rover.FALL_COS_AHEAD] = fall_cos
+        rover[i, Rover.FALL_SIN_AHEAD] = fall_sin
     return off_map
 
 
