@@ -119,6 +119,28 @@ def test_a_mean_slope_alone_is_a_plane():
     np.testing.assert_allclose(dzdy, math.tan(math.radians(10.0)), atol=1e-13)
 
 
+def test_a_slope_range_draws_each_map_s_slope_last():
+    # a second route: the map without the slope from the same generator, then the draw
+    # rng.uniform(low, high) from where that generator stands, as a plane added on top
+    low, high = math.radians(2.0), math.radians(12.0)
+    ranged = TerrainProfile(**SMALL, mean_slope_range=(low, high), slope_heading=0.4)
+    level = TerrainProfile(**SMALL, slope_heading=0.4)
+    slopes = []
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        flat = generate_terrain(level, rng)
+        slope = rng.uniform(low, high)
+        slopes.append(slope)
+        x0, y0 = flat.origin
+        ny, nx = flat.shape
+        x = x0 + flat.cell_size * np.arange(nx)
+        y = y0 + flat.cell_size * np.arange(ny)
+        plane = math.tan(slope) * (math.cos(0.4) * x[None, :] + math.sin(0.4) * y[:, None])
+        got = generate_terrain(ranged, seed)
+        np.testing.assert_allclose(got.heights, flat.heights + plane, atol=1e-12)
+    assert low <= min(slopes) < max(slopes) <= high
+
+
 @pytest.mark.parametrize(
     "kwargs, message",
     [
@@ -134,6 +156,10 @@ def test_a_mean_slope_alone_is_a_plane():
         (dict(crater_diameters=(3.0, 1.0)), "crater_diameters must be"),
         (dict(crater_exponent=0.0), "crater_exponent must be positive"),
         (dict(mean_slope=1.0), "mean_slope must be within"),
+        (dict(mean_slope_range=(0.2, 0.1)), "mean_slope_range must be"),
+        (dict(mean_slope_range=(0.0, 1.0)), "mean_slope_range must be"),
+        (dict(mean_slope_range=(0.1,)), "mean_slope_range must be a pair"),
+        (dict(mean_slope_range=(0.0, 0.1), mean_slope=0.1), "mean_slope must be 0 beside"),
         (dict(roughness=math.nan), "roughness must be finite"),
         (dict(roughness="0.1"), "roughness must be a number"),
         (dict(origin=(0.0, math.inf)), "origin must be finite"),

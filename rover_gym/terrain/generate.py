@@ -22,7 +22,9 @@ drawn from a seed (beyond the paper; docs/model.md "Height fields").
   cratering on the lunar surface", Radio Science 5(2), 1970), centres uniform over the
   map and a margin of the largest radius around it, each with the profile of
   :func:`crater_profile`; overlapping craters add.
-- **Mean slope**: a plane rising at ``mean_slope`` towards ``slope_heading``.
+- **Mean slope**: a plane rising at ``mean_slope`` towards ``slope_heading``, or at a
+  slope drawn uniformly from ``mean_slope_range`` (the map's last draw, so the roughness
+  and craters are those of the same seed without it).
 
 The same profile and seed give the same terrain, to the bit.
 
@@ -74,6 +76,9 @@ class TerrainProfile:
         rim_ratio: its rim's height over its diameter (0.036, Pike 1977).
         mean_slope: the plane's slope (rad, |slope| < 45 degrees).
         slope_heading: the direction the plane rises towards (rad, from the x axis).
+        mean_slope_range: (low, high) (rad, within (-45, 45) degrees): each map's slope
+            drawn uniformly from it, in place of ``mean_slope`` (which must then be 0); a
+            pool of maps then spans the range.
     """
 
     size: tuple[float, float] = (150.0, 150.0)
@@ -89,15 +94,17 @@ class TerrainProfile:
     rim_ratio: float = 0.036
     mean_slope: float = 0.0
     slope_heading: float = math.pi / 2
+    mean_slope_range: tuple[float, float] | None = None
 
     def __post_init__(self):
         for f in fields(self):
             value, name = getattr(self, f.name), f"TerrainProfile.{f.name}"
-            if f.name in ("size", "crater_diameters") or (f.name == "origin" and value is not None):
+            pair = f.name in ("size", "crater_diameters")
+            if pair or (f.name in ("origin", "mean_slope_range") and value is not None):
                 if np.ndim(value) != 1 or len(value) != 2:
                     raise ValueError(f"{name} must be a pair, got {value!r}")
                 object.__setattr__(self, f.name, tuple(finite_number(name, v) for v in value))
-            elif f.name != "origin":
+            elif f.name not in ("origin", "mean_slope_range"):
                 object.__setattr__(self, f.name, finite_number(name, value))
         checks = (
             ("size", min(self.size) > 0, "positive (m)"),
@@ -117,6 +124,16 @@ class TerrainProfile:
             ("rim_ratio", self.rim_ratio >= 0, "non-negative"),
             ("mean_slope", abs(self.mean_slope) < math.pi / 4, "within (-45, 45) degrees (rad)"),
         )
+        slopes = self.mean_slope_range
+        if slopes is not None:
+            checks += (
+                (
+                    "mean_slope_range",
+                    -math.pi / 4 < slopes[0] <= slopes[1] < math.pi / 4,
+                    "(low, high) with low <= high within (-45, 45) degrees (rad)",
+                ),
+                ("mean_slope", self.mean_slope == 0.0, "0 beside a mean_slope_range"),
+            )  # fmt: skip
         for name, ok, what in checks:
             if not ok:
                 got = getattr(self, name)
@@ -222,8 +239,11 @@ def generate_terrain(profile: TerrainProfile | None = None, seed=None) -> Height
                 continue
             r = np.hypot(x[None, j0:j1] - px, y[i0:i1, None] - py)
             heights[i0:i1, j0:j1] += crater_profile(r, d, profile.depth_ratio, profile.rim_ratio)
-    if profile.mean_slope != 0.0:
-        grade = math.tan(profile.mean_slope)
+    slope = profile.mean_slope
+    if profile.mean_slope_range is not None:  # the map's last draw
+        slope = rng.uniform(*profile.mean_slope_range)
+    if slope != 0.0:
+        grade = math.tan(slope)
         h = profile.slope_heading
         heights += grade * (math.cos(h) * x[None, :] + math.sin(h) * y[:, None])
     return HeightField(heights, c, origin)
