@@ -13,7 +13,9 @@ per env, algorithm, seed, path group and policy), the input of ``python -m
 benchmarks.stats DIR/runs.csv --by algo,policy --task env,group``.
 
 ``--residual NAME [--residual-scale S]`` trains residual agents over a controller
-(``train.py --residual``) into ``DIR/<id>_<algo>+<NAME>``, their rows under that ``algo``.
+(``train.py --residual``) into ``DIR/<id>_<algo>+<NAME>``, their rows under that ``algo``;
+``--hyperparams FILE`` takes the entries of another hyperparameter file, under
+``<algo>[<file stem>]``.
 
 ``--serial`` runs the same tasks one after another in this process's children, without Ray:
 the reference its results are tested equal to.
@@ -49,7 +51,7 @@ __all__ = [
 
 
 def _command(env_id, algo, seed, out, n_timesteps, eval_episodes, threads,
-             residual=None) -> list[str]:  # fmt: skip
+             residual=None, hyperparams=None) -> list[str]:  # fmt: skip
     cmd = train_command(
         env_id, algo, seed, "--output", out, "--eval-episodes", eval_episodes,
         "--torch-threads", threads, "--no-progress", "--eval-every", 10**12,
@@ -59,17 +61,21 @@ def _command(env_id, algo, seed, out, n_timesteps, eval_episodes, threads,
     if residual is not None:
         name, scale = residual
         cmd += ["--residual", name] + ([] if scale is None else ["--residual-scale", str(scale)])
+    if hyperparams is not None:
+        cmd += ["--hyperparams", str(hyperparams)]
     return cmd
 
 
-def variant(algo: str, residual=None) -> str:
+def variant(algo: str, residual=None, hyperparams=None) -> str:
     """The grid's name of an algorithm run (its runs.csv ``algo`` column and folder):
-    ``ppo``, or ``ppo+lqr`` for a residual agent over ``lqr`` (``ppo+lqr@0.5`` at a
-    correction scale of 0.5)."""
+    ``ppo``, ``ppo+lqr`` for a residual agent over ``lqr`` (``ppo+lqr@0.5`` at a
+    correction scale of 0.5), ``ppo[ppo_terrain]`` for the entries of the hyperparameter
+    file ``ppo_terrain.yml`` (``--hyperparams``)."""
+    name = algo if hyperparams is None else f"{algo}[{Path(hyperparams).stem}]"
     if residual is None:
-        return algo
-    name, scale = residual
-    return f"{algo}+{name}" + ("" if scale is None else f"@{scale:g}")
+        return name
+    controller, scale = residual
+    return f"{name}+{controller}" + ("" if scale is None else f"@{scale:g}")
 
 
 def _node_id() -> str | None:
@@ -87,7 +93,8 @@ def train_and_evaluate(job: dict) -> dict:
     pid that ran it and whether the run was reused."""
     out = Path(job["out"])
     cmd = _command(job["env"], job["algo"], job["seed"], out, job["n_timesteps"],
-                   job["eval_episodes"], job["threads"], job.get("residual"))  # fmt: skip
+                   job["eval_episodes"], job["threads"], job.get("residual"),
+                   job.get("hyperparams"))  # fmt: skip
     marker = out / "grid_command.json"
     done_before = marker.is_file() and json.loads(marker.read_text()) == cmd[1:]
     if done_before and (out / "eval.csv").is_file():
@@ -112,15 +119,18 @@ def train_and_evaluate(job: dict) -> dict:
 
 
 def jobs_of(env_ids, algos, seeds, out: Path, n_timesteps=None, eval_episodes=10, threads=1,
-            residual=None):  # fmt: skip
+            residual=None, hyperparams=None):  # fmt: skip
     """The grid's jobs, one per (env id, algorithm, seed), in that order; ``residual``
-    (controller name, scale or None) trains residual agents over that controller, in
-    folders and under an ``algo`` of :func:`variant`'s name."""
+    (controller name, scale or None) trains residual agents over that controller and
+    ``hyperparams`` (a YAML file) takes its entries, in folders and under an ``algo`` of
+    :func:`variant`'s name."""
+    hyperparams = None if hyperparams is None else str(Path(hyperparams).resolve())
     return [
         {"env": e, "algo": a, "seed": s,
-         "out": str(out / f"{e}_{variant(a, residual)}" / f"s{s}"),
+         "out": str(out / f"{e}_{variant(a, residual, hyperparams)}" / f"s{s}"),
          "n_timesteps": n_timesteps, "eval_episodes": eval_episodes, "threads": threads,
-         "residual": residual, "variant": variant(a, residual)}
+         "residual": residual, "hyperparams": hyperparams,
+         "variant": variant(a, residual, hyperparams)}
         for e in env_ids for a in algos for s in seeds
     ]  # fmt: skip
 
@@ -226,6 +236,10 @@ def main(argv=None) -> int:
         "--residual-scale", type=float, default=None, metavar="S",
         help="with --residual: the largest correction (train.py's default otherwise)",
     )  # fmt: skip
+    parser.add_argument(
+        "--hyperparams", default=None, metavar="YML",
+        help="the entries of this hyperparameter file (train.py --hyperparams)",
+    )  # fmt: skip
     parser.add_argument("--serial", action="store_true", help="no Ray: one task after another")
     parser.add_argument("--out", required=True, help="the grid's folder")
     args = parser.parse_args(argv)
@@ -266,9 +280,18 @@ def main(argv=None) -> int:
         residual = (args.residual, args.residual_scale)
     elif args.residual_scale is not None:
         parser.error("--residual-scale needs --residual NAME")
+    if args.hyperparams is not None:
+        from agents.sb3_agents import load_hyperparams
+
+        for env_id in env_ids:
+            for algo in algos:
+                try:
+                    load_hyperparams(algo, env_id, args.hyperparams)
+                except ValueError as exc:
+                    parser.error(f"--hyperparams: {exc}")
     out = parser.make_output_folder("--out", args.out).resolve()
     jobs = jobs_of(env_ids, algos, seeds, out, args.n_timesteps, args.eval_episodes,
-                   args.cpus_per_task, residual)  # fmt: skip
+                   args.cpus_per_task, residual, args.hyperparams)  # fmt: skip
     print(f"{len(jobs)} runs ({len(env_ids)} ids x {len(algos)} algorithms x {len(seeds)} seeds)"
           + (" serially" if args.serial else f" on Ray ({args.address or 'this machine'})"),
           flush=True)  # fmt: skip

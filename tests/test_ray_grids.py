@@ -202,3 +202,18 @@ def test_a_residual_grid_trains_residual_agents_under_their_own_name(tmp_path):
     }
     with pytest.raises(SystemExit):
         grid.main(["--residual", "kinematic_ackermann", "--serial", "--out", str(tmp_path / "x")])
+
+
+def test_a_grid_of_another_hyperparameter_file_runs_and_names_its_entries(tmp_path):
+    hp = ROOT / "agents" / "hyperparams" / "ppo_terrain.yml"
+    jobs = grid.jobs_of(["ConventionalSteerRoverSlope-v0"], ["ppo"], [2], tmp_path, 64, 1, 1,
+                        hyperparams=hp)  # fmt: skip
+    assert jobs[0]["variant"] == "ppo[ppo_terrain]"
+    assert jobs[0]["out"].endswith("ConventionalSteerRoverSlope-v0_ppo[ppo_terrain]/s2")
+    cmd = grid._command(*(jobs[0][k] for k in ("env", "algo", "seed", "out", "n_timesteps",
+                                                "eval_episodes", "threads", "residual",
+                                                "hyperparams")))  # fmt: skip
+    assert cmd[cmd.index("--hyperparams") + 1] == str(hp.resolve())
+    with pytest.raises(SystemExit):  # a file without the id's entry is refused before any task
+        grid.main(["--env", "SlipSteerRover-v0", "--hyperparams", str(hp), "--serial",
+                   "--out", str(tmp_path / "x")])  # fmt: skip

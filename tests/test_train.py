@@ -315,6 +315,16 @@ def test_hyperparameter_files_cover_every_id_and_parse_safely():
             assert "net_arch" in kwargs
     with pytest.raises(ValueError, match="activation_fn"):
         sb3_agents._policy_kwargs({"activation_fn": "__import__('os')"})
+    # the sloped ids' entries on generated terrain build their envs
+    terrain = sb3_agents.HYPERPARAMS_DIR / "ppo_terrain.yml"
+    for env_id in ("SlipSteerRoverSlope-v0", "ConventionalSteerRoverSlope-v0"):
+        params = sb3_agents.load_hyperparams("ppo", env_id, terrain)
+        env = gym.make(env_id, **params["env_kwargs"])
+        cfg = env.unwrapped.cfg
+        assert cfg.terrain_profile.mean_slope_range == (0.0, 0.2618)
+        assert (
+            cfg.slope_preview == 1.0 and "gravity_x_ahead" in env.unwrapped.observation_layout.names
+        )
 
 
 def test_benchmark_runs_one_learned_agent_per_steering_mode(tmp_path):
