@@ -91,6 +91,12 @@ def env_page(env_id: str) -> str:
         "obs, reward, terminated, truncated, info = env.step(env.action_space.sample())",
         "```",
         "",
+        f"![{cls.steering} steering over generated terrain](../{cls.steering}_slope.webp)",
+        "",
+        f"(The {cls.steering}-steered Mars rover over generated terrain on a 10 degree mean "
+        "slope, `terrain_profile={\"mean_slope\": 0.1745}`, driven by the steady-state "
+        "feedforward controller; `python -m benchmarks.animate` draws it.)",
+        "",
         "## Action elements (defaults)",
         "",
         "| index | name | scale at 1 | unit | meaning |",
