@@ -275,14 +275,20 @@ vec = gym.make_vec("SlipSteerRover-v0", num_envs=n, vectorization_mode="vector_e
 vec.reset(seed=0); vec.action_space.seed(0)
 for _ in range(20):
     vec.step(vec.action_space.sample())
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
+try:  # this address space's peak (ru_maxrss would carry the parent's across the exec)
+    with open("/proc/self/status") as fh:
+        peak = next(int(l.split()[1]) for l in fh if l.startswith("VmHWM:"))
+except (OSError, StopIteration):
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(peak * 1024)
 """
 
 
 def peak_memory(kwargs: dict, n: int = 4096) -> int:
     """The peak resident memory (bytes) of a fresh process that makes the vector env of
     ``n`` rovers of SlipSteerRover-v0 with ``kwargs`` (a literal dict), resets it and steps
-    it 20 times (Linux's ru_maxrss)."""
+    it 20 times: its address space's high-water mark (Linux's VmHWM; ru_maxrss elsewhere,
+    which on Linux keeps the forking parent's peak across the exec)."""
     done = subprocess.run([sys.executable, "-c", _PEAK_MEMORY, repr(kwargs), str(n)],
                           capture_output=True, text=True, check=True)  # fmt: skip
     return int(done.stdout.split()[-1])

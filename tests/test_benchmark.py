@@ -762,3 +762,13 @@ def test_a_case_on_soil_names_its_terrain_and_certifies_on_it():
     by = {(r["mode"], r["controller"]): r for r in firm}
     for r in rows:
         assert r["drive_energy_per_m"] > by[(r["mode"], r["controller"])]["drive_energy_per_m"]
+
+
+def test_the_peak_memory_is_the_child_s_own_not_its_parent_s():
+    # ru_maxrss keeps the forking parent's peak across the exec: a parent holding 600 MB
+    # made every child read at least that; the child's own high-water mark does not
+    from benchmarks import throughput
+
+    held = np.ones(75_000_000)  # 600 MB, touched
+    assert held.sum() == 75_000_000
+    assert throughput.peak_memory({}, n=64) < 500 * 2**20
