@@ -94,7 +94,7 @@ def env_page(env_id: str) -> str:
         f"![{cls.steering} steering over generated terrain](../{cls.steering}_slope.webp)",
         "",
         f"(The {cls.steering}-steered Mars rover over generated terrain on a 10 degree mean "
-        "slope, `terrain_profile={\"mean_slope\": 0.1745}`, driven by the steady-state "
+        'slope, `terrain_profile={"mean_slope": 0.1745}`, driven by the steady-state '
         "feedforward controller; `python -m benchmarks.animate` draws it.)",
         "",
         "## Action elements (defaults)",
