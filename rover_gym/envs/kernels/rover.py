@@ -57,6 +57,17 @@ def _put(obs, i, j, x):
     obs[i, j] = np.float32(clip(0.0 if math.isnan(x) else x, -10.0, 10.0))
 
 
+@njit(**JIT_OPTIONS, inline="always")
+def _gravity_components(sin_psi, cos_psi, slope, fall_cos, fall_sin):
+    """The weight's components along body x and y over m g, -sin(slope) times the sine and
+    cosine of the heading measured from the ground's contour line (what an IMU sees), on
+    ground of ``slope`` (rad) rising the way ``fall_cos``, ``fall_sin`` say
+    (:func:`~rover_gym.terrain.heightfield.local_ground`)."""
+    sin_h, cos_h = heading_on_ground(sin_psi, cos_psi, fall_cos, fall_sin)
+    sin_slope = math.sin(slope)
+    return -sin_slope * sin_h, -sin_slope * cos_h
+
+
 @njit(**JIT_OPTIONS)
 def observe_one(i, y, rover, prev_action, control_angles, pk, length, cfg, codes, scales,
                  lookahead, cross, err, progress, obs):  # fmt: skip
@@ -65,9 +76,15 @@ def observe_one(i, y, rover, prev_action, control_angles, pk, length, cfg, codes
     and divisor), float32, NaN -> 0, clipped to [-10, 10]."""
     v_ref = rover[i, Rover.TARGET_SPEED]
     u, v, r, psi = y[i, 3], y[i, 4], y[i, 5], y[i, 2]
-    sin_slope = math.sin(rover[i, Rover.SLOPE])
-    sin_h, cos_h = heading_on_ground(math.sin(psi), math.cos(psi), rover[i, Rover.FALL_COS],
-                                     rover[i, Rover.FALL_SIN])  # fmt: skip
+    sin_psi, cos_psi = math.sin(psi), math.cos(psi)
+    gx, gy = _gravity_components(sin_psi, cos_psi, rover[i, Rover.SLOPE],
+                                 rover[i, Rover.FALL_COS], rover[i, Rover.FALL_SIN])  # fmt: skip
+    gx_ahead = gy_ahead = 0.0
+    if cfg[Cfg.SLOPE_PREVIEW] > 0.0:  # the ground ahead (ground_under)
+        gx_ahead, gy_ahead = _gravity_components(
+            sin_psi, cos_psi, rover[i, Rover.SLOPE_AHEAD], rover[i, Rover.FALL_COS_AHEAD],
+            rover[i, Rover.FALL_SIN_AHEAD],
+        )  # fmt: skip
     for k in range(codes.shape[1]):
         source, arg = codes[ObsCode.SOURCE, k], codes[ObsCode.ARG, k]
         if source == ObsSource.U:
@@ -85,15 +102,13 @@ def observe_one(i, y, rover, prev_action, control_angles, pk, length, cfg, codes
         elif source == ObsSource.CURVATURE:
             x = curvature_at(pk[i], cfg[Cfg.SPACING], length, progress + lookahead[arg])
         elif source == ObsSource.GRAVITY_X:
-            x = -sin_slope * sin_h
+            x = gx
         elif source == ObsSource.GRAVITY_Y:
-            x = -sin_slope * cos_h
-        elif source == ObsSource.GRAVITY_X_AHEAD or source == ObsSource.GRAVITY_Y_AHEAD:
-            sin_a, cos_a = heading_on_ground(math.sin(psi), math.cos(psi),
-                                             rover[i, Rover.FALL_COS_AHEAD],
-                                             rover[i, Rover.FALL_SIN_AHEAD])  # fmt: skip
-            along = sin_a if source == ObsSource.GRAVITY_X_AHEAD else cos_a
-            x = -math.sin(rover[i, Rover.SLOPE_AHEAD]) * along
+            x = gy
+        elif source == ObsSource.GRAVITY_X_AHEAD:
+            x = gx_ahead
+        elif source == ObsSource.GRAVITY_Y_AHEAD:
+            x = gy_ahead
         elif source == ObsSource.PREV_ACTION:
             x = prev_action[i, arg]
         elif source == ObsSource.CONTROL_ANGLE:
