@@ -416,13 +416,9 @@ def certify(
     if height_field is None:
         points = [(k, h, slope) for k, h in _points(path, slope, curvature_step, heading_step)]
     else:
-        from ..terrain.heightfield import HeightField
+        from ..terrain.heightfield import height_field_or_none
 
-        if not isinstance(height_field, HeightField):
-            raise ValueError(
-                "height_field must be a rover_gym.terrain.HeightField or None, got "
-                f"{type(height_field).__name__}"
-            )
+        height_field_or_none(height_field)
         if slope != 0.0:
             raise ValueError("slope must be 0 with a height_field: the field sets the slope")
         if not slope_step > 0:

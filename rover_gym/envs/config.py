@@ -13,7 +13,7 @@ from ..physics.steering import STEER_MODES, STEERINGS
 from ..physics.vehicles import VehicleParams
 from ..physics.vehicles import get as get_vehicle
 from ..terrain.generate import TerrainProfile
-from ..terrain.heightfield import HeightField
+from ..terrain.heightfield import HeightField, height_field_or_none, whole_number
 from .layout import INTEGRATORS
 
 __all__ = [
@@ -77,10 +77,7 @@ def _generated_terrain(kwargs: dict) -> None:
             continue
         if profile is None:
             raise ValueError(f"{name} applies to generated terrain only (terrain_profile=)")
-        value = kwargs[name]
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-            raise ValueError(f"{name} must be an integer of at least {low}, got {value!r}")
-        kwargs[name] = int(value)
+        kwargs[name] = whole_number(name, kwargs[name], low)
 
 
 def _positive(name: str, value, allow_none: bool = False):
@@ -146,12 +143,7 @@ class EnvConfig:
         """Validate the keyword arguments of an env; bad values raise ValueError."""
         kwargs["vehicle"] = get_vehicle(kwargs.get("vehicle", "mer"))
         kwargs["terrain"] = _terrain(kwargs.get("terrain", "firm"), kwargs["vehicle"])
-        ground = kwargs.get("height_field")
-        if ground is not None and not isinstance(ground, HeightField):
-            raise ValueError(
-                "height_field must be a rover_gym.terrain.HeightField or None, got "
-                f"{type(ground).__name__}"
-            )
+        height_field_or_none(kwargs.get("height_field"))
         _generated_terrain(kwargs)
         if kwargs.get("randomize") in (None, False):
             kwargs["randomize"] = {}

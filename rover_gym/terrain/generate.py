@@ -43,7 +43,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .heightfield import HeightField, finite_number
+from .heightfield import HeightField, finite_number, whole_number
 
 __all__ = [
     "CRATER_REACH", "TerrainProfile", "TerrainPool", "crater_profile", "draw_craters",
@@ -286,18 +286,15 @@ class TerrainPool:
 def terrain_pool(profile: TerrainProfile, maps: int = 16, seed: int = 0) -> TerrainPool:
     """``maps`` maps of ``profile`` (:func:`generate_terrain`), map k drawn with the k-th
     child of ``numpy.random.SeedSequence(seed)``: the same arguments give the same maps,
-    to the bit, and within a process the same :class:`TerrainPool` object (built once,
-    about 0.1 s a map of the default profile)."""
+    to the bit, and within a process the same :class:`TerrainPool` object (built once)."""
     if not isinstance(profile, TerrainProfile):
         raise ValueError(f"profile must be a TerrainProfile, got {type(profile).__name__}")
-    for name, value, low in (("maps", maps, 1), ("seed", seed, 0)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-            raise ValueError(f"{name} must be an integer of at least {low}, got {value!r}")
-    children = np.random.SeedSequence(int(seed)).spawn(int(maps))
+    maps, seed = whole_number("maps", maps, 1), whole_number("seed", seed, 0)
+    children = np.random.SeedSequence(seed).spawn(maps)
     first = generate_terrain(profile, np.random.default_rng(children[0]))
-    heights = np.empty((int(maps), *first.shape))
+    heights = np.empty((maps, *first.shape))
     heights[0] = first.heights
-    for k in range(1, int(maps)):
+    for k in range(1, maps):
         heights[k] = generate_terrain(profile, np.random.default_rng(children[k])).heights
     heights.setflags(write=False)
-    return TerrainPool(profile, int(seed), heights, first.cell_size, first.origin)
+    return TerrainPool(profile, seed, heights, first.cell_size, first.origin)

@@ -202,6 +202,25 @@ def finite_number(name: str, value) -> float:
     return value
 
 
+def whole_number(name: str, value, low: int) -> int:
+    """``value`` as an int, or ValueError naming ``name`` where it is not an integer (a bool
+    is not one) of at least ``low``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise ValueError(f"{name} must be an integer of at least {low}, got {value!r}")
+    return int(value)
+
+
+def height_field_or_none(value):
+    """``value`` where it is a :class:`HeightField` or None (the ``height_field`` argument
+    of the envs and the certificate), else ValueError naming its type."""
+    if value is not None and not isinstance(value, HeightField):
+        raise ValueError(
+            f"height_field must be a rover_gym.terrain.HeightField or None, got "
+            f"{type(value).__name__}"
+        )
+    return value
+
+
 class HeightField:
     """The ground's height on a regular grid (see the module).
 
