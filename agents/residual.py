@@ -81,6 +81,13 @@ def residual_settings(settings, steering: str) -> dict:
     return {"controller": name, "scale": float(scale), "controller_kwargs": dict(kwargs or {})}
 
 
+def _reference(settings, env) -> tuple[dict, object]:
+    """``(settings, controller)``: the residual ``settings`` checked for ``env``'s steering
+    (:func:`residual_settings`) and the controller they name, built on ``env``."""
+    settings = residual_settings(settings, env.unwrapped.cfg.steering)
+    return settings, make_controller(settings["controller"], env, **settings["controller_kwargs"])
+
+
 def _augmented_space(base, n_act: int) -> gym.spaces.Box:
     """The observation space of ``base`` followed by ``n_act`` actions in [-1, 1]."""
     return gym.spaces.Box(
@@ -112,14 +119,13 @@ class ResidualWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             self, controller=controller, scale=scale, controller_kwargs=controller_kwargs
         )
         gym.Wrapper.__init__(self, env)
-        settings = residual_settings(
+        settings, self.controller = _reference(
             {"controller": controller, "scale": scale, "controller_kwargs": controller_kwargs},
-            env.unwrapped.cfg.steering,
+            env,
         )
         self.controller_name = settings["controller"]
         self.controller_kwargs = settings["controller_kwargs"]
         self.scale = settings["scale"]
-        self.controller = make_controller(self.controller_name, env, **self.controller_kwargs)
         n_act = env.action_space.shape[0]
         self.observation_space = _augmented_space(env.observation_space, n_act)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
@@ -168,11 +174,7 @@ class VecResidual(VecEnvWrapper):
     def __init__(self, venv, env_id: str, env_kwargs: dict, settings):
         import rover_gym  # noqa: F401  (registers the ids)
 
-        probe = gym.make(env_id, **env_kwargs)
-        self.settings = residual_settings(settings, probe.unwrapped.cfg.steering)
-        self.controller = make_controller(
-            self.settings["controller"], probe, **self.settings["controller_kwargs"]
-        )
+        self.settings, self.controller = _reference(settings, gym.make(env_id, **env_kwargs))
         self.scale = self.settings["scale"]
         n_act = venv.action_space.shape[0]
         super().__init__(venv, observation_space=_augmented_space(venv.observation_space, n_act))
@@ -220,10 +222,7 @@ class ResidualPolicy(NormalizedPolicy):
     def __init__(self, model, vecnormalize, name, env_id, env_kwargs, settings):
         super().__init__(model, vecnormalize, name, env_id=env_id, env_kwargs=env_kwargs)
         probe = self.make_env()
-        self.settings = residual_settings(settings, probe.unwrapped.cfg.steering)
-        self.controller = make_controller(
-            self.settings["controller"], probe, **self.settings["controller_kwargs"]
-        )
+        self.settings, self.controller = _reference(settings, probe)
         self._n_act = probe.action_space.shape[0]
         self._state = None
 
