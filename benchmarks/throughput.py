@@ -268,8 +268,8 @@ def height_field_costs(repeats: int, number: int, steps: int, n: int = 4096) -> 
 
 
 _PEAK_MEMORY = """
-import resource, sys, numpy as np, gymnasium as gym, rover_gym
-kwargs = eval(sys.argv[1]); n = int(sys.argv[2])
+import ast, resource, sys, numpy as np, gymnasium as gym, rover_gym
+kwargs = ast.literal_eval(sys.argv[1]); n = int(sys.argv[2])
 vec = gym.make_vec("SlipSteerRover-v0", num_envs=n, vectorization_mode="vector_entry_point",
                    **kwargs)
 vec.reset(seed=0); vec.action_space.seed(0)
@@ -724,7 +724,7 @@ def mppi_step_time(repeats: int, samples: int = 512, horizon: int = 30) -> dict:
 
 def _print_beside(title: str, costs: dict, ours: tuple, peer: tuple, bound: float,
                   target: str) -> None:  # fmt: skip
-    """Rows (j) and (k): :func:`_beside`'s ``costs`` of ``ours`` against ``peer``, each a
+    """Rows (j), (k) and (l): :func:`_beside`'s ``costs`` of ``ours`` against ``peer``, each a
     (key, label) pair, the ratios against ``bound`` (the ``target``)."""
     (key, label), (peer_key, peer_label) = ours, peer
     single, rates = costs["single_step_s"], costs["vector_4096_steps_per_s"]

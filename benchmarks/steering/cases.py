@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -147,11 +147,9 @@ def certify_case(env, seeds) -> dict:
 def with_slope_preview(scenario: Scenario, distance: float) -> Scenario:
     """``scenario`` with the env's ``slope_preview`` at ``distance`` (m; 0: none) if it
     drives on uneven ground, else unchanged."""
-    import dataclasses
-
     if "terrain_profile" not in scenario.env_kwargs and "height_field" not in scenario.env_kwargs:
         return scenario
     kwargs = {k: v for k, v in scenario.env_kwargs.items() if k != "slope_preview"}
     if distance > 0:
         kwargs["slope_preview"] = float(distance)
-    return dataclasses.replace(scenario, env_kwargs=kwargs)
+    return replace(scenario, env_kwargs=kwargs)

@@ -67,8 +67,9 @@ def plots(out: Path, rows: list[dict], traces: list[dict]) -> list[Path]:
         fig, axes = plt.subplots(len(modes), 2, figsize=(12, 4.5 * len(modes)), squeeze=False)
         for (ax_path, ax_err), mode in zip(axes, modes, strict=True):
             of_mode = [t for t in sel if t["mode"] == mode]
-            if of_mode[0].get("ground") is not None:
-                _ground_under(ax_path, of_mode[0]["ground"], of_mode)
+            ground = of_mode[0].get("ground")
+            if ground is not None:
+                _ground_under(ax_path, ground, of_mode)
             ax_path.plot(of_mode[0]["path_x"], of_mode[0]["path_y"], "k--", lw=1.5,
                          label="reference")  # fmt: skip
             for t in of_mode:
@@ -78,9 +79,7 @@ def plots(out: Path, rows: list[dict], traces: list[dict]) -> list[Path]:
                 ax_err.plot(t["time"][1:], t["cross_track"], lw=1.2, label=t["controller"],
                             **style)  # fmt: skip
             ax_path.set_xlabel("X (m)")
-            ax_path.set_ylabel(
-                "Y (m)" if of_mode[0].get("ground") is not None else "Y (m, up-slope)"
-            )
+            ax_path.set_ylabel("Y (m)" if ground is not None else "Y (m, up-slope)")
             ax_path.set_aspect("equal", adjustable="datalim")
             ax_path.set_title(f"{vehicle} {scenario} at {speed:g} m/s, {mode} steering: paths")
             ax_path.legend(fontsize=7)
