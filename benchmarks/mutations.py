@@ -263,7 +263,7 @@ MUTATIONS = (
     ),
     Mutation(
         "height-field-fall-rotation-sign",
-        "rover_gym/terrain/heightfield.py",
+        "rover_gym/terrain/ground.py",
         "cos_psi * fall_cos - sin_psi * fall_sin)",
         "cos_psi * fall_cos + sin_psi * fall_sin)",
         ("tests/test_height_field_env.py",),
@@ -272,10 +272,26 @@ MUTATIONS = (
     Mutation(
         "height-field-dynamics-ignore-the-ground-s-direction",
         "rover_gym/envs/kernels/rhs.py",
-        "        lane[Lane.DOWN, b], sin_h, cos_h,",
-        "        lane[Lane.DOWN, b], sin_psi, cos_psi,",
+        "        lane[Lane.MASS, b], lane[Lane.INERTIA, b], lane[Lane.DOWN, b], sin_h, cos_h,",
+        "        lane[Lane.MASS, b], lane[Lane.INERTIA, b], lane[Lane.DOWN, b], sin_psi, cos_psi,",
         ("tests/test_height_field_env.py",),
         "the weight's downhill pull taken along +y whatever way the local ground rises",
+    ),
+    Mutation(
+        "patch-push-dropped",
+        "rover_gym/envs/kernels/rhs.py",
+        "    tilt = icfg[ICfg.HEIGHT_FIELD] != 0  # the wheels' patches push on a height field\n",
+        "    tilt = False\n",
+        ("tests/test_height_field_env.py",),
+        "the wheels' own patches not pushing the rover where they tilt from its plane",
+    ),
+    Mutation(
+        "patch-push-moment-sign",
+        "rover_gym/terrain/ground.py",
+        "    m_c = -cos2 * cos1 * xq + cos2 * yp\n",
+        "    m_c = -cos2 * cos1 * xq - cos2 * yp\n",
+        ("tests/test_height_field_env.py",),
+        "the patches' yaw moment taking a wheel's lateral offset with the wrong sign",
     ),
     Mutation(
         "certificate-on-a-field-ignores-the-ground-s-direction",

@@ -45,6 +45,7 @@ COMPILED_SOURCES = (
     "analysis/steady_state/forces.py",
     "tasks.py",
     "terrain/heightfield.py",
+    "terrain/ground.py",
     "envs/reward.py",
     "envs/layout.py",
     "envs/kernels/rhs.py",

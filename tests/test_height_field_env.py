@@ -184,3 +184,107 @@ def test_the_certificate_refuses_a_path_off_the_map_and_a_slope_with_a_field():
         certify("mer", "slip", path, 1.0, TEN, height_field=_plane())
     with pytest.raises(ValueError, match="height_field must be"):
         certify("mer", "slip", path, 1.0, 0.0, height_field="flat")
+
+
+def _exact_push(field, vehicle, loads, X, Y, psi):
+    """The wheels' patches' push on a rover at (X, Y, psi) in its body axes, (F_x, F_y, M_z)
+    (N, N, N m), by 3-D vectors and no linearisation (the route the kernel's first-order sum
+    is held to): each wheel's patch normal n from the field's gradient, the plane's normal
+    n_P, the load F = f cos(slope) normal to the plane, the push F (n - (n . n_P) n_P) /
+    (n . n_P) resolved on the body axes cos h e_c + sin h e_r, -sin h e_c + cos h e_r; also
+    the largest |cos^2(slope) d . g| of the wheels, the relative size of the terms the
+    first-order sum leaves out (its denominator 1 + cos^2(slope) d . g), and the sum over
+    the wheels of each one's |F_x|, |F_y|, |M_z|, which bounds what those terms add up to."""
+    from rover_gym.terrain.ground import heading_on_ground, local_ground
+
+    wx, wy = np.asarray(vehicle.wheel_x, float), np.asarray(vehicle.wheel_y, float)
+    (x0, y0), cell = field.origin, field.cell_size
+    slope, fall_cos, fall_sin, _ = local_ground(field.heights, x0, y0, cell, X, Y, psi, wx, wy)
+    g = math.tan(slope) * np.array([fall_sin, fall_cos])
+    n_plane = np.array([-g[0], -g[1], 1.0]) / math.hypot(1.0, math.tan(slope))
+    e_c = np.array([fall_cos, -fall_sin, 0.0])
+    e_r = np.cross(n_plane, e_c)
+    sin_h, cos_h = heading_on_ground(math.sin(psi), math.cos(psi), fall_cos, fall_sin)
+    body_x, body_y = cos_h * e_c + sin_h * e_r, -sin_h * e_c + cos_h * e_r
+    push, spread, worst = np.zeros(3), np.zeros(3), 0.0
+    for k in range(wx.size):
+        px = X + wx[k] * math.cos(psi) - wy[k] * math.sin(psi)
+        py = Y + wx[k] * math.sin(psi) + wy[k] * math.cos(psi)
+        grad = np.asarray(field.gradient(px, py), float)
+        n = np.array([-grad[0], -grad[1], 1.0]) / math.sqrt(1.0 + grad @ grad)
+        force = loads[k] * math.cos(slope) * (n - (n @ n_plane) * n_plane) / (n @ n_plane)
+        fx, fy = force @ body_x, force @ body_y
+        push += (fx, fy, wx[k] * fy - wy[k] * fx)
+        spread += np.abs((fx, fy, wx[k] * fy - wy[k] * fx))
+        worst = max(worst, abs(math.cos(slope) ** 2 * (grad - g) @ g))
+    return push, spread, slope, sin_h, cos_h, worst
+
+
+def _bumps(amplitude, tilt=0.03):
+    """Bumps of ``amplitude`` (m) on ground rising at ``tilt`` along +x, 60 m square."""
+    x = np.arange(-30.0, 30.001, 0.25)
+    xx, yy = np.meshgrid(x, x)
+    heights = amplitude * np.sin(1.1 * xx + 0.3) * np.cos(0.7 * yy) + tilt * xx
+    return HeightField(heights, 0.25, origin=(-30.0, -30.0))
+
+
+def test_the_patches_push_is_the_3d_normals_to_first_order():
+    # the kernel's sums (ground_and_tilt) against the push of the 3-D normals: wheel by
+    # wheel the first-order sum is the exact push times 1 + eps, eps = cos^2 d . g (the
+    # neglected denominator), so the difference is at most eps / (1 - eps) of the wheels'
+    # summed magnitudes; relative to the push it is first order in the bumps' height
+    # (halving the height halves it, within 15%); on a plane the push vanishes
+    from rover_gym.physics import vehicles
+    from rover_gym.terrain.ground import ground_and_tilt, heading_on_ground, patch_push
+
+    vehicle = vehicles.get("mer")
+    wx, wy = np.asarray(vehicle.wheel_x, float), np.asarray(vehicle.wheel_y, float)
+    loads = vehicle.wheel_loads()
+    errors = []
+    for amplitude in (0.1, 0.05):
+        field = _bumps(amplitude, tilt=0.2)  # 11 degrees mean slope: every term counts
+        rng = np.random.default_rng(1)
+        worst_error = 0.0
+        for _ in range(20):
+            X, Y, psi = rng.uniform(-15, 15), rng.uniform(-15, 15), rng.uniform(-3, 3)
+            ref, spread, _, _, _, worst = _exact_push(field, vehicle, loads, X, Y, psi)
+            out = ground_and_tilt(field.heights, *field.origin, field.cell_size, X, Y, psi,
+                                  wx, wy, loads)  # fmt: skip
+            _, fall_cos, fall_sin = out[:3]
+            sin_h, cos_h = heading_on_ground(math.sin(psi), math.cos(psi), fall_cos, fall_sin)
+            got = np.array(patch_push(0.0, 0.0, 0.0, *out[4:], sin_h, cos_h))
+            assert np.all(np.abs(got - ref) <= worst / (1.0 - worst) * spread + 1e-9)
+            worst_error = max(worst_error, np.abs(got - ref).max() / np.abs(ref).max())
+        errors.append(worst_error)
+    assert errors[0] / errors[1] == pytest.approx(2.0, rel=0.15)  # relative: first order
+    plane = _plane(math.radians(12.0), heading=0.7)
+    out = ground_and_tilt(plane.heights, *plane.origin, plane.cell_size, 3.0, -2.0, 0.4,
+                          wx, wy, loads)  # fmt: skip
+    assert np.abs(out[4:]).max() < 1e-9 * vehicle.weight
+
+
+def test_a_rover_at_rest_takes_the_push_of_its_wheels_patches():
+    # released at rest on bumps with no drive, the rover's first accelerations are the
+    # plane's downhill pull plus its patches' push (3-D normals, _exact_push), over the
+    # mass and yaw inertia: the tires' forces grow from zero with the velocity, so over
+    # a short period (1e-4 s) they add little (0.5% of each acceleration allowed, beside
+    # the first-order sum's own share); without the push the yaw acceleration is zero
+    field = _bumps(0.08)
+    env = gym.make("SlipSteerRover-v0", height_field=field, control_dt=1e-4)
+    base = env.unwrapped
+    vehicle = base.cfg.vehicle
+    X, Y, psi = 1.0, 0.5, 0.4
+    env.reset(seed=0, options={"initial_state": [X, Y, psi, 0.0, 0.0, 0.0]})
+    *_, info = env.step(np.zeros(2, np.float32))
+    got = np.asarray(info["state"][3:6]) / 1e-4
+    push, _, slope, sin_h, cos_h, worst = _exact_push(
+        field, vehicle, base.core.flat_loads[0], X, Y, psi
+    )
+    down = vehicle.mass * vehicle.gravity * math.sin(slope)
+    expected = np.array([(push[0] - down * sin_h) / vehicle.mass,
+                         (push[1] - down * cos_h) / vehicle.mass,
+                         push[2] / vehicle.yaw_inertia])  # fmt: skip
+    scale = np.abs(push / [vehicle.mass, vehicle.mass, vehicle.yaw_inertia])
+    tolerance = worst * scale + 0.005 * np.abs(expected)
+    assert np.all(np.abs(got - expected) <= tolerance)
+    assert abs(expected[2]) > 20 * tolerance[2]  # the push is seen: without it, r' = 0

@@ -332,12 +332,12 @@ def _ground_points(
     path: tasks.Path, vehicle, field, curvature_step: float, heading_step: float, slope_step: float
 ):
     """``(points, off_map)`` on a height field: for each sample of ``path`` the ground under
-    the rover posed there (:func:`~rover_gym.terrain.heightfield.local_ground`, as the env
+    the rover posed there (:func:`~rover_gym.terrain.ground.local_ground`, as the env
     finds it), its slope and the path's heading measured from that ground's contour line,
     grouped in bins of ``curvature_step``, ``heading_step`` and ``slope_step`` with the
     sharpest sample of each bin, as (curvature, heading, slope) triples; and the first
     sample whose wheels are off the map (None when none is)."""
-    from ..terrain.heightfield import heading_on_ground, local_ground
+    from ..terrain.ground import heading_on_ground, local_ground
 
     (x0, y0), cell = field.origin, field.cell_size
     kappa = np.asarray(path.curvature, dtype=float)

@@ -74,11 +74,13 @@ def _layout(name: str, names) -> type[enum.IntEnum]:
 # period, and FALL_COS, FALL_SIN the cosine and sine of the angle that turns the heading into
 # the heading measured from the contour line of that ground (1 and 0 on a plane, whose
 # contour line is the x axis); MAP: the episode's map among the model's height fields; the
-# *_AHEAD columns: the same of the ground slope_preview ahead along the heading
+# *_AHEAD columns: the same of the ground slope_preview ahead along the heading; TILT_*: the
+# push of the wheels' own contact patches where they tilt from that ground (t_c, t_r, m_s,
+# m_c of rover_gym.terrain.ground.ground_and_tilt; 0 on a plane)
 Rover = _layout(
     "Rover",
     "MASS YAW_INERTIA MU_Y MU_X STIFFNESS LAG_DAMPING GRAVITY SLOPE TARGET_SPEED FALL_COS "
-    "FALL_SIN MAP SLOPE_AHEAD FALL_COS_AHEAD FALL_SIN_AHEAD",
+    "FALL_SIN MAP SLOPE_AHEAD FALL_COS_AHEAD FALL_SIN_AHEAD TILT_C TILT_R TILT_MS TILT_MC",
 )
 # geometry rows (len(Geom), 2n): wheel position, side (-1 left, +1 right), front-axle mask
 Geom = _layout("Geom", "WHEEL_X WHEEL_Y SIDE FRONT")
@@ -195,11 +197,12 @@ Work = _layout(
     "SOIL_LI SOIL_LF SOIL_Q SOIL_BETA SOIL_PULL SOIL_LAT SOIL_POWER SOIL_LOSS",
 )
 # per-rover rows of a block, (len(Lane), BLOCK): the force and power sums over the wheels of
-# one evaluation (the first N_ACC rows), then mass, yaw inertia, tire-lag damping and the
-# downhill weight
+# one evaluation (the first N_ACC rows), then mass, yaw inertia, tire-lag damping, the
+# downhill weight, the ground's direction and the patches' push (the rover table's TILT_*)
 Lane = _layout(
     "Lane",
-    "ACC_X ACC_Y ACC_YAW ACC_DRIVE ACC_ROLL ACC_SLIDE MASS INERTIA DAMPING DOWN FALL_COS FALL_SIN",
+    "ACC_X ACC_Y ACC_YAW ACC_DRIVE ACC_ROLL ACC_SLIDE MASS INERTIA DAMPING DOWN FALL_COS FALL_SIN "
+    "TILT_C TILT_R TILT_MS TILT_MC",
 )
 # a block of fewer than SIMD_MIN rovers takes each rover's wheels as the SIMD lanes instead:
 # its per-wheel inputs are copied, wheel-major, into rows of a (rovers, N_WORK + len(Spread),

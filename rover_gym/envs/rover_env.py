@@ -165,9 +165,13 @@ _DOC_COMMON = """
     rises towards take the place of the sloped envs' one plane, with the same load model
     (each wheel's flat-ground load times the cosine of the local slope: a suspension that
     keeps every wheel on the ground with its flat-ground share) and the same gravity
-    components, in the observation too, measured from the local plane's contour line. A
-    height field that is one plane rising along +y at the sloped env's angle gives the
-    sloped env's trajectories. ``info["slope"]`` is the local slope.
+    components, in the observation too, measured from the local plane's contour line. Each
+    wheel also stands on its own patch of the height field: where the patch tilts from the
+    plane (a bump's face, a crater's wall), the patch's normal pushes the rover along the
+    plane, back on a face rising ahead of the wheel, on where it falls away (to first order
+    in the tilt; the model page). A height field that is one plane rising along +y at the
+    sloped env's angle gives the sloped env's trajectories. ``info["slope"]`` is the local
+    slope.
 
     With ``terrain_profile``, the terrain is generated (``rover_gym.terrain.generate_terrain``:
     fractal roughness, craters, a mean slope): ``terrain_maps`` maps of the profile, drawn

@@ -37,9 +37,8 @@ from numba import njit
 
 from .. import _jit
 from .._jit import JIT_OPTIONS, flat_broadcast
-from .._vmath import atan, sincos
 
-__all__ = ["HeightField", "surface", "local_ground", "heading_on_ground"]
+__all__ = ["HeightField", "surface"]
 
 
 @njit(**JIT_OPTIONS, inline="always")
@@ -118,69 +117,6 @@ def surface(heights, x0, y0, cell, x, y):
         dzdx += wy[a] * row_dx
         dzdy += wy[4 + a] * row
     return z, dzdx / cell, dzdy / cell
-
-
-@njit(**JIT_OPTIONS, inline="always")
-def heading_on_ground(sin_psi, cos_psi, fall_cos, fall_sin):
-    """``(sin, cos)`` of the heading psi measured from the ground's contour line, psi +
-    (pi/2 - phi) with ``fall_cos``, ``fall_sin`` of :func:`local_ground`; psi's own sine and
-    cosine, unchanged to the bit, where the ground rises along +y (1 and 0)."""
-    if fall_sin == 0.0 and fall_cos == 1.0:
-        return sin_psi, cos_psi
-    return (sin_psi * fall_cos + cos_psi * fall_sin, cos_psi * fall_cos - sin_psi * fall_sin)
-
-
-@njit(**JIT_OPTIONS)
-def local_ground(heights, x0, y0, cell, X, Y, psi, wheel_x, wheel_y):
-    """``(slope, fall_cos, fall_sin, off_map)`` of the ground under a rover at ``(X, Y)``
-    heading ``psi`` (m, rad) with its wheels at ``wheel_x``, ``wheel_y`` (m, body axes),
-    on the height field ``heights`` (first node ``(x0, y0)``, cell size ``cell``): the
-    least-squares plane through the wheels' contact points (their heights by
-    :func:`surface`), z = c + g_x x + g_y y; its slope atan|g| (rad); the cosine and sine of
-    pi/2 - phi, phi = atan2(g_y, g_x) the direction it rises towards, which turn the
-    rover's heading into its heading from the plane's contour line (1 and 0 where the plane
-    rises along +y, as the sloped envs' does, or is level); and whether a contact point
-    lies off the map (its height then taken at the nearest edge). The wheels must not all
-    lie on one line (two axles or two sides do not)."""
-    ny, nx = heights.shape
-    x_max, y_max = x0 + (nx - 1) * cell, y0 + (ny - 1) * cell
-    s, c = sincos(psi)  # the package's own sin, cos and atan: the same bits in any batch
-    n = wheel_x.shape[0]
-    # one pass, no arrays (this runs in the step, once a rover and period): the moments of
-    # the contact points about the rover's position and the first wheel's height, small
-    # numbers whose centred sums lose nothing to cancellation
-    off_map = False
-    z_ref = 0.0
-    sx = sy = sz = sxx = sxy = syy = sxz = syz = 0.0
-    for k in range(n):
-        dx = wheel_x[k] * c - wheel_y[k] * s
-        dy = wheel_x[k] * s + wheel_y[k] * c
-        px, py = X + dx, Y + dy
-        off_map = off_map or not (x0 <= px <= x_max and y0 <= py <= y_max)
-        z = surface(heights, x0, y0, cell, px, py)[0]
-        if k == 0:
-            z_ref = z
-        dz = z - z_ref
-        sx += dx
-        sy += dy
-        sz += dz
-        sxx += dx * dx
-        sxy += dx * dy
-        syy += dy * dy
-        sxz += dx * dz
-        syz += dy * dz
-    sxx -= sx * sx / n
-    sxy -= sx * sy / n
-    syy -= sy * sy / n
-    sxz -= sx * sz / n
-    syz -= sy * sz / n
-    det = sxx * syy - sxy * sxy
-    gx = (syy * sxz - sxy * syz) / det
-    gy = (sxx * syz - sxy * sxz) / det
-    grade = math.sqrt(gx * gx + gy * gy)
-    if grade == 0.0:
-        return 0.0, 1.0, 0.0, off_map
-    return atan(grade), gy / grade, gx / grade, off_map
 
 
 @njit(**JIT_OPTIONS)

@@ -227,7 +227,7 @@ def start_episode(i, drawn, initial, state, pending, model, paths):
     path_index[i], progress[i] = seg, prog
     rover[i, Rover.MAP] = drawn[Drawn.MAP]
     if icfg[ICfg.HEIGHT_FIELD] != 0:  # the ground under the start, for the observation
-        ground_under(i, y, rover, geom, cfg, heights)
+        ground_under(i, y, rover, geom, cfg, heights, flat_loads[i])
 
 
 @njit(**JIT_OPTIONS, nogil=True)

@@ -19,7 +19,7 @@ from ...physics.dynamics import (
 from ...physics.soil_dynamics import soil_wheel, soil_wheel_forces, soil_wheel_inputs
 from ...physics.soil_table import drive_lookup, load_coordinate
 from ...physics.terramechanics import ENTRY_ANGLE_LIMIT
-from ...terrain.heightfield import heading_on_ground
+from ...terrain.ground import heading_on_ground, patch_push
 from ..layout import (
     N_ACC,
     N_WORK,
@@ -75,6 +75,7 @@ def block_rhs(nb, src, out, wheel, lane, spread, geom, cfg, icfg, last, soil):
            cfg[Cfg.C1])  # fmt: skip
     steered = icfg[ICfg.MODE] != Mode.SLIP
     interaction = icfg[ICfg.INTERACTION] != 0
+    tilt = icfg[ICfg.HEIGHT_FIELD] != 0  # the wheels' patches push on a height field
     if soil is not None:  # pruned from firm ground's compilation
         soil_rhs(nb, src, out, wheel, lane, geom, cfg, icfg, soil, last)
     elif simd:
@@ -106,7 +107,7 @@ def block_rhs(nb, src, out, wheel, lane, spread, geom, cfg, icfg, last, soil):
             for b in range(nb):
                 out[6 + w, b] = wheel[w, Work.SLIP_RATE, b]
         for b in range(nb):
-            _body(b, src, out, lane)
+            _body(b, src, out, lane, tilt)
     else:
         # rover by rover, its wheels as the SIMD lanes (``spread``, :func:`spread_inputs`;
         # the same operations in the same order as the path above, so the same bits); the
@@ -143,7 +144,7 @@ def block_rhs(nb, src, out, wheel, lane, spread, geom, cfg, icfg, last, soil):
                         sp[Work.MOTOR, k], sp[Work.DRIVE, k], sp[Work.FY, k], sp[Work.MZ, k],
                         sp[Work.VL, k], sp[Work.VT, k],
                     ))  # fmt: skip
-            _body(b, src, out, lane)
+            _body(b, src, out, lane, tilt)
 
 
 @njit(**JIT_OPTIONS)
@@ -164,6 +165,7 @@ def soil_rhs(nb, src, out, wheel, lane, geom, cfg, icfg, soil, last):
     firm ground's compilation never sees it."""
     nw = geom.shape[1]
     steered = icfg[ICfg.MODE] != Mode.SLIP
+    tilt = icfg[ICfg.HEIGHT_FIELD] != 0
     sigma, top_speed, power = cfg[Cfg.SIGMA], cfg[Cfg.MAX_WHEEL_SPEED], cfg[Cfg.MAX_POWER]
     radius, static_load = cfg[Cfg.WHEEL_RADIUS], cfg[Cfg.SOIL_LOAD]
     cap = cfg[Cfg.SOIL_LATERAL_CAP]
@@ -191,7 +193,7 @@ def soil_rhs(nb, src, out, wheel, lane, geom, cfg, icfg, soil, last):
                 _soil_sinkage(wheel, w, b, f[9], radius, last)
                 _soil_accumulate(lane, b, body_x, body_y, wx, wy, f[10], f[11], lat, t_speed)
                 out[6 + w, b] = rate
-            _body(b, src, out, lane)
+            _body(b, src, out, lane, tilt)
         return
     for w in range(nw):  # before the table, SIMD over the rovers
         wx, wy = geom[Geom.WHEEL_X, w], geom[Geom.WHEEL_Y, w]
@@ -243,7 +245,7 @@ def soil_rhs(nb, src, out, wheel, lane, geom, cfg, icfg, soil, last):
         for b in range(nb):
             out[6 + w, b] = wheel[w, Work.SLIP_RATE, b]
     for b in range(nb):
-        _body(b, src, out, lane)
+        _body(b, src, out, lane, tilt)
 
 
 @njit(**JIT_OPTIONS, inline="always")
@@ -344,16 +346,22 @@ def _accumulate(lane, b, body_x, body_y, moment, motor, drive, lat, l_speed, t_s
 
 
 @njit(**JIT_OPTIONS, inline="always")
-def _body(b, src, out, lane):
+def _body(b, src, out, lane, tilt):
     """Lane b of the body derivatives (eqs. 16 and 27) and the powers, from the wheel sums
-    in ``lane``."""
+    in ``lane``; ``tilt``: on a height field, with the push of the wheels' patches
+    (:func:`~rover_gym.terrain.ground.ground_and_tilt`)."""
     sin_psi, cos_psi = sincos(src[2, b])
     sin_h, cos_h = heading_on_ground(sin_psi, cos_psi, lane[Lane.FALL_COS, b],
                                      lane[Lane.FALL_SIN, b])  # fmt: skip
+    sum_x, sum_y, sum_n = lane[Lane.ACC_X, b], lane[Lane.ACC_Y, b], lane[Lane.ACC_YAW, b]
+    if tilt:
+        sum_x, sum_y, sum_n = patch_push(
+            sum_x, sum_y, sum_n, lane[Lane.TILT_C, b], lane[Lane.TILT_R, b],
+            lane[Lane.TILT_MS, b], lane[Lane.TILT_MC, b], sin_h, cos_h,
+        )  # fmt: skip
     rates = body_rates_on_ground(
-        sin_psi, cos_psi, src[3, b], src[4, b], src[5, b], lane[Lane.ACC_X, b],
-        lane[Lane.ACC_Y, b], lane[Lane.ACC_YAW, b], lane[Lane.MASS, b], lane[Lane.INERTIA, b],
-        lane[Lane.DOWN, b], sin_h, cos_h,
+        sin_psi, cos_psi, src[3, b], src[4, b], src[5, b], sum_x, sum_y, sum_n,
+        lane[Lane.MASS, b], lane[Lane.INERTIA, b], lane[Lane.DOWN, b], sin_h, cos_h,
     )  # fmt: skip
     out[0, b], out[1, b], out[2, b], out[3, b], out[4, b], out[5, b] = rates
     n = out.shape[0]

@@ -21,7 +21,7 @@ from ...tasks import (
     task_errors,
     turn_done,
 )
-from ...terrain.heightfield import heading_on_ground, local_ground
+from ...terrain.ground import ground_and_tilt, heading_on_ground, local_ground
 from ..layout import (
     N_TERMS,
     Cfg,
@@ -62,7 +62,7 @@ def _gravity_components(sin_psi, cos_psi, slope, fall_cos, fall_sin):
     """The weight's components along body x and y over m g, -sin(slope) times the sine and
     cosine of the heading measured from the ground's contour line (what an IMU sees), on
     ground of ``slope`` (rad) rising the way ``fall_cos``, ``fall_sin`` say
-    (:func:`~rover_gym.terrain.heightfield.local_ground`)."""
+    (:func:`~rover_gym.terrain.ground.local_ground`)."""
     sin_h, cos_h = heading_on_ground(sin_psi, cos_psi, fall_cos, fall_sin)
     sin_slope = math.sin(slope)
     return -sin_slope * sin_h, -sin_slope * cos_h
@@ -120,23 +120,26 @@ def observe_one(i, y, rover, prev_action, control_angles, pk, length, cfg, codes
 
 
 @njit(**JIT_OPTIONS)
-def ground_under(i, y, rover, geom, cfg, heights) -> bool:
+def ground_under(i, y, rover, geom, cfg, heights, loads) -> bool:
     """Rover i's slope and the direction its ground rises towards (rover table columns
     SLOPE, FALL_COS, FALL_SIN) from its height field under its wheels now: map
-    ``rover[i, MAP]`` of ``heights`` (maps, ny, nx)
-    (:func:`~rover_gym.terrain.heightfield.local_ground`), and with a slope preview the
+    ``rover[i, MAP]`` of ``heights`` (maps, ny, nx), and the push of its wheels' patches
+    with their flat-ground ``loads`` (TILT_*;
+    :func:`~rover_gym.terrain.ground.ground_and_tilt`), and with a slope preview the
     same of the ground under the rover moved SLOPE_PREVIEW ahead along its heading (the
     *_AHEAD columns); returns whether a wheel is off the map (now: the preview's point may
     lie off it, its heights then the edge's)."""
     field = heights[int(rover[i, Rover.MAP])]
     x0, y0, cell = cfg[Cfg.HF_X0], cfg[Cfg.HF_Y0], cfg[Cfg.HF_CELL]
     X, Y, psi = y[i, 0], y[i, 1], y[i, 2]
-    slope, fall_cos, fall_sin, off_map = local_ground(
-        field, x0, y0, cell, X, Y, psi, geom[Geom.WHEEL_X], geom[Geom.WHEEL_Y]
+    slope, fall_cos, fall_sin, off_map, t_c, t_r, m_s, m_c = ground_and_tilt(
+        field, x0, y0, cell, X, Y, psi, geom[Geom.WHEEL_X], geom[Geom.WHEEL_Y], loads
     )
     rover[i, Rover.SLOPE] = slope
     rover[i, Rover.FALL_COS] = fall_cos
     rover[i, Rover.FALL_SIN] = fall_sin
+    rover[i, Rover.TILT_C], rover[i, Rover.TILT_R] = t_c, t_r
+    rover[i, Rover.TILT_MS], rover[i, Rover.TILT_MC] = m_s, m_c
     ahead = cfg[Cfg.SLOPE_PREVIEW]
     if ahead > 0.0:
         s, c = sincos(psi)
@@ -207,6 +210,8 @@ def prepare_rover(i, b, action, state, model, wheel, lane, ys, act):
     lane[Lane.DOWN, b] = rov[Rover.MASS] * rov[Rover.GRAVITY] * math.sin(rov[Rover.SLOPE])
     lane[Lane.FALL_COS, b] = rov[Rover.FALL_COS]
     lane[Lane.FALL_SIN, b] = rov[Rover.FALL_SIN]
+    lane[Lane.TILT_C, b], lane[Lane.TILT_R, b] = rov[Rover.TILT_C], rov[Rover.TILT_R]
+    lane[Lane.TILT_MS, b], lane[Lane.TILT_MC, b] = rov[Rover.TILT_MS], rov[Rover.TILT_MC]
     for w in range(nw):
         fz = flat_loads[i, w] * cos_slope
         wheel[w, Work.FZ, b] = fz
@@ -285,7 +290,7 @@ def finish_rover(i, b, state, model, paths, out, wheel, ys, act, unstable, wheel
         immobilised = immobilised or wheel[w, Work.IMMOBILISED, b] != 0.0
     off_map = False  # a wheel past the height field's edge
     if icfg[ICfg.HEIGHT_FIELD] != 0:
-        off_map = ground_under(i, y, rover, model[2], cfg, model[8])
+        off_map = ground_under(i, y, rover, model[2], cfg, model[8], model[1][i])
     terminated = (abs(cross) > cfg[Cfg.MAX_CROSS_TRACK] or success or unstable or immobilised
                   or off_map)  # fmt: skip
     flags[Flag.TERMINATED, i] = terminated
