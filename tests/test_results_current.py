@@ -3,8 +3,9 @@ current code, give their saved values to the precision the results pages print t
 significant digits), so that a table can never silently go stale.
 
 The rows are drawn at random on every run among the quick ones (a reference controller,
-not mppi or an agent, at 1 m/s or more on a path of one seed); the draw's seed is printed,
-and ``ROVER_RESULTS_SEED=<seed>`` replays it."""
+not mppi or an agent, at 1 m/s or more; on firm ground and soil a path of one seed, on
+uneven terrain the family's three 40 m paths); the draw's seed is printed, and
+``ROVER_RESULTS_SEED=<seed>`` replays it."""
 
 import csv
 import math
@@ -21,6 +22,7 @@ from benchmarks.steering.run import rerun_row
 ROOT = Path(__file__).resolve().parent.parent
 FIRM = ROOT / "docs" / "benchmark_results.csv"
 SOIL = ROOT / "docs" / "results" / "soil" / "results.csv"
+TERRAIN = ROOT / "docs" / "results" / "terrain" / "results.csv"  # the family's defaults
 CERTIFICATE = ("verdict", "open_loop_stable", "friction_margin")
 SIGNIFICANT = 4  # the results pages' float format, {:.4g}
 
@@ -88,7 +90,9 @@ def test_the_printed_comparison_flags_a_change_in_the_fourth_digit():
     assert stale_columns(saved, {**fresh, "rms_cross_track": 1.002}) == ["rms_cross_track"]
 
 
-@pytest.mark.parametrize("path, count", [(FIRM, 3), (SOIL, 1)], ids=["firm", "soil"])
+@pytest.mark.parametrize(
+    "path, count", [(FIRM, 3), (SOIL, 1), (TERRAIN, 1)], ids=["firm", "soil", "terrain"]
+)
 def test_committed_benchmark_rows_are_what_the_code_gives_now(path, count):
     seed = _seed()
     for saved in _draw(path, count, seed):

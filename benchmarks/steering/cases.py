@@ -42,12 +42,13 @@ SCENARIOS = (
 
 # the uneven-terrain family (``--scenarios rough_flat,rough_10deg``, apart from the default
 # grid): seeded random paths over generated terrain (the default TerrainProfile: fractal
-# roughness and craters), level on average or on a 10 degree mean slope, the ground
-# previewed SLOPE_PREVIEW ahead (``--slope-preview``); every seed's episode draws its own
-# map of the env's pool, and its certificate is taken on that map
-SLOPE_PREVIEW = 1.0  # m
+# roughness and craters), level on average or on a 10 degree mean slope, the ground not
+# previewed (``--slope-preview D`` adds it: with the wheels' patches pushing, a preview of
+# 0.25 or 0.5 m followed as many cases as none and 1 m fewer, docs/benchmark.md); every
+# seed's episode draws its own map of the env's pool, and its certificate is taken on that
+# map
 _SEEDS = (10_000, 10_001, 10_002)
-_ROUGH = {"task": "random", "path_length": 40.0, "slope_preview": SLOPE_PREVIEW}
+_ROUGH = {"task": "random", "path_length": 40.0}
 _TILTED = {"mean_slope": math.radians(10.0)}
 TERRAIN_SCENARIOS = (
     Scenario("rough_flat", {**_ROUGH, "terrain_profile": {}}, 5.0, _SEEDS),

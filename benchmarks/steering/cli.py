@@ -96,8 +96,7 @@ def main(argv=None) -> int:
         type=float,
         default=None,
         metavar="D",
-        help="on uneven ground: the env's slope preview distance (m; 0: none; default: the "
-        "family's 1 m)",
+        help="on uneven ground: the env's slope preview distance (m; default 0: none)",
     )
     parser.add_argument("--vehicles", default="mer,lrv", help="comma-separated presets")
     parser.add_argument(

@@ -170,16 +170,18 @@ def case_row(key: dict, policy, env, seeds, certificate: dict, record: bool = Fa
 def rerun_row(saved: dict) -> dict:
     """One row of a saved results CSV rerun with the current code: the same case, terrain
     and controller (a reference controller of the benchmark, not ``mppi``, whose settings
-    the row does not hold, nor a learned agent), the same seeds; returns the new row."""
+    the row does not hold, nor a learned agent), the same seeds, the uneven-terrain
+    family's cases with its default settings (no slope preview); returns the new row."""
     from agents import make_controller
     from agents.controllers import CONTROLLERS
 
-    from .cases import SCENARIOS
+    from .cases import SCENARIOS, TERRAIN_SCENARIOS
 
     name = saved["controller"]
     if name not in CONTROLLERS or name == "mppi":
         raise ValueError(f"only the reference controllers' rows can be rerun, not {name!r}")
-    scenario = next((sc for sc in SCENARIOS if sc.name == saved["scenario"]), None)
+    known = SCENARIOS + TERRAIN_SCENARIOS
+    scenario = next((sc for sc in known if sc.name == saved["scenario"]), None)
     if scenario is None:
         raise ValueError(f"unknown scenario {saved['scenario']!r}")
     speed = float(saved["speed"])
