@@ -322,9 +322,9 @@ def test_hyperparameter_files_cover_every_id_and_parse_safely():
         env = gym.make(env_id, **params["env_kwargs"])
         cfg = env.unwrapped.cfg
         assert cfg.terrain_profile.mean_slope_range == (0.0, 0.2618)
-        assert (
-            cfg.slope_preview == 1.0 and "gravity_x_ahead" in env.unwrapped.observation_layout.names
-        )
+        # as the benchmark's family: the ground under the rover, no preview
+        assert cfg.slope_preview is None
+        assert "gravity_x_ahead" not in env.unwrapped.observation_layout.names
 
 
 def test_benchmark_runs_one_learned_agent_per_steering_mode(tmp_path):

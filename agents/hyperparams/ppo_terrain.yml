@@ -2,8 +2,8 @@
 # agents/hyperparams/ppo_terrain.yml --env ID): the ppo.yml entries of the sloped ids, with
 # the planes of slope_deg_range replaced by generated terrain whose maps each draw a mean
 # slope of 0-15 degrees (mean_slope_range, radians) under the default roughness and
-# craters, and the ground previewed 1 m ahead (slope_preview), as the benchmark's
-# uneven-terrain family drives it. The five-seed evaluation is on the training page.
+# craters, without a slope preview, as the benchmark's uneven-terrain family drives it.
+# The five-seed evaluation is on the training page.
 _base: &ppo_base
   n_envs: 16
   n_timesteps: 3000000
@@ -26,7 +26,6 @@ _base: &ppo_base
     ortho_init: true
   env_kwargs: &terrain_kwargs
     terrain_profile: {mean_slope_range: [0.0, 0.2618]}
-    slope_preview: 1.0
     randomize: {mass: 0.2}
     reward_weights: {cross_track: 4.0}
 ConventionalSteerRoverSlope-v0:
