@@ -246,6 +246,14 @@ MUTATIONS = (
         "the slip lqr on soil holds its gains at 0.8 V_ref from rest, uncapped",
     ),
     Mutation(
+        "soil-slip-integral-unheld",
+        "agents/controllers/lqr.py",
+        "                grow = 0.0\n",
+        "                grow = grow\n",
+        ("tests/test_soil_control.py",),
+        "the slip lqr on soil growing its integral while the differential is saturated",
+    ),
+    Mutation(
         "soil-friction-use-in-the-firm-ellipse",
         "rover_gym/envs/kernels/rover.py",
         "        if soil_load > 0.0:  # the share",

@@ -11,7 +11,12 @@ import pytest
 
 import rover_gym  # noqa: F401  (registers the ids)
 from agents import make_controller
-from agents.controllers import SOIL_LOW_SPEED, SOIL_SLIP_HOLD_SPEED, SOIL_STEER_FILTER
+from agents.controllers import (
+    SOIL_LOW_SPEED,
+    SOIL_SLIP_HOLD_SPEED,
+    SOIL_SLIP_INTEGRAL_LIMIT,
+    SOIL_STEER_FILTER,
+)
 from agents.evaluation import run_episode
 from rover_gym.analysis.steady_state.terrain import soil_contact
 from rover_gym.physics import terramechanics as tm
@@ -242,3 +247,29 @@ def test_the_slip_lqr_on_soil_caps_its_speed_floor_from_rest():
     for bad in (0.0, -1.0, float("nan"), "fast"):
         with pytest.raises(ValueError, match="hold_speed"):
             make_controller("lqr", env, hold_speed=bad)
+
+
+def test_the_slip_lqr_on_soil_holds_its_integral_while_the_differential_saturates():
+    # the buggy on the Martian preset, two of the benchmark's cases certified feasible: its
+    # slalom at 1.71 m/s puts the differential at its budget through each reversal, and an
+    # integral grown there overshoots the next turn (0.1015 m RMS measured, over the 0.10
+    # bar); held while the differential is saturated it follows (0.076 m). Its 15 degree
+    # traverse at 2.5 m/s, whose integral settles past 1 m s with the hold, needs the
+    # larger limit SOIL_SLIP_INTEGRAL_LIMIT (0.102 m at the old 1 m s, 0.099 m with it)
+    from benchmarks.steering.cases import SCENARIOS
+    from benchmarks.steering.run import case_env
+
+    def rms(name, speed, **kw):
+        scenario = next(s for s in SCENARIOS if s.name == name)
+        *_, env = case_env("lrv", scenario, speed, "slip", "mars_meridiani")
+        ctrl = make_controller("lqr", env, **kw)
+        return run_episode(env, ctrl, seed=scenario.seeds[0])["rms_cross_track"], ctrl
+
+    held, ctrl = rms("slalom", 1.71)
+    assert ctrl.integral_hold and ctrl.integral_limit == SOIL_SLIP_INTEGRAL_LIMIT
+    assert held <= 0.10 < rms("slalom", 1.71, integral_hold=False)[0]
+    assert rms("traverse_15deg", 2.5)[0] <= 0.10 < rms("traverse_15deg", 2.5, integral_limit=1.0)[0]
+    firm = make_controller("lqr", gym.make("SlipSteerRover-v0", vehicle="lrv"))
+    assert not firm.integral_hold and firm.integral_limit == 1.0  # firm results stand
+    with pytest.raises(ValueError, match="integral_hold"):
+        make_controller("lqr", gym.make("SlipSteerRover-v0"), integral_hold=1)

@@ -42,6 +42,7 @@ from .kinematic import KinematicAckermann
 from .lqr import (
     SOIL_LOW_SPEED,
     SOIL_SLIP_HOLD_SPEED,
+    SOIL_SLIP_INTEGRAL_LIMIT,
     SOIL_STEER_FILTER,
     LQRController,
     discrete_lqr,
@@ -75,6 +76,7 @@ __all__ = [
     "SOIL_STEER_FILTER",
     "SOIL_LOW_SPEED",
     "SOIL_SLIP_HOLD_SPEED",
+    "SOIL_SLIP_INTEGRAL_LIMIT",
     "preview_gains",
     "riccati",
 ]

@@ -28,6 +28,12 @@ SOIL_LOW_SPEED = 0.3
 # not the target's, so the floor is capped at this speed (measured over the benchmark's
 # slip-steered soil cases, docs/controllers.md)
 SOIL_SLIP_HOLD_SPEED = 0.75
+# slip steering on soil: LQRController's integral_limit (m s). With the cross-track
+# integral held while the differential is at its budget (integral_hold), the buggy's
+# traverse of the Martian 15 degree slope at 2.5 m/s settles its integral past 1 m s; any
+# limit from 1.25 to 3 followed every feasible slip-steered soil case of the benchmark, the
+# larger ones at more error on the slow slope traverses (docs/controllers.md)
+SOIL_SLIP_INTEGRAL_LIMIT = 1.25
 
 
 def zero_order_hold(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -122,7 +128,8 @@ class LQRController(SteadyStateFeedforward):
     Args:
         weights: Bryson's-rule deviations (beta rad, r rad/s, e m, e_psi rad, z m s, u in N
             or rad); the defaults were chosen on the benchmark's cases.
-        integral_limit: bound of |z| (m s), anti-windup.
+        integral_limit: bound of |z| (m s), anti-windup. Default (None):
+            :data:`SOIL_SLIP_INTEGRAL_LIMIT` for slip steering on soil, else 1.
         grip_budget: slip: clip the differential to the friction the turn and slope leave,
             sqrt(1 - u_y^2) of mu_x F_z with u_y = |a_y| / (mu_y g cos(slope)).
         low_speed: below ``low_speed`` V_ref hold the gains and steady states there, scale
@@ -145,15 +152,20 @@ class LQRController(SteadyStateFeedforward):
             min(V / floor, 1) of the speed floor (``low_speed``, ``hold_speed``), the error
             over the distance covered: a stalled rover does not wind it up. Default: on for
             slip steering on soil, off otherwise (e dt).
+        integral_hold: slip: hold z while the differential is at its budget (conditional
+            integration: the integral does not wind up on errors the saturated input
+            cannot correct, and then overshoot when the turn reverses). Default: on for
+            slip steering on soil, off otherwise.
     """
 
     name = "lqr"
     state_size = 3  # speed integral, cross-track integral, the last filtered input
 
     def __init__(
-        self, env, weights=None, integral_limit: float = 1.0, grip_budget: bool = True,
+        self, env, weights=None, integral_limit=None, grip_budget: bool = True,
         low_speed=None, max_yaw_slip: float = 0.1, input_filter=None,
-        curvature_preview=None, integral_by_distance=None, hold_speed=None, **kwargs,
+        curvature_preview=None, integral_by_distance=None, hold_speed=None,
+        integral_hold=None, **kwargs,
     ):  # fmt: skip
         if input_filter is not None and not (
             isinstance(input_filter, (int, float)) and 0.0 < input_filter <= 1.0
@@ -166,7 +178,8 @@ class LQRController(SteadyStateFeedforward):
                 f"hold_speed must be a positive speed (m/s), math.inf or None, got {hold_speed!r}"
             )
         for name, flag in (("curvature_preview", curvature_preview),
-                           ("integral_by_distance", integral_by_distance)):  # fmt: skip
+                           ("integral_by_distance", integral_by_distance),
+                           ("integral_hold", integral_hold)):  # fmt: skip
             if flag is not None and not isinstance(flag, (bool, np.bool_)):
                 raise ValueError(f"{name} must be True or False, got {flag!r}")
         kwargs.setdefault("feedback", False)
@@ -181,6 +194,10 @@ class LQRController(SteadyStateFeedforward):
         if integral_by_distance is None:
             integral_by_distance = self.contact is not None and self.mode == "slip"
         self.integral_by_distance = bool(integral_by_distance)
+        soft_slip = self.contact is not None and self.mode == "slip"
+        self.integral_hold = bool(soft_slip if integral_hold is None else integral_hold)
+        if integral_limit is None:
+            integral_limit = SOIL_SLIP_INTEGRAL_LIMIT if soft_slip else 1.0
         self.grip_budget = bool(grip_budget)
         if not (isinstance(max_yaw_slip, (int, float)) and math.isfinite(max_yaw_slip)
                 and max_yaw_slip >= 0):  # fmt: skip
@@ -211,8 +228,9 @@ class LQRController(SteadyStateFeedforward):
         weights = tuple(float(w) for w in weights)
         if len(weights) != 6 or not all(math.isfinite(w) and w > 0 for w in weights):
             raise ValueError(f"weights must be 6 positive numbers, got {weights}")
-        if not (math.isfinite(integral_limit) and integral_limit > 0):
-            raise ValueError(f"integral_limit must be positive, got {integral_limit}")
+        if not (isinstance(integral_limit, (int, float)) and math.isfinite(integral_limit)
+                and integral_limit > 0):  # fmt: skip
+            raise ValueError(f"integral_limit must be positive, got {integral_limit!r}")
         self.weights = weights
         self.integral_limit = float(integral_limit)
         inverse = 1.0 / np.square(weights)
@@ -378,7 +396,14 @@ class LQRController(SteadyStateFeedforward):
             command = (1.0 - self.input_filter) * state[2] + self.input_filter * command
             state[2] = command
         grow = e * self.params.control_dt * (ramp if self.integral_by_distance else 1.0)
-        state[1] = float(np.clip(z + grow, -self.integral_limit, self.integral_limit))
         if self.mode == "slip":
-            return self._slip_action(d, state, command, self._grip(d, speed, kappa))
+            budget = self._grip(d, speed, kappa)
+            # the differential _slip_action gives is at its budget: hold the integral
+            if self.integral_hold and abs(command) >= min(budget, self.drive_share) * (
+                self.max_differential_force
+            ):
+                grow = 0.0
+            state[1] = float(np.clip(z + grow, -self.integral_limit, self.integral_limit))
+            return self._slip_action(d, state, command, budget)
+        state[1] = float(np.clip(z + grow, -self.integral_limit, self.integral_limit))
         return np.concatenate([[self._drive(d, state)], self._steer_action(command)])
