@@ -325,6 +325,14 @@ def test_hyperparameter_files_cover_every_id_and_parse_safely():
         # as the benchmark's family: the ground under the rover, no preview
         assert cfg.slope_preview is None
         assert "gravity_x_ahead" not in env.unwrapped.observation_layout.names
+    # the residual entry that prices the cross-track error alone builds its env
+    tracking = sb3_agents.HYPERPARAMS_DIR / "ppo_residual_tracking.yml"
+    params = sb3_agents.load_hyperparams("ppo", "SlipSteerRover-v0", tracking)
+    assert params["residual"] == {"controller": "lqr", "scale": 0.25}
+    cfg = gym.make("SlipSteerRover-v0", **params["env_kwargs"]).unwrapped.cfg
+    zeroed = ("heading", "speed", "control_effort", "control_rate")
+    assert all(cfg.reward_weights[t] == 0.0 for t in zeroed)
+    assert cfg.reward_weights["cross_track"] == 4.0 and cfg.reward_weights["progress"] == 1.0
 
 
 def test_benchmark_runs_one_learned_agent_per_steering_mode(tmp_path):

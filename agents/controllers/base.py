@@ -76,8 +76,10 @@ class Controller:
                          "gravity_x", "gravity_y")
         }  # fmt: skip
         self._kappa = self._layout.indices(ObsSource.CURVATURE)
-        # with the env's slope preview, the ground ahead is the one the models take: on
-        # generated terrain it followed more paths (docs/benchmark.md, uneven terrain)
+        # with the env's slope preview, the ground ahead is the one the models take (on
+        # the benchmark's generated terrain a 1 m preview followed fewer paths than the
+        # ground under the rover, docs/benchmark.md, uneven terrain: the family runs
+        # without it)
         if "gravity_x_ahead" in self._layout.names:
             self._at["gravity_x"] = self._layout.index("gravity_x_ahead")
             self._at["gravity_y"] = self._layout.index("gravity_y_ahead")
