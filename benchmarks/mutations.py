@@ -248,8 +248,8 @@ MUTATIONS = (
     Mutation(
         "soil-slip-integral-unheld",
         "agents/controllers/lqr.py",
-        "                grow = 0.0\n",
-        "                grow = grow\n",
+        "            grow = 0.0  # the differential",
+        "            grow = grow  # the differential",
         ("tests/test_soil_control.py",),
         "the slip lqr on soil growing its integral while the differential is saturated",
     ),

@@ -172,10 +172,15 @@ class Controller:
             state[0] = float(np.clip(state[0] + error * self.params.control_dt, -5.0, 5.0))
         return float(np.clip(drive, -limit, limit))
 
+    def _differential_budget(self, budget: float = 1.0) -> float:
+        """The share of the action range :meth:`_slip_action` gives the differential within
+        ``budget``: no more than the drive share either."""
+        return min(budget, self.drive_share)
+
     def _slip_action(self, d: dict, state: np.ndarray, dfx: float, budget: float = 1.0):
         """[drive, differential] with the differential first, within ``budget`` (a share of
-        the action range): the drive gets what is left."""
-        budget = min(budget, self.drive_share)
+        the action range, :meth:`_differential_budget`): the drive gets what is left."""
+        budget = self._differential_budget(budget)
         differential = float(np.clip(dfx / self.max_differential_force, -budget, budget))
         return np.array([self._drive(d, state, budget - abs(differential)), differential])
 

@@ -396,14 +396,12 @@ class LQRController(SteadyStateFeedforward):
             command = (1.0 - self.input_filter) * state[2] + self.input_filter * command
             state[2] = command
         grow = e * self.params.control_dt * (ramp if self.integral_by_distance else 1.0)
-        if self.mode == "slip":
-            budget = self._grip(d, speed, kappa)
-            # the differential _slip_action gives is at its budget: hold the integral
-            if self.integral_hold and abs(command) >= min(budget, self.drive_share) * (
-                self.max_differential_force
-            ):
-                grow = 0.0
-            state[1] = float(np.clip(z + grow, -self.integral_limit, self.integral_limit))
-            return self._slip_action(d, state, command, budget)
+        slip = self.mode == "slip"
+        budget = self._grip(d, speed, kappa) if slip else 1.0
+        limit = self._differential_budget(budget) * self.max_differential_force
+        if slip and self.integral_hold and abs(command) >= limit:
+            grow = 0.0  # the differential _slip_action gives is at its budget: hold z
         state[1] = float(np.clip(z + grow, -self.integral_limit, self.integral_limit))
+        if slip:
+            return self._slip_action(d, state, command, budget)
         return np.concatenate([[self._drive(d, state)], self._steer_action(command)])
