@@ -6,6 +6,8 @@ from __future__ import annotations
 import math
 
 from numba import njit
+from numba.core import types
+from numba.extending import overload
 
 from ... import _jit
 from ..._jit import JIT_OPTIONS
@@ -77,7 +79,7 @@ def block_rhs(nb, src, out, wheel, lane, spread, geom, cfg, icfg, last, soil):
     interaction = icfg[ICfg.INTERACTION] != 0
     tilt = icfg[ICfg.HEIGHT_FIELD] != 0  # the wheels' patches push on a height field
     if soil is not None:  # pruned from firm ground's compilation
-        soil_rhs(nb, src, out, wheel, lane, geom, cfg, icfg, soil, last)
+        soil_wheels(nb, src, out, wheel, lane, geom, cfg, icfg, soil, last)
     elif simd:
         # wheel by wheel, all lanes at once; every result goes to the wheel's own chunk (a
         # second output array in these loops would make LLVM's aliasing checks fail and
@@ -161,8 +163,8 @@ def soil_rhs(nb, src, out, wheel, lane, geom, cfg, icfg, soil, last):
     lanes of rovers), the table's lookups (scalar: a search does not vectorise), what
     comes after (:func:`~rover_gym.physics.soil_dynamics.soil_wheel_forces`, SIMD), the
     intermediates in the wheel's SOIL_* rows; fewer rovers rover by rover. The same
-    operations in the same order either way, so the same bits. Called, not inlined: the
-    firm ground's compilation never sees it."""
+    operations in the same order either way, so the same bits. The step reaches it through
+    :func:`soil_wheels`, which writes it into the step's compilation."""
     nw = geom.shape[1]
     steered = icfg[ICfg.MODE] != Mode.SLIP
     tilt = icfg[ICfg.HEIGHT_FIELD] != 0
@@ -246,6 +248,24 @@ def soil_rhs(nb, src, out, wheel, lane, geom, cfg, icfg, soil, last):
             out[6 + w, b] = wheel[w, Work.SLIP_RATE, b]
     for b in range(nb):
         _body(b, src, out, lane, tilt)
+
+
+def soil_wheels(nb, src, out, wheel, lane, geom, cfg, icfg, soil, last):
+    """:func:`soil_rhs`, written into the compilation of its caller wherever ``soil`` is a
+    table, and nothing where it is None. Inlined, its passes see that the scratch arrays
+    (allocated in :func:`~.step.step_block`) have constant inner dimensions, and LLVM
+    vectorises them over the rovers; called out of line, they ran scalar. Inlined by type (an overload), not by numba's ``inline="always"``, which
+    would first copy the soil's code into firm ground's compilation, then prune it there,
+    and lengthen that compilation several times over. The interpreter's twin runs
+    soil_rhs's."""
+    _jit.interpreted(soil_rhs)(nb, src, out, wheel, lane, geom, cfg, icfg, soil, last)
+
+
+@overload(soil_wheels, inline="always", jit_options=JIT_OPTIONS)
+def _soil_wheels_compiled(nb, src, out, wheel, lane, geom, cfg, icfg, soil, last):
+    if isinstance(soil, types.NoneType):
+        return lambda nb, src, out, wheel, lane, geom, cfg, icfg, soil, last: None
+    return soil_rhs.py_func
 
 
 @njit(**JIT_OPTIONS, inline="always")
