@@ -254,15 +254,16 @@ def soil_wheels(nb, src, out, wheel, lane, geom, cfg, icfg, soil, last):
     """:func:`soil_rhs`, written into the compilation of its caller wherever ``soil`` is a
     table, and nothing where it is None. Inlined, its passes see that the scratch arrays
     (allocated in :func:`~.step.step_block`) have constant inner dimensions, and LLVM
-    vectorises them over the rovers; called out of line, they ran scalar. Inlined by type (an overload), not by numba's ``inline="always"``, which
-    would first copy the soil's code into firm ground's compilation, then prune it there,
-    and lengthen that compilation several times over. The interpreter's twin runs
-    soil_rhs's."""
+    vectorises them over the rovers; called out of line, they ran scalar. Inlined by type
+    (an overload), not by numba's ``inline="always"``, which would first copy the soil's
+    code into firm ground's compilation, then prune it there, and lengthen that
+    compilation several times over. The interpreter's twin runs soil_rhs's."""
     _jit.interpreted(soil_rhs)(nb, src, out, wheel, lane, geom, cfg, icfg, soil, last)
 
 
 @overload(soil_wheels, inline="always", jit_options=JIT_OPTIONS)
 def _soil_wheels_compiled(nb, src, out, wheel, lane, geom, cfg, icfg, soil, last):
+    """:func:`soil_wheels` when compiled: soil_rhs's body for a table, nothing for None."""
     if isinstance(soil, types.NoneType):
         return lambda nb, src, out, wheel, lane, geom, cfg, icfg, soil, last: None
     return soil_rhs.py_func
